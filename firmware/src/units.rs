@@ -1,0 +1,26 @@
+//! Fixed-point quantities in physical units.
+//!
+//! Every quantity the controller computes with carries its unit in its type name. The formats
+//! (from the `fixed` crate) are chosen so that the full travel and speed ranges of Table 1 fit
+//! with margin and the resolution is far below the 0.05 mm / 0.0022 deg accuracy:
+//!
+//! | type | format | range | resolution |
+//! |---|---|---|---|
+//! | [`Metres`] | `I8F24` | ±128 m | 2⁻²⁴ m ≈ 0.0596 µm |
+//! | [`MetresPerSecond`] | `I8F24` | ±128 m/s | 2⁻²⁴ m/s ≈ 0.0596 µm/s |
+//! | [`Degrees`] | `I16F16` | ±32768 deg | 2⁻¹⁶ deg ≈ 15.3 µdeg |
+//! | [`DegreesPerSecond`] | `I16F16` | ±32768 deg/s | 2⁻¹⁶ deg/s ≈ 15.3 µdeg/s |
+//!
+//! Arithmetic on them in the firmware uses saturating or checked operations, so an overflow can
+//! neither panic nor wrap.
+
+use fixed::types::{I16F16, I8F24};
+
+/// A length or position in metres (`I8F24`: ±128 m, 2⁻²⁴ m ≈ 0.0596 µm).
+pub type Metres = I8F24;
+/// A linear speed in metres per second (`I8F24`: ±128 m/s, 2⁻²⁴ m/s).
+pub type MetresPerSecond = I8F24;
+/// An angle in degrees (`I16F16`: ±32768 deg, 2⁻¹⁶ deg ≈ 15.3 µdeg).
+pub type Degrees = I16F16;
+/// An angular rate in degrees per second (`I16F16`: ±32768 deg/s, 2⁻¹⁶ deg/s).
+pub type DegreesPerSecond = I16F16;

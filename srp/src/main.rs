@@ -1,0 +1,2 @@
+//! `srp`: the subreflector positioner's command-line front end.
+fn main() {}

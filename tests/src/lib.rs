@@ -1,0 +1,1 @@
+//! Shared helpers of the closed-loop integration tests in `tests/tests/`.
