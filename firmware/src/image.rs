@@ -110,6 +110,10 @@ pub struct InputImage {
     pub estop_ok: bool,
     /// Rotation home switch actuated.
     pub rotation_home: bool,
+    /// A HAL write of the previous scan failed (DAC transaction, an enable or a brake pin):
+    /// the drives may not have received the last output image. The controller treats it as a
+    /// drive fault.
+    pub output_fault: bool,
     /// Bytes received from the SRC link since the previous scan.
     pub src_rx: heapless::Vec<u8, LINK_BYTES>,
     /// Bytes received from the elevation (ASC) link since the previous scan.
@@ -128,6 +132,7 @@ impl InputImage {
             drive_ready: 0,
             estop_ok: false,
             rotation_home: false,
+            output_fault: false,
             src_rx: heapless::Vec::new(),
             asc_rx: heapless::Vec::new(),
         }
