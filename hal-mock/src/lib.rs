@@ -1,1 +1,14 @@
 //! The virtual drive cabinet: the firmware's HAL traits implemented over plant-sim state.
+//!
+//! The devices ([`adc`], [`dac`], [`pins`], [`serial`], [`clock`], [`watchdog`]) are stateful
+//! fakes wired to one shared [`harness::Harness`] — the cabinet's connectors — which the HIL
+//! runner fills from the plant after each plant step and reads back into the plant before the
+//! next: one firmware scan, then 20 ms of plant, repeated.
+
+pub mod adc;
+pub mod clock;
+pub mod dac;
+pub mod harness;
+pub mod pins;
+pub mod serial;
+pub mod watchdog;

@@ -1,0 +1,329 @@
+//! Serial links (SRC and ASC) carrying real encoded frames, with optional impairments.
+//!
+//! A [`Link`] joins a peer (the simulated SRC or antenna servo controller) to the board's
+//! [`SerialPort`]. Every byte has an arrival time: the frame's send time plus the configured
+//! latency plus its position on the wire at the configured baud rate (10 bits per byte, 8N1). The
+//! port's non-blocking `read` returns only bytes that have arrived by the harness clock, so late
+//! frames land in a later scan. Loss drops whole frames; corruption flips each bit with the
+//! configured bit-error rate; a link that is down (cable pulled) carries nothing. Impairments
+//! draw from a seeded PCG generator (`rand_pcg`, a small, portable and reproducible generator
+//! from the rand project), so a run is repeatable from its seed.
+
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::convert::Infallible;
+use std::rc::Rc;
+
+use embedded_hal_nb::serial::{ErrorType, Read, Write};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use crate::harness::SharedHarness;
+
+/// A link shared between the peer simulator and the board's port.
+pub type SharedLink = Rc<RefCell<Link>>;
+
+/// Impairments of one link (both directions).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkConfig {
+    /// Fixed transport latency [µs].
+    pub latency_us: u64,
+    /// Line rate [bit/s], 10 bits per byte; 0 = bytes arrive together.
+    pub baud: u32,
+    /// Probability that a whole frame is lost (0..1).
+    pub frame_loss: f64,
+    /// Probability that any one bit is flipped (0..1).
+    pub bit_error_rate: f64,
+}
+
+impl LinkConfig {
+    /// A clean link: no latency, no loss, no corruption, 115200 baud.
+    pub const CLEAN: LinkConfig = LinkConfig {
+        latency_us: 0,
+        baud: 115_200,
+        frame_loss: 0.0,
+        bit_error_rate: 0.0,
+    };
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self::CLEAN
+    }
+}
+
+/// Traffic counters of one link.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// Frames offered by the peer.
+    pub frames_sent: u64,
+    /// Frames dropped (loss or link down).
+    pub frames_lost: u64,
+    /// Bits flipped by corruption (both directions).
+    pub bits_flipped: u64,
+    /// Bytes delivered to the board.
+    pub bytes_to_board: u64,
+    /// Bytes written by the board.
+    pub bytes_from_board: u64,
+}
+
+/// One serial link with its two byte queues.
+#[derive(Debug)]
+pub struct Link {
+    config: LinkConfig,
+    rng: Pcg64Mcg,
+    /// Link down: every frame in both directions is lost.
+    pub down: bool,
+    to_board: VecDeque<(u64, u8)>,
+    from_board: VecDeque<(u64, u8)>,
+    /// The wire towards the board is busy until this time [µs].
+    to_board_free_us: u64,
+    /// The wire from the board is busy until this time [µs].
+    from_board_free_us: u64,
+    stats: LinkStats,
+}
+
+impl Link {
+    /// A link with `config`, its impairments seeded with `seed`.
+    pub fn new(config: LinkConfig, seed: u64) -> Self {
+        Self {
+            config,
+            rng: Pcg64Mcg::seed_from_u64(seed),
+            down: false,
+            to_board: VecDeque::new(),
+            from_board: VecDeque::new(),
+            to_board_free_us: 0,
+            from_board_free_us: 0,
+            stats: LinkStats::default(),
+        }
+    }
+
+    /// The link wrapped for sharing.
+    pub fn shared(self) -> SharedLink {
+        Rc::new(RefCell::new(self))
+    }
+
+    /// The impairments.
+    pub fn config(&self) -> LinkConfig {
+        self.config
+    }
+
+    /// Change the impairments (e.g. a fault switching corruption on).
+    pub fn set_config(&mut self, config: LinkConfig) {
+        self.config = config;
+    }
+
+    /// Traffic counters.
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    fn byte_time_us(&self) -> f64 {
+        if self.config.baud == 0 {
+            0.0
+        } else {
+            10.0e6 / f64::from(self.config.baud)
+        }
+    }
+
+    fn corrupt(&mut self, mut b: u8) -> u8 {
+        let ber = self.config.bit_error_rate;
+        if ber > 0.0 {
+            for bit in 0..8 {
+                if self.rng.random::<f64>() < ber {
+                    b ^= 1 << bit;
+                    self.stats.bits_flipped += 1;
+                }
+            }
+        }
+        b
+    }
+
+    /// The peer sends `frame` at simulation time `now_us`.
+    pub fn send_to_board(&mut self, now_us: u64, frame: &[u8]) {
+        self.stats.frames_sent += 1;
+        let lost =
+            self.config.frame_loss > 0.0 && self.rng.random::<f64>() < self.config.frame_loss;
+        if self.down || lost {
+            self.stats.frames_lost += 1;
+            return;
+        }
+        let start_us = now_us.max(self.to_board_free_us);
+        let byte_us = self.byte_time_us();
+        let mut t_us = start_us;
+        for (i, &b) in frame.iter().enumerate() {
+            let b = self.corrupt(b);
+            t_us = start_us + ((i as f64 + 1.0) * byte_us).ceil() as u64;
+            self.to_board.push_back((t_us + self.config.latency_us, b));
+        }
+        self.to_board_free_us = t_us;
+    }
+
+    /// Bytes from the board that have reached the peer by `now_us`, appended to `out`.
+    pub fn receive_from_board(&mut self, now_us: u64, out: &mut Vec<u8>) {
+        while let Some(&(t, b)) = self.from_board.front() {
+            if t > now_us {
+                break;
+            }
+            out.push(b);
+            self.from_board.pop_front();
+        }
+    }
+
+    fn board_read(&mut self, now_us: u64) -> Option<u8> {
+        match self.to_board.front() {
+            Some(&(t, b)) if t <= now_us => {
+                self.to_board.pop_front();
+                self.stats.bytes_to_board += 1;
+                Some(b)
+            }
+            _ => None,
+        }
+    }
+
+    fn board_write(&mut self, now_us: u64, b: u8) {
+        self.stats.bytes_from_board += 1;
+        if self.down {
+            return;
+        }
+        let b = self.corrupt(b);
+        let t = now_us.max(self.from_board_free_us) + self.byte_time_us().ceil() as u64;
+        self.from_board_free_us = t;
+        self.from_board.push_back((t + self.config.latency_us, b));
+    }
+}
+
+/// The board's UART on one link (implements `embedded_hal_nb::serial::Read` and `Write`).
+pub struct SerialPort {
+    link: SharedLink,
+    harness: SharedHarness,
+}
+
+impl SerialPort {
+    /// The board side of `link`, timed by `harness`.
+    pub fn new(link: SharedLink, harness: SharedHarness) -> Self {
+        Self { link, harness }
+    }
+}
+
+impl ErrorType for SerialPort {
+    type Error = Infallible;
+}
+
+impl Read<u8> for SerialPort {
+    fn read(&mut self) -> nb::Result<u8, Infallible> {
+        let now = self.harness.borrow().time_us;
+        self.link
+            .borrow_mut()
+            .board_read(now)
+            .ok_or(nb::Error::WouldBlock)
+    }
+}
+
+impl Write<u8> for SerialPort {
+    fn write(&mut self, word: u8) -> nb::Result<(), Infallible> {
+        let now = self.harness.borrow().time_us;
+        self.link.borrow_mut().board_write(now, word);
+        Ok(())
+    }
+
+    fn flush(&mut self) -> nb::Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::harness::Harness;
+
+    fn drain(port: &mut SerialPort) -> Vec<u8> {
+        let mut v = Vec::new();
+        while let Ok(b) = port.read() {
+            v.push(b);
+        }
+        v
+    }
+
+    #[test]
+    fn bytes_arrive_after_latency_and_wire_time() {
+        let h = Harness::new().shared();
+        let cfg = LinkConfig {
+            latency_us: 5_000,
+            baud: 10_000,
+            ..LinkConfig::CLEAN
+        };
+        let link = Link::new(cfg, 1).shared();
+        let mut port = SerialPort::new(link.clone(), h.clone());
+        link.borrow_mut().send_to_board(0, &[1, 2, 3]);
+        // 1 ms per byte at 10 kbaud, plus 5 ms latency.
+        h.borrow_mut().time_us = 5_999;
+        assert!(drain(&mut port).is_empty());
+        h.borrow_mut().time_us = 7_000;
+        assert_eq!(drain(&mut port), vec![1, 2]);
+        h.borrow_mut().time_us = 8_000;
+        assert_eq!(drain(&mut port), vec![3]);
+    }
+
+    #[test]
+    fn board_writes_reach_the_peer() {
+        let h = Harness::new().shared();
+        let link = Link::new(
+            LinkConfig {
+                baud: 0,
+                ..LinkConfig::CLEAN
+            },
+            1,
+        )
+        .shared();
+        let mut port = SerialPort::new(link.clone(), h);
+        port.write(9).unwrap();
+        port.write(8).unwrap();
+        let mut out = Vec::new();
+        link.borrow_mut().receive_from_board(0, &mut out);
+        assert_eq!(out, vec![9, 8]);
+    }
+
+    #[test]
+    fn loss_and_corruption_follow_their_rates_and_seed() {
+        let h = Harness::new().shared();
+        let cfg = LinkConfig {
+            baud: 0,
+            frame_loss: 0.25,
+            bit_error_rate: 0.01,
+            latency_us: 0,
+        };
+        let run = |seed| {
+            let link = Link::new(cfg, seed).shared();
+            let mut port = SerialPort::new(link.clone(), h.clone());
+            let mut got = Vec::new();
+            for _ in 0..4000 {
+                link.borrow_mut().send_to_board(0, &[0u8; 10]);
+                got.extend(drain(&mut port));
+            }
+            let stats = link.borrow().stats();
+            (got, stats)
+        };
+        let (got, stats) = run(7);
+        let lost = stats.frames_lost as f64 / 4000.0;
+        assert!((lost - 0.25).abs() < 0.03, "loss {lost}");
+        let flipped: u32 = got.iter().map(|b| b.count_ones()).sum();
+        assert_eq!(u64::from(flipped), stats.bits_flipped);
+        let ber = f64::from(flipped) / (got.len() as f64 * 8.0);
+        assert!((ber - 0.01).abs() < 0.002, "ber {ber}");
+        assert_eq!(run(7).0, got, "same seed, same run");
+        assert_ne!(run(8).0, got);
+    }
+
+    #[test]
+    fn a_link_that_is_down_carries_nothing() {
+        let h = Harness::new().shared();
+        let link = Link::new(LinkConfig::CLEAN, 1).shared();
+        let mut port = SerialPort::new(link.clone(), h.clone());
+        link.borrow_mut().down = true;
+        link.borrow_mut().send_to_board(0, &[1, 2]);
+        h.borrow_mut().time_us = 1_000_000;
+        assert!(drain(&mut port).is_empty());
+        assert_eq!(link.borrow().stats().frames_lost, 1);
+    }
+}
