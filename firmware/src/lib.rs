@@ -31,4 +31,5 @@
 
 pub mod hal;
 pub mod image;
+pub mod replay;
 pub mod units;
