@@ -10,5 +10,7 @@ pub mod clock;
 pub mod dac;
 pub mod harness;
 pub mod pins;
+pub mod profile;
+pub mod report;
 pub mod serial;
 pub mod watchdog;
