@@ -33,3 +33,7 @@ pub mod hal;
 pub mod image;
 pub mod replay;
 pub mod units;
+pub mod position_loop;
+pub mod deadband;
+pub mod kinematics;
+pub mod settings;

@@ -1,0 +1,86 @@
+//! Deadband with hysteresis on a jack's position error.
+//!
+//! The article (§II) says the SRDC drives a jack only when its error exceeds 0.00127 m, yet
+//! Table 1 asks for 0.00005 m accuracy and §V.C settles 0.0000254 m steps: taken literally the
+//! two contradict each other (a 25.4 µm step is 50 times smaller than the threshold and would
+//! never move). The deadband is therefore a hysteresis pair ([`DeadbandSettings`]): a stopped
+//! jack starts when `|error| > start`, a moving one stops when `|error| < stop`. The named
+//! settings are [`DeadbandSettings::ARTICLE`] (1.27 mm, literal) and
+//! [`DeadbandSettings::DEFAULT`] (20 µm / 5 µm), which meets the accuracy.
+
+use crate::settings::DeadbandSettings;
+use crate::units::Metres;
+
+/// Run state of one jack's deadband.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Deadband {
+    moving: bool,
+}
+
+impl Deadband {
+    /// Feed this scan's error; returns true when the loop may drive the jack.
+    pub fn update(&mut self, s: &DeadbandSettings, error_m: Metres) -> bool {
+        let e = error_m.saturating_abs();
+        self.moving = if self.moving {
+            // The literal article setting (start = stop) stops as soon as |e| ≤ 1.27 mm.
+            e >= s.stop_m && !(s.stop_m == s.start_m && e <= s.start_m)
+        } else {
+            e > s.start_m
+        };
+        self.moving
+    }
+
+    /// True while the jack is inside its move (between start and stop).
+    pub fn is_moving(&self) -> bool {
+        self.moving
+    }
+
+    /// Forget the move (e.g. when the drives are disabled).
+    pub fn reset(&mut self) {
+        self.moving = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn um(v: i32) -> Metres {
+        Metres::from_num(v) / 1_000_000
+    }
+
+    #[test]
+    fn test_stop_inside_deadband() {
+        let s = DeadbandSettings::DEFAULT;
+        let mut d = Deadband::default();
+        assert!(!d.update(&s, um(19)), "19 µm is inside the 20 µm start");
+        assert!(d.update(&s, um(-21)), "21 µm starts, either sign");
+        assert!(d.update(&s, um(10)), "keeps moving above the 5 µm stop");
+        assert!(d.update(&s, um(6)));
+        assert!(!d.update(&s, um(4)), "stops inside 5 µm");
+        assert!(!d.update(&s, um(15)), "does not restart below 20 µm");
+    }
+
+    #[test]
+    fn test_default_moves_smallest_article_step() {
+        // §V.C: 0.0000254 m steps settle in < 2 s; the default starts on them.
+        let mut d = Deadband::default();
+        assert!(d.update(&DeadbandSettings::DEFAULT, Metres::from_num(0.0000254)));
+    }
+
+    #[test]
+    fn test_article_deadband_ignores_small_steps() {
+        let s = DeadbandSettings::ARTICLE;
+        let mut d = Deadband::default();
+        for step_m in [0.0000254, 0.000254, 0.001] {
+            assert!(
+                !d.update(&s, Metres::from_num(step_m)),
+                "{step_m} m never moves"
+            );
+        }
+        // The 2.54 mm step moves, and stops as soon as the error is back within 1.27 mm.
+        assert!(d.update(&s, Metres::from_num(0.00254)));
+        assert!(d.update(&s, Metres::from_num(0.0013)));
+        assert!(!d.update(&s, Metres::from_num(0.00127)));
+    }
+}

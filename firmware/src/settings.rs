@@ -1,0 +1,664 @@
+//! Controller settings: immutable, validated once, kept apart from run state (as in quartiq's
+//! `idsp`, where a filter's configuration and its state are separate values).
+//!
+//! [`Settings::default()`] is the product default. Every number that comes from the JPL article
+//! cites its table; numbers the article does not give are marked *illustrative* with the reason
+//! for the value. All quantities are fixed point ([`crate::units`]); the constants below are
+//! evaluated at compile time (`lit`), so building the defaults cannot panic.
+//!
+//! # DAC scaling (shared convention with the plant model)
+//! A jack speed demand `v` [m/s] becomes a motor-rate demand `ω = v·Ng·Nj` [rad/s]
+//! (`Ng` = 16, Table 3 gearbox; `Nj` = 2π·2667 rad/m, Table 3 jackscrew), the rate-loop input
+//! in volts is `ω` over the resolver scale (3600 r/min per 8 V, §IV.E: 47.124 rad/s per V), and
+//! the DAC word is `volts·32768/10` (±10 V full scale, [`crate::image`]). The 2π cancels, so the
+//! whole chain is an exact rational number that [`DacScaling::counts_per_m_per_s`] evaluates in
+//! integer arithmetic: 18 643 681 counts per m/s, i.e. full speed 0.00127 m/s ≈ 23 678 counts
+//! ≈ 7.23 V.
+
+use crate::units::{
+    Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
+    MetresPerSecondSquared, PerSecond, Ratio,
+};
+
+// ---- Table 1 of the article -------------------------------------------------------------
+/// x-axis travel, Table 1: ±0.0762 m (±3 in.).
+pub const X_TRAVEL_M: (Metres, Metres) = (Metres::lit("-0.0762"), Metres::lit("0.0762"));
+/// y-axis travel, Table 1: +0.127 m (+5 in.) to −0.1778 m (−7 in.).
+pub const Y_TRAVEL_M: (Metres, Metres) = (Metres::lit("-0.1778"), Metres::lit("0.127"));
+/// z-axis travel, Table 1: +0.10668 m (+4.2 in.) to −0.1143 m (−4.5 in.).
+pub const Z_TRAVEL_M: (Metres, Metres) = (Metres::lit("-0.1143"), Metres::lit("0.10668"));
+/// Subreflector linear travel speed, Table 1: 0.00127 m/s (3 in./min).
+pub const SPEED_LIMIT_M_PER_S: MetresPerSecond = MetresPerSecond::lit("0.00127");
+/// Axis travel acceleration, Table 1: 0.025 m/s².
+pub const ACCEL_LIMIT_M_PER_S2: MetresPerSecondSquared = MetresPerSecondSquared::lit("0.025");
+/// Torus radius: half the torus diameter of Table 1 (2.04 m).
+pub const TORUS_RADIUS_M: Metres = Metres::lit("1.02");
+/// Position-loop gain, §V.C: Kp = 10 (1/s).
+pub const KP_PER_S: PerSecond = PerSecond::lit("10");
+/// Rotational speed, Table 1: 0 to 4 deg/s.
+pub const ROTATION_SPEED_LIMIT_DEG_PER_S: DegreesPerSecond = DegreesPerSecond::lit("4");
+/// Rotational acceleration (minimum), Table 1: 1 deg/s².
+pub const ROTATION_ACCEL_DEG_PER_S2: DegreesPerSecondSquared = DegreesPerSecondSquared::lit("1");
+/// Rotation accuracy, Table 1: 0.0022 deg.
+pub const ROTATION_ACCURACY_DEG: Degrees = Degrees::lit("0.0022");
+/// Linear position accuracy, Table 1: 0.00005 m (0.002 in.).
+pub const LINEAR_ACCURACY_M: Metres = Metres::lit("0.00005");
+/// The article's deadband (§II): the SRDC drives only when the error exceeds 0.00127 m.
+pub const ARTICLE_DEADBAND_M: Metres = Metres::lit("0.00127");
+
+/// Travel range of one axis [m].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AxisLimits {
+    /// Lowest allowed position [m].
+    pub min_m: Metres,
+    /// Highest allowed position [m].
+    pub max_m: Metres,
+}
+
+impl AxisLimits {
+    /// Limits from a `(min, max)` pair.
+    pub const fn new(range: (Metres, Metres)) -> Self {
+        Self {
+            min_m: range.0,
+            max_m: range.1,
+        }
+    }
+
+    /// True when `pos_m` lies within `[min_m, max_m]`.
+    pub fn contains(&self, pos_m: Metres) -> bool {
+        pos_m >= self.min_m && pos_m <= self.max_m
+    }
+}
+
+/// Soft travel limits per axis (Table 1); every jack of an axis has its axis' limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TravelLimits {
+    /// x axis.
+    pub x: AxisLimits,
+    /// y axis (jacks y1, y2).
+    pub y: AxisLimits,
+    /// z axis (jacks z1, z2, z3).
+    pub z: AxisLimits,
+}
+
+impl TravelLimits {
+    /// Limits of the jack with channel index `jack` (0 = x, 1-2 = y, 3-5 = z).
+    pub fn for_jack(&self, jack: usize) -> AxisLimits {
+        match jack {
+            0 => self.x,
+            1 | 2 => self.y,
+            _ => self.z,
+        }
+    }
+}
+
+/// Where the six jacks act on the subreflector (small-angle rigid-body model, see
+/// [`crate::kinematics`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Geometry {
+    /// Radius of the circle of the three z jacks [m]: half the 2.04 m torus diameter (Table 1).
+    /// The z jacks sit at azimuths 90°, 210° and 330° (120° apart, z1 on the +y axis).
+    pub torus_radius_m: Metres,
+    /// Half the distance between the two y jacks, which act along y at x = ±this [m].
+    /// *Illustrative* (the article gives no figure): the torus radius.
+    pub y_jack_half_baseline_m: Metres,
+}
+
+/// Proportional position loop, per jack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoopSettings {
+    /// Proportional gain [1/s] (§V.C: 10).
+    pub kp_per_s: PerSecond,
+    /// Speed demand limit [m/s] (Table 1: 0.00127).
+    pub speed_limit_m_per_s: MetresPerSecond,
+    /// Limit on the change of the speed demand [m/s²] (Table 1: 0.025); per scan the demand
+    /// changes by at most this times the scan period.
+    pub accel_limit_m_per_s2: MetresPerSecondSquared,
+    /// Scan period [µs] (§V.C: 0.02 s).
+    pub scan_period_us: u32,
+}
+
+/// Hysteresis deadband on the position error of each jack: a stopped jack starts when
+/// `|error| > start_m`; a moving jack stops when `|error| < stop_m`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DeadbandSettings {
+    /// Start threshold [m].
+    pub start_m: Metres,
+    /// Stop threshold [m] (≤ `start_m`).
+    pub stop_m: Metres,
+}
+
+impl DeadbandSettings {
+    /// The article taken literally (§II): drive only while the error exceeds 0.00127 m; no
+    /// hysteresis (start = stop = 1.27 mm). It leaves up to 1.27 mm of error standing, 25 times
+    /// the 0.05 mm accuracy of Table 1, and never moves the 0.0000254 m steps of §V.C.
+    pub const ARTICLE: Self = Self {
+        start_m: ARTICLE_DEADBAND_M,
+        stop_m: ARTICLE_DEADBAND_M,
+    };
+    /// The product default: start above 20 µm (below the 25.4 µm smallest step of §V.C, so that
+    /// step moves), stop inside 5 µm (one tenth of the 0.05 mm accuracy). The 15 µm between the
+    /// two is 150 transducer LSBs, so quantisation and noise cannot make the jack chatter.
+    pub const DEFAULT: Self = Self {
+        start_m: Metres::lit("0.00002"),
+        stop_m: Metres::lit("0.000005"),
+    };
+}
+
+/// The DAC scaling chain of the jack drives (see the module docs). Integer factors, so the
+/// derived gain is exact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DacScaling {
+    /// Gearbox ratio `Ng` (Table 3: 16).
+    pub gear_ratio: u32,
+    /// Jackscrew ratio `Nj` [rev/m] (Table 3: 2667).
+    pub jackscrew_rev_per_m: u32,
+    /// Resolver scale: this motor speed [r/min] ... (§IV.E: 3600)
+    pub resolver_rpm: u32,
+    /// ... gives this feedback voltage [mV] (§IV.E: 8000).
+    pub resolver_mv: u32,
+    /// DAC full scale [mV] at word ±32768 (±10 V).
+    pub dac_full_scale_mv: u32,
+}
+
+impl DacScaling {
+    /// DAC counts per m/s of jack speed demand (rounded to the nearest count per m/s):
+    /// `Ng·Nj·60·resolver_mV·32768 / (resolver_rpm·dac_mV)`. `None` when a factor is zero or the
+    /// result overflows.
+    pub fn counts_per_m_per_s(&self) -> Option<u32> {
+        let num = u64::from(self.gear_ratio)
+            .checked_mul(u64::from(self.jackscrew_rev_per_m))?
+            .checked_mul(60)?
+            .checked_mul(u64::from(self.resolver_mv))?
+            .checked_mul(32768)?;
+        let den = u64::from(self.resolver_rpm).checked_mul(u64::from(self.dac_full_scale_mv))?;
+        if den == 0 {
+            return None;
+        }
+        let q = num.checked_add(den / 2)? / den;
+        u32::try_from(q).ok().filter(|&q| q > 0)
+    }
+}
+
+/// Tolerances of the jack interlocks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tolerances {
+    /// Largest allowed skew between the jacks of one axis beyond the commanded skew [m]
+    /// (y1 − y2; max − min of z1..z3). *Illustrative*: 1 mm, 20× the accuracy, far inside what
+    /// the universal joints would have to absorb.
+    pub skew_m: Metres,
+    /// A transducer reading further than this outside the soft travel limits is out of range
+    /// (a broken or shorted transducer) [m]. *Illustrative*: 20 mm, beyond the final limits.
+    pub transducer_margin_m: Metres,
+    /// A jack counts as driven when its speed demand is at least this [m/s]. *Illustrative*:
+    /// 0.1 mm/s, 2 µm = 20 transducer LSBs per scan.
+    pub driven_speed_m_per_s: MetresPerSecond,
+    /// A reading that does not change for this many consecutive driven scans is a stuck
+    /// transducer (0.5 s at 20 ms).
+    pub stuck_scans: u16,
+    /// Following-error window [scans]: over this many consecutive driven scans the measured
+    /// travel must reach `following_min_progress` of the commanded travel (0.5 s at 20 ms).
+    pub following_window_scans: u16,
+    /// Least fraction of the commanded travel a driven jack must make over one window.
+    /// *Illustrative*: 0.25 (the measured rate loop of §V.B has −7 dB gain: 0.45).
+    pub following_min_progress: Ratio,
+}
+
+/// Time limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timeouts {
+    /// No valid SRC command for this long [µs] raises `SRC_TIMEOUT` and holds position
+    /// (five missed 50 Hz commands: 100 ms).
+    pub src_command_us: u32,
+    /// A gap between two scans longer than this [µs] trips `WATCHDOG` (three periods: 60 ms).
+    pub watchdog_us: u32,
+    /// This many consecutive overrunning scans trip the latched `SCAN_OVERRUN` fault.
+    pub overrun_trip_scans: u8,
+}
+
+/// The rotation axis and its dual-drive anti-backlash pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RotationSettings {
+    /// The three feed-cone positions [deg]. *Illustrative*: −120°, 0°, +120°.
+    pub feeds_deg: [Degrees; 3],
+    /// Lowest allowed angle [deg]. *Illustrative*: −185° (cable wrap of just over a turn).
+    pub min_deg: Degrees,
+    /// Highest allowed angle [deg]. *Illustrative*: +185°.
+    pub max_deg: Degrees,
+    /// Speed limit [deg/s] (Table 1: 4).
+    pub speed_limit_deg_per_s: DegreesPerSecond,
+    /// Acceleration of the trapezoidal profile [deg/s²] (Table 1: 1).
+    pub accel_deg_per_s2: DegreesPerSecondSquared,
+    /// In position when the error is within this [deg] (Table 1 accuracy: 0.0022).
+    pub in_position_deg: Degrees,
+    /// Position-loop gain around the profile [1/s]. *Illustrative*: 5.
+    pub kp_per_s: DegreesPerSecond,
+    /// DAC counts per deg/s of rotation speed demand. *Illustrative* (the article gives no ring
+    /// gear ratio): 2 V per deg/s, so 4 deg/s is 8 V, inside ±10 V.
+    pub dac_counts_per_deg_per_s: DegreesPerSecond,
+    /// Anti-backlash preload: drive A is biased by +this, drive B by −this [DAC counts] at rest.
+    /// *Illustrative*: 1638 counts = 0.5 V.
+    pub preload_counts: i16,
+    /// Full preload below this profile speed [deg/s]. *Illustrative*: 0.5.
+    pub preload_full_below_deg_per_s: DegreesPerSecond,
+    /// No preload above this profile speed [deg/s] (linear, continuous fade in between).
+    /// *Illustrative*: 1.0.
+    pub preload_zero_above_deg_per_s: DegreesPerSecond,
+    /// Largest allowed |profile − measured| [deg]. *Illustrative*: 2°.
+    pub following_tolerance_deg: Degrees,
+    /// An encoder reading further than this outside the axis limits is out of range [deg].
+    pub transducer_margin_deg: Degrees,
+    /// Angle at which the home switch is actuated [deg].
+    pub home_deg: Degrees,
+    /// With the home switch actuated the encoder must read within this of `home_deg` [deg];
+    /// zero disables the check.
+    pub home_window_deg: Degrees,
+}
+
+/// Everything the controller needs to know that does not change while it runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Settings {
+    /// Jack geometry.
+    pub geometry: Geometry,
+    /// Soft travel limits (Table 1).
+    pub travel: TravelLimits,
+    /// Position loop.
+    pub position_loop: LoopSettings,
+    /// Deadband (hysteresis pair).
+    pub deadband: DeadbandSettings,
+    /// DAC scaling of the jack drives.
+    pub dac: DacScaling,
+    /// Interlock tolerances.
+    pub tolerances: Tolerances,
+    /// Timeouts.
+    pub timeouts: Timeouts,
+    /// Rotation axis.
+    pub rotation: RotationSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            geometry: Geometry {
+                torus_radius_m: TORUS_RADIUS_M,
+                y_jack_half_baseline_m: TORUS_RADIUS_M,
+            },
+            travel: TravelLimits {
+                x: AxisLimits::new(X_TRAVEL_M),
+                y: AxisLimits::new(Y_TRAVEL_M),
+                z: AxisLimits::new(Z_TRAVEL_M),
+            },
+            position_loop: LoopSettings {
+                kp_per_s: KP_PER_S,
+                speed_limit_m_per_s: SPEED_LIMIT_M_PER_S,
+                accel_limit_m_per_s2: ACCEL_LIMIT_M_PER_S2,
+                scan_period_us: 20_000,
+            },
+            deadband: DeadbandSettings::DEFAULT,
+            dac: DacScaling {
+                gear_ratio: 16,
+                jackscrew_rev_per_m: 2667,
+                resolver_rpm: 3600,
+                resolver_mv: 8000,
+                dac_full_scale_mv: 10_000,
+            },
+            tolerances: Tolerances {
+                skew_m: Metres::lit("0.001"),
+                transducer_margin_m: Metres::lit("0.02"),
+                driven_speed_m_per_s: MetresPerSecond::lit("0.0001"),
+                stuck_scans: 25,
+                following_window_scans: 25,
+                following_min_progress: Ratio::lit("0.25"),
+            },
+            timeouts: Timeouts {
+                src_command_us: 100_000,
+                watchdog_us: 60_000,
+                overrun_trip_scans: 3,
+            },
+            rotation: RotationSettings {
+                feeds_deg: [Degrees::lit("-120"), Degrees::ZERO, Degrees::lit("120")],
+                min_deg: Degrees::lit("-185"),
+                max_deg: Degrees::lit("185"),
+                speed_limit_deg_per_s: ROTATION_SPEED_LIMIT_DEG_PER_S,
+                accel_deg_per_s2: ROTATION_ACCEL_DEG_PER_S2,
+                in_position_deg: ROTATION_ACCURACY_DEG,
+                kp_per_s: DegreesPerSecond::lit("5"),
+                dac_counts_per_deg_per_s: DegreesPerSecond::lit("6553.6"),
+                preload_counts: 1638,
+                preload_full_below_deg_per_s: DegreesPerSecond::lit("0.5"),
+                preload_zero_above_deg_per_s: DegreesPerSecond::lit("1"),
+                following_tolerance_deg: Degrees::lit("2"),
+                transducer_margin_deg: Degrees::lit("5"),
+                home_deg: Degrees::ZERO,
+                home_window_deg: Degrees::lit("1"),
+            },
+        }
+    }
+}
+
+/// Why a [`Settings`] value was refused: one code per field (the discriminant is stable and is
+/// what a status or log reports).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum SettingsError {
+    /// `geometry.torus_radius_m` not in (0.1 m, 10 m].
+    TorusRadius = 1,
+    /// `geometry.y_jack_half_baseline_m` not in (0.1 m, 10 m].
+    YJackBaseline = 2,
+    /// `travel.x` empty, inverted or not containing 0.
+    TravelX = 3,
+    /// `travel.y` empty, inverted or not containing 0.
+    TravelY = 4,
+    /// `travel.z` empty, inverted or not containing 0.
+    TravelZ = 5,
+    /// `position_loop.kp_per_s` not in (0, 100] 1/s.
+    Kp = 6,
+    /// `position_loop.speed_limit_m_per_s` not in (0, 0.01] m/s.
+    SpeedLimit = 7,
+    /// `position_loop.accel_limit_m_per_s2` not in (0, 1] m/s².
+    AccelLimit = 8,
+    /// `position_loop.scan_period_us` not in [1 ms, 100 ms].
+    ScanPeriod = 9,
+    /// `deadband`: negative, stop above start, or start above 10 mm.
+    Deadband = 10,
+    /// `dac`: a zero factor, or full speed does not fit ±32767 counts.
+    DacScaling = 11,
+    /// `tolerances.skew_m` not in (0, 50 mm].
+    SkewTolerance = 12,
+    /// `tolerances.transducer_margin_m` not in (0, 0.1 m].
+    TransducerMargin = 13,
+    /// `tolerances.driven_speed_m_per_s` not in (0, speed limit).
+    DrivenSpeed = 14,
+    /// `tolerances.stuck_scans` zero.
+    StuckScans = 15,
+    /// `tolerances.following_window_scans` zero, or `following_min_progress` not in (0, 1).
+    Following = 16,
+    /// `timeouts.src_command_us` shorter than two scans.
+    SrcTimeout = 17,
+    /// `timeouts.watchdog_us` shorter than 1.5 scans.
+    WatchdogTimeout = 18,
+    /// `timeouts.overrun_trip_scans` zero.
+    OverrunTrip = 19,
+    /// `rotation.min_deg`/`max_deg` inverted or wider than ±400°.
+    RotationLimits = 20,
+    /// A feed position outside the rotation limits.
+    RotationFeed = 21,
+    /// `rotation.speed_limit_deg_per_s` not in (0, 10] deg/s.
+    RotationSpeed = 22,
+    /// `rotation.accel_deg_per_s2` not in (0, 10] deg/s².
+    RotationAccel = 23,
+    /// `rotation.in_position_deg` not in (0, 1°].
+    RotationInPosition = 24,
+    /// `rotation.kp_per_s` not in (0, 20] 1/s.
+    RotationKp = 25,
+    /// `rotation.dac_counts_per_deg_per_s`: not positive, or the speed limit does not fit the DAC.
+    RotationDac = 26,
+    /// `rotation.preload_*`: negative, fade thresholds inverted, or preload + full speed
+    /// does not fit the DAC.
+    RotationPreload = 27,
+    /// `rotation.following_tolerance_deg` or `transducer_margin_deg` not positive.
+    RotationTolerance = 28,
+    /// `rotation.home_window_deg` negative, or `home_deg` outside the limits.
+    RotationHome = 29,
+}
+
+fn in_range<T: PartialOrd>(v: T, lo_exclusive: T, hi_inclusive: T) -> bool {
+    v > lo_exclusive && v <= hi_inclusive
+}
+
+fn travel_ok(l: &AxisLimits) -> bool {
+    l.min_m < Metres::ZERO && l.max_m > Metres::ZERO
+}
+
+impl Settings {
+    /// The product default with the article's literal deadband ([`DeadbandSettings::ARTICLE`]).
+    pub fn article_deadband() -> Self {
+        Self {
+            deadband: DeadbandSettings::ARTICLE,
+            ..Self::default()
+        }
+    }
+
+    /// Check every field; the first bad one is reported.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        use SettingsError as E;
+        let g = &self.geometry;
+        let (lo_m, hi_m) = (Metres::lit("0.1"), Metres::lit("10"));
+        check(in_range(g.torus_radius_m, lo_m, hi_m), E::TorusRadius)?;
+        check(
+            in_range(g.y_jack_half_baseline_m, lo_m, hi_m),
+            E::YJackBaseline,
+        )?;
+        check(travel_ok(&self.travel.x), E::TravelX)?;
+        check(travel_ok(&self.travel.y), E::TravelY)?;
+        check(travel_ok(&self.travel.z), E::TravelZ)?;
+
+        let p = &self.position_loop;
+        check(
+            in_range(p.kp_per_s, PerSecond::ZERO, PerSecond::lit("100")),
+            E::Kp,
+        )?;
+        check(
+            in_range(
+                p.speed_limit_m_per_s,
+                MetresPerSecond::ZERO,
+                MetresPerSecond::lit("0.01"),
+            ),
+            E::SpeedLimit,
+        )?;
+        check(
+            in_range(
+                p.accel_limit_m_per_s2,
+                MetresPerSecondSquared::ZERO,
+                MetresPerSecondSquared::ONE,
+            ),
+            E::AccelLimit,
+        )?;
+        check((1_000..=100_000).contains(&p.scan_period_us), E::ScanPeriod)?;
+
+        let d = &self.deadband;
+        check(
+            d.stop_m >= Metres::ZERO && d.stop_m <= d.start_m && d.start_m <= Metres::lit("0.01"),
+            E::Deadband,
+        )?;
+
+        let full_counts = self
+            .dac
+            .counts_per_m_per_s()
+            .and_then(|c| speed_to_counts(p.speed_limit_m_per_s, c));
+        check(matches!(full_counts, Some(c) if c <= 32_767), E::DacScaling)?;
+
+        let t = &self.tolerances;
+        check(
+            in_range(t.skew_m, Metres::ZERO, Metres::lit("0.05")),
+            E::SkewTolerance,
+        )?;
+        check(
+            in_range(t.transducer_margin_m, Metres::ZERO, Metres::lit("0.1")),
+            E::TransducerMargin,
+        )?;
+        check(
+            t.driven_speed_m_per_s > MetresPerSecond::ZERO
+                && t.driven_speed_m_per_s < p.speed_limit_m_per_s,
+            E::DrivenSpeed,
+        )?;
+        check(t.stuck_scans > 0, E::StuckScans)?;
+        check(
+            t.following_window_scans > 0
+                && t.following_min_progress > Ratio::ZERO
+                && t.following_min_progress < Ratio::ONE,
+            E::Following,
+        )?;
+
+        let o = &self.timeouts;
+        check(
+            o.src_command_us >= p.scan_period_us.saturating_mul(2),
+            E::SrcTimeout,
+        )?;
+        check(
+            o.watchdog_us >= p.scan_period_us.saturating_add(p.scan_period_us / 2),
+            E::WatchdogTimeout,
+        )?;
+        check(o.overrun_trip_scans > 0, E::OverrunTrip)?;
+
+        let r = &self.rotation;
+        let lim = Degrees::lit("400");
+        check(
+            r.min_deg < r.max_deg && r.min_deg >= -lim && r.max_deg <= lim,
+            E::RotationLimits,
+        )?;
+        check(
+            r.feeds_deg
+                .iter()
+                .all(|f| *f >= r.min_deg && *f <= r.max_deg),
+            E::RotationFeed,
+        )?;
+        check(
+            in_range(
+                r.speed_limit_deg_per_s,
+                DegreesPerSecond::ZERO,
+                DegreesPerSecond::lit("10"),
+            ),
+            E::RotationSpeed,
+        )?;
+        check(
+            in_range(
+                r.accel_deg_per_s2,
+                DegreesPerSecondSquared::ZERO,
+                DegreesPerSecondSquared::lit("10"),
+            ),
+            E::RotationAccel,
+        )?;
+        check(
+            in_range(r.in_position_deg, Degrees::ZERO, Degrees::ONE),
+            E::RotationInPosition,
+        )?;
+        check(
+            in_range(
+                r.kp_per_s,
+                DegreesPerSecond::ZERO,
+                DegreesPerSecond::lit("20"),
+            ),
+            E::RotationKp,
+        )?;
+        let full_rot = r
+            .speed_limit_deg_per_s
+            .checked_mul(r.dac_counts_per_deg_per_s)
+            .map(|c| c.to_num::<i32>());
+        check(
+            r.dac_counts_per_deg_per_s > DegreesPerSecond::ZERO
+                && matches!(full_rot, Some(c) if c <= 32_767),
+            E::RotationDac,
+        )?;
+        check(
+            r.preload_counts >= 0
+                && r.preload_full_below_deg_per_s >= DegreesPerSecond::ZERO
+                && r.preload_zero_above_deg_per_s > r.preload_full_below_deg_per_s
+                && matches!(full_rot, Some(c) if c.saturating_add(i32::from(r.preload_counts)) <= 32_767),
+            E::RotationPreload,
+        )?;
+        check(
+            r.following_tolerance_deg > Degrees::ZERO && r.transducer_margin_deg > Degrees::ZERO,
+            E::RotationTolerance,
+        )?;
+        check(
+            r.home_window_deg >= Degrees::ZERO
+                && r.home_deg >= r.min_deg
+                && r.home_deg <= r.max_deg,
+            E::RotationHome,
+        )?;
+        Ok(())
+    }
+}
+
+fn check(ok: bool, err: SettingsError) -> Result<(), SettingsError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(err)
+    }
+}
+
+/// DAC counts for a speed `v` at `counts_per_m_per_s` (rounded, absolute value); `None` on
+/// overflow. Used by validation only; the scan uses [`crate::position_loop`].
+fn speed_to_counts(v: MetresPerSecond, counts_per_m_per_s: u32) -> Option<i64> {
+    let bits = i64::from(v.to_bits().unsigned_abs());
+    bits.checked_mul(i64::from(counts_per_m_per_s))
+        .map(|p| (p + (1 << 23)) >> 24)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_default_settings_are_valid() {
+        assert_eq!(Settings::default().validate(), Ok(()));
+        assert_eq!(Settings::article_deadband().validate(), Ok(()));
+    }
+
+    #[test]
+    fn test_dac_chain_matches_resolver_convention() {
+        let c = Settings::default().dac.counts_per_m_per_s().unwrap();
+        // v·Ng·Nj [rad/s] / (3600 r/min per 8 V) · 32768/10, in f64.
+        let ng = 16.0;
+        let nj = 2.0 * core::f64::consts::PI * 2667.0;
+        let rad_per_s_per_v = 3600.0 * 2.0 * core::f64::consts::PI / 60.0 / 8.0;
+        let reference = ng * nj / rad_per_s_per_v * 32768.0 / 10.0;
+        assert!(
+            (f64::from(c) - reference).abs() <= 0.5,
+            "{c} vs {reference}"
+        );
+        assert_eq!(c, 18_643_681);
+        // Full speed ≈ 7.23 V.
+        let full = speed_to_counts(SPEED_LIMIT_M_PER_S, c).unwrap();
+        let volts = full as f64 * 10.0 / 32768.0;
+        assert!((volts - 7.226).abs() < 0.01, "{volts}");
+    }
+
+    #[test]
+    fn test_each_bad_field_has_its_code() {
+        let mut s = Settings::default();
+        s.geometry.torus_radius_m = Metres::ZERO;
+        assert_eq!(s.validate(), Err(SettingsError::TorusRadius));
+
+        let mut s = Settings::default();
+        s.travel.y.min_m = Metres::lit("0.2");
+        assert_eq!(s.validate(), Err(SettingsError::TravelY));
+
+        let mut s = Settings::default();
+        s.position_loop.kp_per_s = PerSecond::ZERO;
+        assert_eq!(s.validate(), Err(SettingsError::Kp));
+
+        let mut s = Settings::default();
+        s.position_loop.speed_limit_m_per_s = MetresPerSecond::lit("0.0017");
+        assert_eq!(
+            s.validate(),
+            Ok(()),
+            "1.7 mm/s still fits the DAC (full scale 1.758 mm/s)"
+        );
+        s.position_loop.speed_limit_m_per_s = MetresPerSecond::lit("0.0018");
+        assert_eq!(s.validate(), Err(SettingsError::DacScaling));
+
+        let mut s = Settings::default();
+        s.deadband.stop_m = Metres::lit("0.001");
+        assert_eq!(s.validate(), Err(SettingsError::Deadband));
+
+        let mut s = Settings::default();
+        s.timeouts.src_command_us = 10_000;
+        assert_eq!(s.validate(), Err(SettingsError::SrcTimeout));
+
+        let mut s = Settings::default();
+        s.rotation.feeds_deg[2] = Degrees::lit("190");
+        assert_eq!(s.validate(), Err(SettingsError::RotationFeed));
+
+        let mut s = Settings::default();
+        s.rotation.preload_zero_above_deg_per_s = DegreesPerSecond::lit("0.1");
+        assert_eq!(s.validate(), Err(SettingsError::RotationPreload));
+
+        let mut s = Settings::default();
+        s.dac.resolver_rpm = 0;
+        assert_eq!(s.validate(), Err(SettingsError::DacScaling));
+    }
+}
