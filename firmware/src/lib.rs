@@ -32,6 +32,10 @@
 pub mod hal;
 pub mod image;
 pub mod replay;
+pub mod elevation;
+pub mod log;
+pub mod protocol;
+pub mod table;
 pub mod units;
 pub mod position_loop;
 pub mod deadband;

@@ -1,0 +1,89 @@
+//! The protocol's error codes: one per distinct failure, carried in acknowledgements.
+
+/// Why a frame or a request was refused. `#[repr(u8)]`: the discriminant is the wire value
+/// carried in an [`Ack`](super::Ack) (0 on the wire means "accepted" and is not an error code).
+///
+/// Codes 1-19 are found by the codec and the table loader; codes 32 and up are for the
+/// controller's own semantic checks (travel, mode, interlocks), which need its settings.
+/// A refused frame changes nothing in the controller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum ErrorCode {
+    /// The frame's CRC-16 does not match its contents.
+    BadCrc = 1,
+    /// The byte stuffing is broken (a 0x00 delimiter arrived inside a COBS block).
+    BadFraming = 2,
+    /// The decoded frame is longer than [`MAX_PAYLOAD`](super::MAX_PAYLOAD); dropped whole.
+    FrameTooLong = 3,
+    /// The frame is shorter than a header plus CRC, or its body does not have exactly the length
+    /// its message type requires (truncated or padded).
+    BadLength = 4,
+    /// The message type is not one this link accepts.
+    UnknownType = 5,
+    /// A field holds a value outside its documented range (enum value, count, angle, index).
+    FieldOutOfRange = 6,
+    /// The sequence number is not newer than the last accepted one (replayed, duplicated or
+    /// reordered frame).
+    StaleSequence = 7,
+    /// A table chunk or commit arrived without a table begin.
+    TableNotBegun = 8,
+    /// A table chunk's first index is not the next expected point index.
+    ChunkOutOfOrder = 9,
+    /// The table's elevations are not strictly increasing (after conversion to the internal
+    /// 2⁻¹⁶ deg resolution).
+    TableNotIncreasing = 10,
+    /// A table offset lies outside the travel limits the loader was given.
+    TableOffsetOutsideTravel = 11,
+    /// Commit before all announced points arrived.
+    TableIncomplete = 12,
+    /// The whole-table CRC-32 computed over the received points differs from the announced one.
+    TableCrcMismatch = 13,
+    /// A table point's elevation lies outside 0-90 deg.
+    TableElevationOutOfRange = 14,
+    /// An elevation sample (or an elevation given to the table) lies outside 0-90 deg.
+    ElevationOutOfRange = 15,
+    /// The encoder's output buffer has no room for the frame; nothing was written.
+    BufferFull = 16,
+    /// The requested operation is not allowed in the controller's present mode.
+    NotAllowedInMode = 32,
+    /// A commanded position (or position plus table offset) lies outside the travel limits.
+    CommandOutsideTravel = 33,
+    /// The request would move an axis while an interlock forbids it.
+    InterlockActive = 34,
+}
+
+impl ErrorCode {
+    /// Every code, in wire order (for tests and documentation).
+    pub const ALL: [ErrorCode; 19] = [
+        ErrorCode::BadCrc,
+        ErrorCode::BadFraming,
+        ErrorCode::FrameTooLong,
+        ErrorCode::BadLength,
+        ErrorCode::UnknownType,
+        ErrorCode::FieldOutOfRange,
+        ErrorCode::StaleSequence,
+        ErrorCode::TableNotBegun,
+        ErrorCode::ChunkOutOfOrder,
+        ErrorCode::TableNotIncreasing,
+        ErrorCode::TableOffsetOutsideTravel,
+        ErrorCode::TableIncomplete,
+        ErrorCode::TableCrcMismatch,
+        ErrorCode::TableElevationOutOfRange,
+        ErrorCode::ElevationOutOfRange,
+        ErrorCode::BufferFull,
+        ErrorCode::NotAllowedInMode,
+        ErrorCode::CommandOutsideTravel,
+        ErrorCode::InterlockActive,
+    ];
+
+    /// The wire value.
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The code for a wire value; `None` for 0 (accepted) and unassigned values.
+    pub fn from_code(code: u8) -> Option<ErrorCode> {
+        ErrorCode::ALL.iter().copied().find(|e| e.code() == code)
+    }
+}

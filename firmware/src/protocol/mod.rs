@@ -1,0 +1,240 @@
+//! The SRDC's wire protocol: the SRC link, the elevation (ASC) link, and status back to the SRC.
+//!
+//! Byte layout, every message, field, unit, range and error code, with worked example frames:
+//! `firmware/PROTOCOL.md` (the unit tests check those examples byte for byte).
+//!
+//! - Framing ([`frame`]): `0x00, COBS(payload), 0x00`, payload
+//!   `[type u8][seq u16 LE][body][CRC-16/IBM-3740 LE]`, at most [`MAX_PAYLOAD`] bytes.
+//! - Messages: [`SrcMessage`] (SRC → SRDC), [`AscMessage`] (ASC → SRDC), [`SrdcMessage`]
+//!   (SRDC → SRC); all implement [`Message`], which encodes into a caller's buffer.
+//! - Receiving: [`Decoder`] (aliases [`SrcDecoder`], [`AscDecoder`], [`SrdcDecoder`]) takes one
+//!   byte at a time and yields a [`Received`] message or a [`Rejected`] frame with its
+//!   [`ErrorCode`]. It never panics, holds no heap, and is back in step at the next delimiter.
+//!   Sequence numbers are checked by a [`SequenceGuard`] per link.
+//!
+//! Quantities travel as integers in SI-derived units (nanometres, micro-degrees, microseconds);
+//! [`nm_to_metres`] and friends convert to the controller's fixed-point [`crate::units`].
+
+mod asc;
+mod error;
+pub mod frame;
+mod seq;
+mod src;
+mod srdc;
+pub mod wire;
+
+use core::marker::PhantomData;
+
+pub use asc::{AscMessage, TYPE_ELEVATION};
+pub use error::ErrorCode;
+pub use frame::{FRAME_CRC, MAX_BODY, MAX_FRAME, MAX_PAYLOAD};
+pub use seq::{SequenceGuard, TxSequence, DEFAULT_RESYNC_AFTER_US, SEQUENCE_WINDOW};
+pub use src::{
+    FaultAck, FeedCone, Jog, JogAxis, PositionCommand, RotationCommand, SrcMessage, TableChunk,
+    TableMessage, CHUNK_POINTS, ROTATION_ANGLE_MAX_UDEG, TYPE_FAULT_ACK, TYPE_JOG,
+    TYPE_MODE_REQUEST, TYPE_POSITION, TYPE_TABLE_BEGIN, TYPE_TABLE_CHUNK, TYPE_TABLE_COMMIT,
+};
+pub use srdc::{flags, Ack, SrdcMessage, Status, TYPE_ACK, TYPE_STATUS};
+
+use crate::units::{Degrees, Metres};
+use frame::FrameDecoder;
+use wire::Writer;
+
+/// Elevation range accepted anywhere in the protocol: 0 to 90 deg [µdeg].
+pub const ELEVATION_MAX_UDEG: i32 = 90_000_000;
+
+/// The controller's operating mode as it travels on the wire.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum Mode {
+    /// Drives disabled, brakes set.
+    Off = 0,
+    /// Drives enabled, holding position.
+    Standby = 1,
+    /// Manual: jog and absolute position commands, no offset table.
+    Manual = 2,
+    /// Automatic tracking: position command plus the offset table at the antenna elevation.
+    Auto = 3,
+    /// A latched safety interlock holds the outputs in the safe state until acknowledged.
+    /// Reported only; it cannot be requested.
+    Fault = 4,
+}
+
+impl Mode {
+    /// The mode for a wire value (0-4).
+    pub fn from_wire(v: u8) -> Option<Mode> {
+        match v {
+            0 => Some(Mode::Off),
+            1 => Some(Mode::Standby),
+            2 => Some(Mode::Manual),
+            3 => Some(Mode::Auto),
+            4 => Some(Mode::Fault),
+            _ => None,
+        }
+    }
+}
+
+/// A message of one link direction: its type byte, its body, and the framing around them.
+pub trait Message: Sized {
+    /// The message type byte.
+    fn msg_type(&self) -> u8;
+
+    /// Parses the body of a frame of type `msg_type`; every field range of PROTOCOL.md is
+    /// checked here.
+    fn parse(msg_type: u8, body: &[u8]) -> Result<Self, ErrorCode>;
+
+    /// Writes the body (little-endian fields).
+    fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode>;
+
+    /// Encodes a whole frame (both delimiters) with sequence number `seq` into `out`; returns
+    /// its length. [`MAX_FRAME`] bytes always suffice.
+    fn encode(&self, seq: u16, out: &mut [u8]) -> Result<usize, ErrorCode> {
+        frame::encode_frame(self.msg_type(), seq, |w| self.write_body(w), out)
+    }
+
+    /// Appends a whole frame to `out`; on [`ErrorCode::BufferFull`] `out` is unchanged.
+    fn encode_into<const N: usize>(
+        &self,
+        seq: u16,
+        out: &mut heapless::Vec<u8, N>,
+    ) -> Result<(), ErrorCode> {
+        let mut buf = [0u8; MAX_FRAME];
+        let len = self.encode(seq, &mut buf)?;
+        let frame = buf.get(..len).ok_or(ErrorCode::BufferFull)?;
+        out.extend_from_slice(frame)
+            .map_err(|_| ErrorCode::BufferFull)
+    }
+}
+
+/// A good frame: its sequence number and message.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Received<M> {
+    /// The frame's sequence number (already accepted by the link's [`SequenceGuard`]).
+    pub seq: u16,
+    /// The message.
+    pub message: M,
+}
+
+/// A refused frame, with what an acknowledgement needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Rejected {
+    /// The frame's sequence number; 0 when the frame failed framing or CRC (not trustworthy).
+    pub seq: u16,
+    /// The frame's type byte; 0 (no message has type 0) when the frame failed framing or CRC.
+    pub msg_type: u8,
+    /// Why it was refused.
+    pub code: ErrorCode,
+}
+
+/// Streaming receiver of one link: bytes in, messages or rejections out.
+#[derive(Debug)]
+pub struct Decoder<M> {
+    frame: FrameDecoder,
+    guard: SequenceGuard,
+    _message: PhantomData<fn() -> M>,
+}
+
+/// Receiver of the SRC link (in the SRDC).
+pub type SrcDecoder = Decoder<SrcMessage>;
+/// Receiver of the elevation link from the antenna servo controller (in the SRDC).
+pub type AscDecoder = Decoder<AscMessage>;
+/// Receiver of the SRDC's status and acknowledgements (in an SRC or a test).
+pub type SrdcDecoder = Decoder<SrdcMessage>;
+
+impl<M: Message> Decoder<M> {
+    /// A receiver whose sequence guard forgets after `resync_after_us` of silence
+    /// (see [`SequenceGuard`]; [`DEFAULT_RESYNC_AFTER_US`] is the documented default).
+    pub fn new(resync_after_us: u32) -> Self {
+        Self {
+            frame: FrameDecoder::new(),
+            guard: SequenceGuard::new(resync_after_us),
+            _message: PhantomData,
+        }
+    }
+
+    /// Feeds one received byte, stamped with the scan's clock `now_us` (wrapping µs).
+    ///
+    /// Returns `None` until a frame ends, then the message or why it was refused. A refused
+    /// frame changes nothing but the decoder's own framing state.
+    pub fn push(&mut self, byte: u8, now_us: u32) -> Option<Result<Received<M>, Rejected>> {
+        let framed = self.frame.push(byte)?;
+        Some(
+            framed
+                .map_err(|code| Rejected {
+                    seq: 0,
+                    msg_type: 0,
+                    code,
+                })
+                .and_then(|()| {
+                    let payload = self.frame.payload();
+                    let (msg_type, seq, body) = match payload {
+                        [t, s0, s1, body @ ..] => (*t, u16::from_le_bytes([*s0, *s1]), body),
+                        _ => {
+                            return Err(Rejected {
+                                seq: 0,
+                                msg_type: 0,
+                                code: ErrorCode::BadLength,
+                            });
+                        }
+                    };
+                    let reject = |code| Rejected {
+                        seq,
+                        msg_type,
+                        code,
+                    };
+                    let message = M::parse(msg_type, body).map_err(reject)?;
+                    self.guard.check_and_accept(seq, now_us).map_err(reject)?;
+                    Ok(Received { seq, message })
+                }),
+        )
+    }
+
+    /// The link's sequence guard (last accepted number).
+    pub fn sequence(&self) -> &SequenceGuard {
+        &self.guard
+    }
+
+    /// Forgets the last accepted sequence number (e.g. after the controller declared the link
+    /// timed out); the framing state is kept.
+    pub fn reset_sequence(&mut self) {
+        self.guard.reset();
+    }
+}
+
+/// Nanometres to [`Metres`] (`I8F24`), rounded to nearest; saturates beyond ±128 m (no i32
+/// input gets there: ±2.147 m at most).
+pub fn nm_to_metres(nm: i32) -> Metres {
+    // bits = nm · 2²⁴ / 10⁹, rounded half away from zero; |nm · 2²⁴| < 2⁵⁵ fits i64.
+    let scaled = i64::from(nm) << 24;
+    let half = if scaled < 0 {
+        -500_000_000
+    } else {
+        500_000_000
+    };
+    let bits = scaled.saturating_add(half) / 1_000_000_000;
+    Metres::from_bits(i32::try_from(bits).unwrap_or(if bits < 0 { i32::MIN } else { i32::MAX }))
+}
+
+/// [`Metres`] to nanometres, rounded to nearest; saturates at the i32 range (±2.147 m).
+pub fn metres_to_nm(m: Metres) -> i32 {
+    // nm = bits · 10⁹ / 2²⁴; |bits · 10⁹| < 2⁶¹ fits i64. Adding 2²³ then an arithmetic
+    // shift rounds half up.
+    let nm = (i64::from(m.to_bits()) * 1_000_000_000 + (1 << 23)) >> 24;
+    i32::try_from(nm).unwrap_or(if nm < 0 { i32::MIN } else { i32::MAX })
+}
+
+/// Micro-degrees to [`Degrees`] (`I16F16`), rounded to nearest (every i32 fits).
+pub fn udeg_to_degrees(udeg: i32) -> Degrees {
+    let scaled = i64::from(udeg) << 16;
+    let half = if scaled < 0 { -500_000 } else { 500_000 };
+    let bits = scaled.saturating_add(half) / 1_000_000;
+    Degrees::from_bits(i32::try_from(bits).unwrap_or(if bits < 0 { i32::MIN } else { i32::MAX }))
+}
+
+/// [`Degrees`] to micro-degrees, rounded to nearest; saturates at the i32 range (±2147 deg).
+pub fn degrees_to_udeg(d: Degrees) -> i32 {
+    let udeg = (i64::from(d.to_bits()) * 1_000_000 + (1 << 15)) >> 16;
+    i32::try_from(udeg).unwrap_or(if udeg < 0 { i32::MIN } else { i32::MAX })
+}
