@@ -6,6 +6,7 @@
 //! next: one firmware scan, then 20 ms of plant, repeated.
 
 pub mod adc;
+pub mod asc_sim;
 pub mod clock;
 pub mod dac;
 pub mod harness;
@@ -13,4 +14,5 @@ pub mod pins;
 pub mod profile;
 pub mod report;
 pub mod serial;
+pub mod src_sim;
 pub mod watchdog;

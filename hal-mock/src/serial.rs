@@ -170,7 +170,7 @@ impl Link {
         }
     }
 
-    fn board_read(&mut self, now_us: u64) -> Option<u8> {
+    pub(crate) fn board_read(&mut self, now_us: u64) -> Option<u8> {
         match self.to_board.front() {
             Some(&(t, b)) if t <= now_us => {
                 self.to_board.pop_front();
@@ -181,7 +181,7 @@ impl Link {
         }
     }
 
-    fn board_write(&mut self, now_us: u64, b: u8) {
+    pub(crate) fn board_write(&mut self, now_us: u64, b: u8) {
         self.stats.bytes_from_board += 1;
         if self.down {
             return;

@@ -1,0 +1,446 @@
+//! The simulated subreflector controller computer (SRC) at the far end of the SRC link.
+//!
+//! It behaves like the real host: every 20 ms it sends the position command (50 Hz); at start-up
+//! it downloads the offset table in chunks (begin, chunks, commit) and then requests the
+//! operating mode; it sends fault acknowledges and mode requests when the scenario asks. Each
+//! such control message waits for its acknowledgement and is sent again (with a new sequence
+//! number) when the acknowledgement does not come in time; a refused table message restarts the
+//! download from its beginning. It decodes every status frame the SRDC sends back with the
+//! firmware's own codec, so what it reports is what an operator would see.
+//!
+//! All frames are encoded with `firmware::protocol`: the SRC speaks the real wire format.
+
+use std::collections::VecDeque;
+
+use firmware::protocol::{
+    Ack, FaultAck, Message, Mode, PositionCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status,
+    TableChunk, TableMessage, TxSequence, CHUNK_POINTS, DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
+};
+use firmware::table::TablePoint;
+
+use crate::serial::SharedLink;
+
+/// How the SRC behaves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SrcConfig {
+    /// Period of the position command [µs] (50 Hz).
+    pub period_us: u64,
+    /// Time to wait for an acknowledgement before sending a control message again [µs].
+    pub ack_timeout_us: u64,
+    /// Sends of one control message before the SRC gives up on it.
+    pub max_attempts: u32,
+    /// First sequence number (any: the SRDC's guard accepts the first frame it sees).
+    pub first_seq: u16,
+}
+
+impl Default for SrcConfig {
+    fn default() -> Self {
+        Self {
+            period_us: 20_000,
+            ack_timeout_us: 100_000,
+            max_attempts: 10,
+            first_seq: 1,
+        }
+    }
+}
+
+/// A control message in flight.
+#[derive(Clone, Debug)]
+struct Outstanding {
+    message: SrcMessage,
+    seq: u16,
+    sent_us: u64,
+    attempts: u32,
+}
+
+/// What the SRC has seen and done.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SrcStats {
+    /// Frames sent (all types).
+    pub frames_sent: u64,
+    /// Status frames received and decoded.
+    pub status_received: u64,
+    /// Acknowledgements received.
+    pub acks_received: u64,
+    /// Acknowledgements carrying an error code.
+    pub acks_rejected: u64,
+    /// Frames from the SRDC the SRC's decoder refused (corruption on the return path).
+    pub rx_rejected: u64,
+    /// Control messages sent again after a timeout.
+    pub retries: u64,
+    /// Control messages given up after `max_attempts`.
+    pub given_up: u64,
+    /// Table downloads completed (commit acknowledged).
+    pub tables_committed: u64,
+    /// Table downloads restarted after a refused table message.
+    pub table_restarts: u64,
+}
+
+/// The simulated SRC.
+pub struct SrcSim {
+    link: SharedLink,
+    config: SrcConfig,
+    seq: TxSequence,
+    decoder: SrdcDecoder,
+    rx: Vec<u8>,
+    next_tick_us: u64,
+    command: PositionCommand,
+    sending_commands: bool,
+    queue: VecDeque<SrcMessage>,
+    outstanding: Option<Outstanding>,
+    table: Vec<TablePoint>,
+    table_crc: u32,
+    last_status: Option<Status>,
+    last_rejection: Option<Ack>,
+    stats: SrcStats,
+}
+
+impl SrcSim {
+    /// An SRC on `link` that will command `command` once started.
+    pub fn new(link: SharedLink, config: SrcConfig, command: PositionCommand) -> Self {
+        let seq = TxSequence::starting_at(config.first_seq);
+        Self {
+            link,
+            config,
+            seq,
+            decoder: SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            rx: Vec::with_capacity(512),
+            next_tick_us: 0,
+            command,
+            sending_commands: true,
+            queue: VecDeque::new(),
+            outstanding: None,
+            table: Vec::new(),
+            table_crc: 0,
+            last_status: None,
+            last_rejection: None,
+            stats: SrcStats::default(),
+        }
+    }
+
+    /// Queue a whole offset-table download (begin, chunks of [`CHUNK_POINTS`], commit). The
+    /// `table_crc` of the begin message is `crc`; pass [`TablePoint`]s as they should arrive.
+    pub fn download_table(&mut self, points: &[TablePoint], crc: u32) {
+        self.table = points.to_vec();
+        self.table_crc = crc;
+        self.queue_table(crc);
+    }
+
+    fn queue_table(&mut self, crc: u32) {
+        let point_count = u16::try_from(self.table.len()).unwrap_or(u16::MAX);
+        self.queue.push_back(SrcMessage::Table(TableMessage::Begin {
+            point_count,
+            table_crc: crc,
+        }));
+        for (i, chunk) in self.table.chunks(CHUNK_POINTS).enumerate() {
+            let mut points = heapless::Vec::new();
+            for p in chunk {
+                // A chunk holds CHUNK_POINTS points, and chunks() yields no more.
+                let _ = points.push(*p);
+            }
+            let first_index = u16::try_from(i * CHUNK_POINTS).unwrap_or(u16::MAX);
+            self.queue
+                .push_back(SrcMessage::Table(TableMessage::Chunk(TableChunk {
+                    first_index,
+                    points,
+                })));
+        }
+        self.queue
+            .push_back(SrcMessage::Table(TableMessage::Commit));
+    }
+
+    /// Queue a mode request.
+    pub fn request_mode(&mut self, mode: Mode) {
+        self.queue.push_back(SrcMessage::ModeRequest(mode));
+    }
+
+    /// Queue a fault acknowledge of the interlocks in `mask` (`u32::MAX`: all).
+    pub fn acknowledge(&mut self, mask: u32) {
+        self.queue.push_back(SrcMessage::FaultAck(FaultAck {
+            interlock_mask: mask,
+        }));
+    }
+
+    /// Queue any other message (e.g. a jog, or a deliberately bad frame's content).
+    pub fn send_control(&mut self, message: SrcMessage) {
+        self.queue.push_back(message);
+    }
+
+    /// Change the 50 Hz position command.
+    pub fn set_command(&mut self, command: PositionCommand) {
+        self.command = command;
+    }
+
+    /// The position command being sent.
+    pub fn command(&self) -> PositionCommand {
+        self.command
+    }
+
+    /// Stop or resume the 50 Hz position commands (the SRC application halted).
+    pub fn set_sending_commands(&mut self, on: bool) {
+        self.sending_commands = on;
+    }
+
+    /// No control message queued or waiting for its acknowledgement.
+    pub fn idle(&self) -> bool {
+        self.queue.is_empty() && self.outstanding.is_none()
+    }
+
+    /// The newest status the SRDC reported.
+    pub fn last_status(&self) -> Option<&Status> {
+        self.last_status.as_ref()
+    }
+
+    /// The newest acknowledgement that carried an error code.
+    pub fn last_rejection(&self) -> Option<Ack> {
+        self.last_rejection
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> SrcStats {
+        self.stats
+    }
+
+    fn send(&mut self, now_us: u64, message: &SrcMessage) -> u16 {
+        let seq = self.seq.next_seq();
+        let mut buf = [0u8; MAX_FRAME];
+        if let Ok(len) = message.encode(seq, &mut buf) {
+            self.link.borrow_mut().send_to_board(now_us, &buf[..len]);
+            self.stats.frames_sent += 1;
+        }
+        seq
+    }
+
+    fn on_ack(&mut self, ack: Ack) {
+        self.stats.acks_received += 1;
+        if ack.result.is_err() {
+            self.stats.acks_rejected += 1;
+            self.last_rejection = Some(ack);
+        }
+        let Some(out) = &self.outstanding else {
+            return;
+        };
+        if ack.acked_seq != out.seq || ack.acked_type != out.message.msg_type() {
+            return;
+        }
+        let out = self.outstanding.take();
+        let is_table = matches!(out.as_ref().map(|o| &o.message), Some(SrcMessage::Table(_)));
+        if let (Err(_), true) = (ack.result, is_table) {
+            // A refused table message: drop the rest of this download and start it again.
+            self.queue.retain(|m| !matches!(m, SrcMessage::Table(_)));
+            self.stats.table_restarts += 1;
+            if self.stats.table_restarts <= u64::from(self.config.max_attempts) {
+                let crc = self.table_crc;
+                let rest: Vec<SrcMessage> = self.queue.drain(..).collect();
+                self.queue_table(crc);
+                self.queue.extend(rest);
+            }
+        } else if matches!(
+            (ack.result, out.map(|o| o.message)),
+            (Ok(()), Some(SrcMessage::Table(TableMessage::Commit)))
+        ) {
+            self.stats.tables_committed += 1;
+        }
+    }
+
+    /// Run the SRC up to simulation time `now_us`: read what the SRDC sent, and send what is
+    /// due. Call it once per scan (or more often); it sends at most one tick's frames per
+    /// 20 ms period.
+    pub fn poll(&mut self, now_us: u64) {
+        let mut rx = std::mem::take(&mut self.rx);
+        self.link.borrow_mut().receive_from_board(now_us, &mut rx);
+        // The decoder's sequence guard uses a wrapping µs clock.
+        let now32 = now_us as u32;
+        for &b in &rx {
+            match self.decoder.push(b, now32) {
+                Some(Ok(r)) => match r.message {
+                    SrdcMessage::Status(s) => {
+                        self.stats.status_received += 1;
+                        self.last_status = Some(s);
+                    }
+                    SrdcMessage::Ack(a) => self.on_ack(a),
+                },
+                Some(Err(_)) => self.stats.rx_rejected += 1,
+                None => {}
+            }
+        }
+        rx.clear();
+        self.rx = rx;
+
+        if now_us < self.next_tick_us {
+            return;
+        }
+        self.next_tick_us += self.config.period_us;
+        if self.next_tick_us <= now_us {
+            self.next_tick_us = now_us + self.config.period_us;
+        }
+        if self.sending_commands {
+            let cmd = SrcMessage::Position(self.command);
+            self.send(now_us, &cmd);
+        }
+        // One control message in flight at a time.
+        if let Some(mut out) = self.outstanding.take() {
+            if now_us.saturating_sub(out.sent_us) < self.config.ack_timeout_us {
+                self.outstanding = Some(out);
+            } else if out.attempts >= self.config.max_attempts {
+                self.stats.given_up += 1;
+            } else {
+                self.stats.retries += 1;
+                out.attempts += 1;
+                out.seq = self.send(now_us, &out.message);
+                out.sent_us = now_us;
+                self.outstanding = Some(out);
+            }
+            return;
+        }
+        if let Some(message) = self.queue.pop_front() {
+            let seq = self.send(now_us, &message);
+            self.outstanding = Some(Outstanding {
+                message,
+                seq,
+                sent_us: now_us,
+                attempts: 1,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::serial::{Link, LinkConfig};
+    use firmware::protocol::{Ack, FeedCone, RotationCommand, SrcDecoder};
+    use firmware::table::{table_crc, OffsetLimits, OffsetTable, TableStore};
+
+    /// A minimal board end: decodes with the firmware's decoder, applies table messages to the
+    /// firmware's TableStore, acknowledges every frame.
+    struct Board {
+        decoder: SrcDecoder,
+        store: TableStore,
+        positions: u32,
+        modes: Vec<Mode>,
+        seq: TxSequence,
+    }
+
+    impl Board {
+        fn poll(&mut self, link: &SharedLink, now_us: u64, drop_acks: bool) {
+            let mut bytes = Vec::new();
+            {
+                let mut l = link.borrow_mut();
+                while let Some(b) = l.board_read(now_us) {
+                    bytes.push(b);
+                }
+            }
+            for b in bytes {
+                let Some(r) = self.decoder.push(b, now_us as u32) else {
+                    continue;
+                };
+                let ack = match r {
+                    Ok(rx) => {
+                        let result = match &rx.message {
+                            SrcMessage::Table(t) => self.store.apply(t, &OffsetLimits::TABLE_1),
+                            SrcMessage::Position(_) => {
+                                self.positions += 1;
+                                Ok(())
+                            }
+                            SrcMessage::ModeRequest(m) => {
+                                self.modes.push(*m);
+                                Ok(())
+                            }
+                            _ => Ok(()),
+                        };
+                        Ack {
+                            acked_seq: rx.seq,
+                            acked_type: rx.message.msg_type(),
+                            result,
+                        }
+                    }
+                    Err(rej) => Ack::rejected(&rej),
+                };
+                if drop_acks {
+                    continue;
+                }
+                let mut buf = [0u8; MAX_FRAME];
+                let n = SrdcMessage::Ack(ack)
+                    .encode(self.seq.next_seq(), &mut buf)
+                    .unwrap();
+                let mut l = link.borrow_mut();
+                for &b in &buf[..n] {
+                    l.board_write(now_us, b);
+                }
+            }
+        }
+    }
+
+    fn table() -> Vec<TablePoint> {
+        (0..=90)
+            .map(|i| TablePoint {
+                elevation_udeg: i * 1_000_000,
+                y_nm: -20_000 + i * 300,
+                z_nm: 5_000 - i * 100,
+            })
+            .collect()
+    }
+
+    fn run(link_cfg: LinkConfig, seconds: f64, drop_acks_until_us: u64) -> (SrcSim, Board) {
+        let link = Link::new(link_cfg, 3).shared();
+        let cmd = PositionCommand {
+            x_nm: 0,
+            y_nm: 0,
+            z_nm: 0,
+            rotation: RotationCommand::Feed(FeedCone::new(1).unwrap()),
+        };
+        let mut src = SrcSim::new(link.clone(), SrcConfig::default(), cmd);
+        let t = table();
+        src.download_table(&t, table_crc(&t));
+        src.request_mode(Mode::Auto);
+        let mut board = Board {
+            decoder: SrcDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            store: TableStore::new(OffsetTable::flat()),
+            positions: 0,
+            modes: Vec::new(),
+            seq: TxSequence::starting_at(100),
+        };
+        let mut now = 0u64;
+        while (now as f64) < seconds * 1e6 {
+            board.poll(&link, now, now < drop_acks_until_us);
+            src.poll(now);
+            now += 20_000;
+        }
+        (src, board)
+    }
+
+    #[test]
+    fn downloads_the_table_then_requests_the_mode() {
+        let (src, board) = run(LinkConfig::CLEAN, 1.0, 0);
+        assert!(board.store.is_downloaded());
+        assert_eq!(board.store.active().crc(), table_crc(&table()));
+        assert_eq!(board.modes, vec![Mode::Auto]);
+        assert!(src.idle());
+        assert_eq!(src.stats().tables_committed, 1);
+        // 50 Hz commands: 50 per second, the first one sent at t = 0 and read 20 ms later.
+        assert!((48..=50).contains(&board.positions), "{}", board.positions);
+    }
+
+    #[test]
+    fn lost_acknowledgements_are_retried_and_the_download_still_completes() {
+        // No acks for the first 300 ms: the SRC times out, resends the begin with a new
+        // sequence number, the loader restarts cleanly.
+        let (src, board) = run(LinkConfig::CLEAN, 3.0, 300_000);
+        assert!(src.stats().retries >= 1);
+        assert!(board.store.is_downloaded());
+        assert_eq!(board.store.active().crc(), table_crc(&table()));
+        assert!(src.idle());
+    }
+
+    #[test]
+    fn a_corrupting_link_still_gets_the_table_through() {
+        let cfg = LinkConfig {
+            bit_error_rate: 2e-4,
+            ..LinkConfig::CLEAN
+        };
+        let (src, board) = run(cfg, 20.0, 0);
+        assert!(board.store.is_downloaded(), "{:?}", src.stats());
+        assert_eq!(board.store.active().crc(), table_crc(&table()));
+    }
+}
