@@ -1,0 +1,117 @@
+#!/usr/bin/env bash
+# The firmware budgets in one command: builds the release target images, measures
+#   flash and static RAM   GNU `size -A` of the production image `srdc`
+#                          (flash = .vector_table + .text + .rodata + .data; RAM = .data + .bss + .uninit)
+#   instructions per scan  the replay self-test under QEMU -icount (INSTRUCTIONS, not cycles)
+#   stack per scan         painting with gdb around the replay of every vector (see
+#                          scripts/stack-highwater.gdb.py): deepest stack below the replay
+#                          loop's frame, i.e. what Controller::step needs on top of its caller
+# and compares them with the targets and with the figures checked in at budgets/budgets.txt.
+# Fails when a figure exceeds its target or differs from the checked-in one by more than the
+# tolerance (so growth shows in review: re-run with --update and commit budgets/budgets.txt).
+#
+# Usage: scripts/budgets.sh [--update]
+# Needs: qemu-system-arm, gdb-multiarch, binutils `size` (scripts/install-ci-tools.sh).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+update=0
+[[ "${1:-}" == "--update" ]] && update=1
+
+# Targets (issue 5) and the tolerance against the checked-in figures.
+declare -A target=(
+    [flash_bytes]=49152
+    [static_ram_bytes]=8192
+    [stack_scan_bytes]=2048
+    [instructions_per_scan_max]=4000
+)
+# Percent. Sizes and counts move with the compiler version (rustup's 1.95 vs Debian's 1.96 on
+# the fallback route); anything beyond this is a real change that should be reviewed.
+tolerance_pct=5
+
+out_dir="${CARGO_TARGET_DIR:-$root/target}/thumbv7em-none-eabihf/release"
+scripts/cargo-target.sh build -p firmware --bins --release
+srdc="$out_dir/srdc"
+selftest="$out_dir/selftest"
+
+declare -A got
+read -r got[flash_bytes] got[static_ram_bytes] < <(size -A "$srdc" | awk '
+    $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 }
+    $1 == ".data" { flash += $2; ram += $2 }
+    $1 == ".bss" || $1 == ".uninit" { ram += $2 }
+    END { print flash + 0, ram + 0 }')
+
+qemu=(qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -icount shift=5
+      -semihosting-config enable=on,target=native)
+
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+if ! timeout 120 "${qemu[@]}" -kernel "$selftest" >"$log" 2>&1; then
+    cat "$log"
+    echo "budgets: the QEMU self-test failed" >&2
+    exit 1
+fi
+cat "$log"
+grep -q '^selftest: PASS' "$log" || { cat "$log"; echo "budgets: no PASS line" >&2; exit 1; }
+line="$(grep 'instructions per scan' "$log")"
+got[instructions_per_scan_max]="$(sed -E 's/.* max ([0-9]+) .*/\1/' <<<"$line")"
+got[instructions_per_scan_mean]="$(sed -E 's/.* mean ([0-9]+) .*/\1/' <<<"$line")"
+scans="$(sed -E 's/.* over ([0-9]+) scans.*/\1/' <<<"$line")"
+
+port=$((20000 + RANDOM % 20000))
+timeout 120 "${qemu[@]}" -gdb "tcp::$port" -S -kernel "$selftest" >/dev/null 2>&1 &
+qemu_pid=$!
+sleep 0.5
+stack_line="$(SRP_GDB_PORT=$port timeout 120 gdb-multiarch -q -batch -nx \
+    -x scripts/stack-highwater.gdb.py "$selftest" 2>&1 | grep '^STACK' || true)"
+wait "$qemu_pid" || true
+[[ -n "$stack_line" ]] || { echo "budgets: stack measurement failed" >&2; exit 1; }
+got[stack_scan_bytes]="$(sed -E 's/.* scan_bytes=([0-9]+).*/\1/' <<<"$stack_line")"
+stack_total="$(sed -E 's/.* total_bytes=([0-9]+).*/\1/' <<<"$stack_line")"
+
+rustc_version="$(${RUSTC:-rustc} --version | awk '{print $1, $2}')"
+table() {
+    echo "# SRDC firmware budgets: thumbv7em-none-eabihf, release, $rustc_version."
+    echo "# Written by scripts/budgets.sh --update; CI fails when a figure exceeds its target or"
+    echo "# differs from this file by more than ${tolerance_pct} %."
+    echo "# instructions: QEMU -icount count of executed instructions per Controller::step"
+    echo "# (not Cortex-M4 cycles), over the $scans replayed scans of firmware/vectors/."
+    echo "# stack: deepest stack of a scan below the replay loop's frame (gdb paint);"
+    echo "# whole image incl. start-up and main's frame: $stack_total bytes."
+    printf '%-28s %10s %10s\n' "# figure" measured target
+    for key in flash_bytes static_ram_bytes stack_scan_bytes instructions_per_scan_max \
+        instructions_per_scan_mean; do
+        printf '%-28s %10s %10s\n' "$key" "${got[$key]}" "${target[$key]:--}"
+    done
+}
+table
+
+status=0
+for key in "${!target[@]}"; do
+    if (( got[$key] > target[$key] )); then
+        echo "budgets: OVER TARGET: $key = ${got[$key]} > ${target[$key]}" >&2
+        status=1
+    fi
+done
+
+file=budgets/budgets.txt
+if (( update )); then
+    table >"$file"
+    echo "budgets: wrote $file"
+elif [[ -f "$file" ]]; then
+    while read -r key value _; do
+        [[ -z "$key" || "$key" == \#* ]] && continue
+        now="${got[$key]:-}"
+        [[ -n "$now" ]] || { echo "budgets: unknown figure $key in $file" >&2; status=1; continue; }
+        diff=$(( now > value ? now - value : value - now ))
+        if (( diff * 100 > value * tolerance_pct )); then
+            echo "budgets: $key = $now differs from $file ($value) by more than ${tolerance_pct} %;" \
+                "review and run scripts/budgets.sh --update" >&2
+            status=1
+        fi
+    done <"$file"
+else
+    echo "budgets: $file missing; run scripts/budgets.sh --update" >&2
+    status=1
+fi
+exit "$status"

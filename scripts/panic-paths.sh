@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Names the functions of the release target images that still reach a panic.
+#
+# The release images link panic-never, so a reachable panic shows only as an undefined-symbol
+# link error without a location. This script links them instead with feature `panic-report`
+# (a semihosting panic handler), disassembles them, and lists every function that calls into
+# the core library's panic entry points (panic_fmt, panic_bounds_check, unwrap_failed,
+# slice index failures, …): those are the call sites to fix.
+# Writes the list to stdout and to budgets/panic-paths.txt; exits 1 if any path remains.
+#
+# Usage: scripts/panic-paths.sh    Needs: arm-none-eabi-objdump (Debian: binutils-arm-none-eabi)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$root"
+if ! command -v arm-none-eabi-objdump >/dev/null; then
+    apt-get install -y -qq --no-install-recommends binutils-arm-none-eabi >/dev/null \
+        || { apt-get update -qq && apt-get install -y -qq --no-install-recommends binutils-arm-none-eabi >/dev/null; }
+fi
+dir="${CARGO_TARGET_DIR:-$root/target}/panic-report"
+scripts/cargo-target.sh build -p firmware --bins --release --features panic-report \
+    --target-dir "$dir"
+report=budgets/panic-paths.txt
+{
+    echo "# Functions of the release images that reach a panic (scripts/panic-paths.sh)."
+    echo "# Each line: image: caller -> panic entry. Empty list = panic-free."
+    for bin in srdc selftest; do
+        arm-none-eabi-objdump -d --no-show-raw-insn -C "$dir/thumbv7em-none-eabihf/release/$bin" |
+            awk -v bin="$bin" '
+                /^[0-9a-f]+ <.*>:$/ { fn = substr($0, index($0, "<") + 1); sub(/>:$/, "", fn); next }
+                /\t(bl|b\.w|b)\t/ && /<.*>/ {
+                    callee = substr($0, index($0, "<") + 1); sub(/>.*$/, "", callee)
+                    if (fn ~ /^(core::panicking|core::panic|core::result::unwrap_failed|core::option::(unwrap|expect)_failed|core::slice::index|core::cell::panic|rust_begin_unwind|.*panic_fmt|.*panic_bounds_check)/) next
+                    if (callee ~ /(core::panicking::|panic_bounds_check|unwrap_failed|expect_failed|slice_(start|end)?_?index_.*fail|slice_index_order_fail|str_index_overflow_fail|rust_begin_unwind|core::cell::panic_already)/) {
+                        print bin ": " fn " -> " callee
+                    }
+                }' | sed -E 's/::h[0-9a-f]{16}//g; s/\+0x[0-9a-f]+//g' | sort -u
+    done
+} | tee "$report"
+if grep -qv '^#' "$report"; then
+    echo "panic-paths: the images above still reach a panic" >&2
+    exit 1
+fi
+echo "panic-paths: none"
