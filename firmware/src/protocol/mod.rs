@@ -238,3 +238,5 @@ pub fn degrees_to_udeg(d: Degrees) -> i32 {
     let udeg = (i64::from(d.to_bits()) * 1_000_000 + (1 << 15)) >> 16;
     i32::try_from(udeg).unwrap_or(if udeg < 0 { i32::MIN } else { i32::MAX })
 }
+#[cfg(test)]
+mod tests;
