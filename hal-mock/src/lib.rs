@@ -16,3 +16,4 @@ pub mod report;
 pub mod serial;
 pub mod src_sim;
 pub mod watchdog;
+pub mod wiring;

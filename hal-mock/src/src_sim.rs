@@ -31,6 +31,8 @@ pub struct SrcConfig {
     pub max_attempts: u32,
     /// First sequence number (any: the SRDC's guard accepts the first frame it sees).
     pub first_seq: u16,
+    /// Least time between two mode requests [µs].
+    pub mode_retry_us: u64,
 }
 
 impl Default for SrcConfig {
@@ -40,6 +42,7 @@ impl Default for SrcConfig {
             ack_timeout_us: 100_000,
             max_attempts: 10,
             first_seq: 1,
+            mode_retry_us: 500_000,
         }
     }
 }
@@ -91,6 +94,8 @@ pub struct SrcSim {
     table: Vec<TablePoint>,
     table_crc: u32,
     last_status: Option<Status>,
+    wanted_mode: Option<Mode>,
+    last_mode_request_us: Option<u64>,
     last_rejection: Option<Ack>,
     stats: SrcStats,
 }
@@ -113,6 +118,8 @@ impl SrcSim {
             table: Vec::new(),
             table_crc: 0,
             last_status: None,
+            wanted_mode: None,
+            last_mode_request_us: None,
             last_rejection: None,
             stats: SrcStats::default(),
         }
@@ -149,9 +156,18 @@ impl SrcSim {
             .push_back(SrcMessage::Table(TableMessage::Commit));
     }
 
-    /// Queue a mode request.
+    /// Ask for `mode` and keep asking: whenever nothing else is in flight and the reported
+    /// mode differs (and is not `Fault`, which only an acknowledge leaves), the SRC sends a
+    /// mode request, at most every [`SrcConfig::mode_retry_us`]. A refused request (e.g. auto
+    /// before the first elevation sample) is thus tried again, as an operator would.
     pub fn request_mode(&mut self, mode: Mode) {
-        self.queue.push_back(SrcMessage::ModeRequest(mode));
+        self.wanted_mode = Some(mode);
+        self.last_mode_request_us = None;
+    }
+
+    /// Stop asking for a mode.
+    pub fn clear_mode_request(&mut self) {
+        self.wanted_mode = None;
     }
 
     /// Queue a fault acknowledge of the interlocks in `mask` (`u32::MAX`: all).
@@ -181,9 +197,14 @@ impl SrcSim {
         self.sending_commands = on;
     }
 
-    /// No control message queued or waiting for its acknowledgement.
+    /// No control message queued or waiting for its acknowledgement, and the reported mode is
+    /// the one asked for (if any).
     pub fn idle(&self) -> bool {
-        self.queue.is_empty() && self.outstanding.is_none()
+        self.queue.is_empty()
+            && self.outstanding.is_none()
+            && self
+                .wanted_mode
+                .is_none_or(|m| self.last_status.is_some_and(|s| s.mode == m))
     }
 
     /// The newest status the SRDC reported.
@@ -293,7 +314,19 @@ impl SrcSim {
             }
             return;
         }
-        if let Some(message) = self.queue.pop_front() {
+        let mut next = self.queue.pop_front();
+        if next.is_none() {
+            if let (Some(want), Some(st)) = (self.wanted_mode, self.last_status) {
+                let due = self
+                    .last_mode_request_us
+                    .is_none_or(|t| now_us.saturating_sub(t) >= self.config.mode_retry_us);
+                if st.mode != want && st.mode != Mode::Fault && due {
+                    self.last_mode_request_us = Some(now_us);
+                    next = Some(SrcMessage::ModeRequest(want));
+                }
+            }
+        }
+        if let Some(message) = next {
             let seq = self.send(now_us, &message);
             self.outstanding = Some(Outstanding {
                 message,
@@ -319,7 +352,35 @@ mod tests {
         store: TableStore,
         positions: u32,
         modes: Vec<Mode>,
+        mode: Mode,
         seq: TxSequence,
+    }
+
+    fn status(mode: Mode) -> Status {
+        Status {
+            mode,
+            flags: 0,
+            active_interlocks: 0,
+            latched_interlocks: 0,
+            jack_position_nm: [0; 6],
+            jack_error_nm: [0; 6],
+            pose_x_nm: 0,
+            pose_y_nm: 0,
+            pose_z_nm: 0,
+            rotation_udeg: 0,
+            rotation_error_udeg: 0,
+            feed: 1,
+            elevation_udeg: 0,
+            table_points: 0,
+            table_crc: 0,
+            exec_min_us: 0,
+            exec_max_us: 0,
+            exec_mean_us: 0,
+            overrun_count: 0,
+            last_src_seq: 0,
+            src_rx_errors: 0,
+            asc_rx_errors: 0,
+        }
     }
 
     impl Board {
@@ -345,6 +406,7 @@ mod tests {
                             }
                             SrcMessage::ModeRequest(m) => {
                                 self.modes.push(*m);
+                                self.mode = *m;
                                 Ok(())
                             }
                             _ => Ok(()),
@@ -360,14 +422,17 @@ mod tests {
                 if drop_acks {
                     continue;
                 }
-                let mut buf = [0u8; MAX_FRAME];
-                let n = SrdcMessage::Ack(ack)
-                    .encode(self.seq.next_seq(), &mut buf)
-                    .unwrap();
-                let mut l = link.borrow_mut();
-                for &b in &buf[..n] {
-                    l.board_write(now_us, b);
-                }
+                self.send(link, now_us, SrdcMessage::Ack(ack));
+            }
+            self.send(link, now_us, SrdcMessage::Status(status(self.mode)));
+        }
+
+        fn send(&mut self, link: &SharedLink, now_us: u64, m: SrdcMessage) {
+            let mut buf = [0u8; MAX_FRAME];
+            let n = m.encode(self.seq.next_seq(), &mut buf).unwrap();
+            let mut l = link.borrow_mut();
+            for &b in &buf[..n] {
+                l.board_write(now_us, b);
             }
         }
     }
@@ -399,6 +464,7 @@ mod tests {
             store: TableStore::new(OffsetTable::flat()),
             positions: 0,
             modes: Vec::new(),
+            mode: Mode::Off,
             seq: TxSequence::starting_at(100),
         };
         let mut now = 0u64;
@@ -415,7 +481,7 @@ mod tests {
         let (src, board) = run(LinkConfig::CLEAN, 1.0, 0);
         assert!(board.store.is_downloaded());
         assert_eq!(board.store.active().crc(), table_crc(&table()));
-        assert_eq!(board.modes, vec![Mode::Auto]);
+        assert_eq!(board.modes, vec![Mode::Auto], "{:?}", src.stats());
         assert!(src.idle());
         assert_eq!(src.stats().tables_committed, 1);
         // 50 Hz commands: 50 per second, the first one sent at t = 0 and read 20 ms later.
