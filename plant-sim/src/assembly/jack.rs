@@ -1,0 +1,689 @@
+//! One jack of the assembly: the article's drive ([`crate::drive::Drive`]) with the physical
+//! non-linearities around it, stepped fast.
+//!
+//! # How a step is taken
+//! The linear part (the article's 7-state model in its closed rate loop) is exact at any step
+//! with the command held, so a whole step `dt` (the 20 ms scan) is normally ONE exact ZOH step.
+//! The non-linear parts act between steps, and where one would make a whole step wrong the step
+//! is redone in fine sub-steps (`simulation.jack_substep_s`) with a sampled amplifier:
+//!
+//! | situation | treatment |
+//! |---|---|
+//! | brake set (not released) | shaft held: drive train at static equilibrium under the load, current exact (stalled RL circuit, current-limited) |
+//! | motor at rest and static friction holds it all step | same as braked (exact) |
+//! | motor turning, same sign all step, current well inside the limit, command change small | one exact step; Coulomb friction `−T_f·sgn ω` enters as a constant torque, which is exact while the sign holds |
+//! | break-away, stopping, a large command change, current near its limit, an end stop, a jam, an unpowered amplifier | fine sub-steps: friction stick/slip per sub-step, current limit, end-stop and jam constraints after every sub-step |
+//! | broken coupling | the motor alone ([`super::motor`]), the jackscrew side held |
+//!
+//! So a jack in steady motion or at rest costs one 8×8 matrix-vector product per scan.
+//!
+//! # Modelling choices (illustrative where the article is silent)
+//! - End stop: inelastic; the travel is clamped at the stop and its speed zeroed, the drive train
+//!   then strains against it and the current rises to the amplifier's limit.
+//! - Jam (seized jackscrew): the travel is frozen where the jam began; the motor side stalls
+//!   against the jackscrew's stiffness.
+//! - Broken coupling: the motor spins free; the jackscrew side is held where it was (the jack's
+//!   worm-gear unit taken as self-locking). When the fault clears the coupling is re-made with
+//!   the train unstrained.
+//! - Unpowered amplifier with the brake released: the amplifier drives no current
+//!   (`Va = Kb·ω`, the winding current decays with La/Ra); the motor coasts under the load.
+
+use crate::drive::{Drive, DriveError, DriveOptions};
+use crate::model::state;
+use crate::params::{Axis, Params};
+
+use super::limits::AxisLimits;
+use super::motor::{current_decay, MotorConsts, MotorDrive, MotorState};
+
+/// Commands and conditions of one jack for one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JackInput {
+    /// DAC command [V] (clamped to ±full scale).
+    pub command_v: f64,
+    /// Amplifier powered, enabled and not faulted.
+    pub powered: bool,
+    /// Brake set (not released).
+    pub brake_set: bool,
+    /// Axial load on the moving mass [N, along +xo].
+    pub load_n: f64,
+    /// Jackscrew seized.
+    pub jam: bool,
+    /// Coupling broken.
+    pub broken_coupling: bool,
+}
+
+/// Which treatment the last step took (for tests and the benchmark's accounting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKind {
+    /// Shaft held (brake or static friction): exact.
+    Held,
+    /// One exact ZOH step.
+    Exact,
+    /// Fine sub-steps.
+    Fine,
+    /// Motor alone (broken coupling).
+    Broken,
+}
+
+/// Below this motor speed [rad/s] a whole exact step is not trusted to keep the sign of the
+/// speed (and so of the Coulomb friction) constant, and the step is refined. A slow creep under
+/// load (0.07-0.19 rad/s for a z jack held only by its rate loop) stays above it.
+const MIN_EXACT_SPEED_RAD_PER_S: f64 = 1e-3;
+
+#[derive(Clone, Debug)]
+struct StepCache {
+    dt_s: f64,
+    coarse: Drive,
+    fine: Drive,
+    n_fine: usize,
+    fine_h_s: f64,
+    hold_decay: f64,
+    motor_decay: f64,
+}
+
+/// One jack drive with its non-linearities.
+#[derive(Clone, Debug)]
+pub struct Jack {
+    axis: Axis,
+    params: Params,
+    friction: bool,
+    current_limit_a: f64,
+    fine_target_s: f64,
+    motor: MotorConsts,
+    limits: AxisLimits,
+    x: [f64; 7],
+    cache: Option<StepCache>,
+    last_command_v: f64,
+    jam_xo_m: Option<f64>,
+    broken: Option<MotorState>,
+    last_kind: StepKind,
+    // constants
+    ng: f64,
+    nj: f64,
+    ke: f64,
+    kj: f64,
+    kt: f64,
+    kb: f64,
+    ka: f64,
+    kr: f64,
+    ra: f64,
+    tf: f64,
+    je: f64,
+    dac_k: f64,
+    full_scale_v: f64,
+}
+
+impl Jack {
+    /// A jack of `axis` at rest at travel 0, with the article's parameters, the motor constants
+    /// of the assembly (friction switch, current limit), its switch/stop positions and the fine
+    /// sub-step target [s].
+    pub fn new(
+        params: &Params,
+        axis: Axis,
+        motor: MotorConsts,
+        limits: AxisLimits,
+        fine_substep_s: f64,
+    ) -> Self {
+        Self {
+            axis,
+            params: params.clone(),
+            friction: motor.friction_n_m > 0.0,
+            current_limit_a: motor.current_limit_a,
+            fine_target_s: fine_substep_s,
+            motor,
+            limits,
+            x: [0.0; 7],
+            cache: None,
+            last_command_v: 0.0,
+            jam_xo_m: None,
+            broken: None,
+            last_kind: StepKind::Held,
+            ng: params.drivetrain.gear_ratio,
+            nj: params.nj_rad_per_m(),
+            ke: params.ke_n_m_per_rad(),
+            kj: params.drivetrain.jackscrew_stiffness_n_m_per_rad,
+            kt: params.motor.torque_constant_n_m_per_a,
+            kb: params.motor.back_emf_v_s_per_rad,
+            ka: params.amplifier.gain_v_per_v,
+            kr: params.resolver_v_per_rad_per_s(),
+            ra: params.motor.resistance_ohm,
+            tf: params.motor.static_friction_n_m,
+            je: params.je_kg_m2(),
+            dac_k: params.hil.dac_rad_per_s_per_v,
+            full_scale_v: params.amplifier.input_range_v,
+        }
+    }
+
+    fn build_cache(&self, dt_s: f64) -> Result<StepCache, DriveError> {
+        let n_fine = (dt_s / self.fine_target_s).ceil().max(1.0) as usize;
+        let fine_h_s = dt_s / n_fine as f64;
+        let coarse = Drive::new(
+            &self.params,
+            self.axis,
+            dt_s,
+            DriveOptions {
+                static_friction: self.friction,
+                ..DriveOptions::default()
+            },
+        )?;
+        let fine = Drive::new(
+            &self.params,
+            self.axis,
+            fine_h_s,
+            DriveOptions {
+                static_friction: self.friction,
+                current_limit_a: Some(self.current_limit_a),
+                ..DriveOptions::default()
+            },
+        )?;
+        Ok(StepCache {
+            dt_s,
+            coarse,
+            fine,
+            n_fine,
+            fine_h_s,
+            hold_decay: (-dt_s * self.ra / self.params.motor.inductance_h).exp(),
+            motor_decay: current_decay(&self.motor, fine_h_s),
+        })
+    }
+
+    /// Places the jack at rest at `xo_m` with the drive train at equilibrium under `load_n`.
+    pub fn set_at_rest(&mut self, xo_m: f64, load_n: f64) {
+        // Equilibrium of eq. 15/18 with the load: Nj·Kj·(θc − Nj·xo) = −F,
+        // Ke·(θm/Ng − θc) = −F/Nj.
+        let theta_c = self.nj * xo_m - load_n / (self.nj * self.kj);
+        let theta_m = self.ng * (theta_c - load_n / (self.nj * self.ke));
+        self.x = [theta_m, 0.0, theta_c, 0.0, xo_m, 0.0, 0.0];
+        self.broken = None;
+    }
+
+    /// Holds the shaft at its angle: the rest of the train at static equilibrium under the load
+    /// (or the travel frozen by a jam), speeds zero.
+    fn hold_train(&mut self, load_n: f64) {
+        let theta_m = self.x[state::THETA_M];
+        let (theta_c, xo) = match self.jam_xo_m {
+            Some(xj) => {
+                // shaft and jackscrew both fixed: the coupling settles between the two springs
+                let tc =
+                    (self.ke * theta_m / self.ng + self.kj * self.nj * xj) / (self.ke + self.kj);
+                (tc, xj)
+            }
+            None => {
+                let tc = theta_m / self.ng + load_n / (self.nj * self.ke);
+                (tc, (tc + load_n / (self.nj * self.kj)) / self.nj)
+            }
+        };
+        self.x[state::OMEGA_M] = 0.0;
+        self.x[state::THETA_C] = theta_c;
+        self.x[state::OMEGA_C] = 0.0;
+        self.x[state::X_O] = xo;
+        self.x[state::OMEGA_O] = 0.0;
+    }
+
+    /// Current of the stalled winding after the step (exact first-order response).
+    fn stalled_current(&self, c: &StepCache, rate_cmd: f64, powered: bool) -> f64 {
+        if !powered {
+            return 0.0;
+        }
+        let i_ss = self.ka * rate_cmd / self.ra;
+        let i = i_ss + (self.x[state::I_A] - i_ss) * c.hold_decay;
+        i.clamp(-self.current_limit_a, self.current_limit_a)
+    }
+
+    /// Advances `dt_s` with `input` held. `dt_s` must be finite and > 0.
+    pub fn step(&mut self, dt_s: f64, input: &JackInput) -> Result<StepKind, DriveError> {
+        // The discretized drives for this dt are built once and kept (taken out while in use).
+        let mut c = match self.cache.take() {
+            Some(c) if c.dt_s == dt_s => c,
+            _ => self.build_cache(dt_s)?,
+        };
+        let kind = self.step_with(&mut c, input);
+        self.cache = Some(c);
+        self.last_kind = kind;
+        Ok(kind)
+    }
+
+    fn step_with(&mut self, c: &mut StepCache, input: &JackInput) -> StepKind {
+        let v = input.command_v.clamp(-self.full_scale_v, self.full_scale_v);
+        let rate_cmd = v * self.dac_k;
+        let dv = (v - self.last_command_v).abs();
+        self.last_command_v = v;
+
+        // jam and coupling state transitions
+        match (input.jam, self.jam_xo_m) {
+            (true, None) => self.jam_xo_m = Some(self.x[state::X_O]),
+            (false, Some(_)) => self.jam_xo_m = None,
+            _ => {}
+        }
+        if input.broken_coupling {
+            return self.step_broken(c, v, input);
+        }
+        if self.broken.take().is_some() {
+            // coupling re-made with the train unstrained at the jackscrew's position
+            let xo = self.x[state::X_O];
+            let i = self.x[state::I_A];
+            self.set_at_rest(xo, input.load_n);
+            self.x[state::I_A] = i;
+        }
+
+        let tau_load = input.load_n / (self.ng * self.nj);
+        if input.brake_set {
+            self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
+            self.hold_train(input.load_n);
+            StepKind::Held
+        } else if self.friction
+            && self.x[state::OMEGA_M].abs() <= self.window(c.fine_h_s)
+            && (self.kt * self.x[state::I_A] + tau_load).abs() <= self.tf
+            && (self.kt * self.stalled_current(c, rate_cmd, input.powered) + tau_load).abs()
+                <= self.tf
+        {
+            // static friction holds the shaft all step (the stalled current is monotonic)
+            self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
+            self.hold_train(input.load_n);
+            StepKind::Held
+        } else if input.powered && self.jam_xo_m.is_none() && self.coarse_allowed(dv) {
+            let saved = self.x;
+            c.coarse.set_state(self.x);
+            c.coarse.step(rate_cmd, input.load_n);
+            let next = c.coarse.state();
+            if self.coarse_accepted(&saved, &next) {
+                self.x = next;
+                StepKind::Exact
+            } else {
+                self.step_fine(c, rate_cmd, input);
+                StepKind::Fine
+            }
+        } else {
+            self.step_fine(c, rate_cmd, input);
+            StepKind::Fine
+        }
+    }
+
+    fn window(&self, h_s: f64) -> f64 {
+        self.tf * h_s / self.je
+    }
+
+    fn coarse_allowed(&self, dv: f64) -> bool {
+        let w0 = self.x[state::OMEGA_M];
+        let i_margin = 0.6 * self.current_limit_a;
+        // a command change whose asymptotic current change is under a quarter of the limit
+        let dv_max = 0.25 * self.current_limit_a * self.ra / (self.ka * self.dac_k);
+        let xo = self.x[state::X_O];
+        let near_stop = xo > self.limits.stop_max - 1e-3 || xo < self.limits.stop_min + 1e-3;
+        (!self.friction || w0.abs() > MIN_EXACT_SPEED_RAD_PER_S)
+            && self.x[state::I_A].abs() < i_margin
+            && dv < dv_max
+            && !near_stop
+    }
+
+    fn coarse_accepted(&self, before: &[f64; 7], after: &[f64; 7]) -> bool {
+        let (w0, w1) = (before[state::OMEGA_M], after[state::OMEGA_M]);
+        let xo = after[state::X_O];
+        let friction_ok =
+            !self.friction || (w0.signum() == w1.signum() && w1.abs() > MIN_EXACT_SPEED_RAD_PER_S);
+        friction_ok
+            && after[state::I_A].abs() < 0.6 * self.current_limit_a
+            && xo < self.limits.stop_max
+            && xo > self.limits.stop_min
+    }
+
+    fn step_fine(&mut self, c: &mut StepCache, rate_cmd: f64, input: &JackInput) {
+        let fine = &mut c.fine;
+        fine.set_state(self.x);
+        let zero_current_cmd = self.kb / self.ka + self.kr;
+        for _ in 0..c.n_fine {
+            let u = if input.powered {
+                rate_cmd
+            } else {
+                // an unpowered amplifier drives no current: Va = Kb·ω
+                fine.omega_m_rad_per_s() * zero_current_cmd
+            };
+            fine.step(u, input.load_n);
+            let mut s = fine.state();
+            let mut clamped = false;
+            if !input.powered {
+                // open-circuit amplifier: no winding current
+                s[state::I_A] = 0.0;
+                clamped = true;
+            }
+            if let Some(xj) = self.jam_xo_m {
+                s[state::X_O] = xj;
+                s[state::OMEGA_O] = 0.0;
+                clamped = true;
+            } else if s[state::X_O] > self.limits.stop_max {
+                s[state::X_O] = self.limits.stop_max;
+                s[state::OMEGA_O] = s[state::OMEGA_O].min(0.0);
+                clamped = true;
+            } else if s[state::X_O] < self.limits.stop_min {
+                s[state::X_O] = self.limits.stop_min;
+                s[state::OMEGA_O] = s[state::OMEGA_O].max(0.0);
+                clamped = true;
+            }
+            if clamped {
+                fine.set_state(s);
+            }
+        }
+        self.x = fine.state();
+    }
+
+    fn step_broken(&mut self, c: &StepCache, v: f64, input: &JackInput) -> StepKind {
+        let mut m = self.broken.unwrap_or(MotorState {
+            angle_rad: self.x[state::THETA_M],
+            speed_rad_per_s: self.x[state::OMEGA_M],
+            current_a: self.x[state::I_A],
+        });
+        let drive = MotorDrive {
+            command_v: v,
+            powered: input.powered,
+            brake_set: input.brake_set,
+            external_n_m: 0.0,
+        };
+        for _ in 0..c.n_fine {
+            m.step(&self.motor, &drive, c.fine_h_s, c.motor_decay);
+        }
+        self.broken = Some(m);
+        self.x[state::THETA_M] = m.angle_rad;
+        self.x[state::OMEGA_M] = m.speed_rad_per_s;
+        self.x[state::I_A] = m.current_a;
+        self.x[state::OMEGA_C] = 0.0;
+        self.x[state::OMEGA_O] = 0.0;
+        StepKind::Broken
+    }
+
+    /// Travel xo [m].
+    pub fn position_m(&self) -> f64 {
+        self.x[state::X_O]
+    }
+
+    /// Travel speed ωo [m/s].
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.x[state::OMEGA_O]
+    }
+
+    /// Motor speed ωm [rad/s].
+    pub fn motor_speed_rad_per_s(&self) -> f64 {
+        self.x[state::OMEGA_M]
+    }
+
+    /// Armature current Ia [A].
+    pub fn current_a(&self) -> f64 {
+        self.x[state::I_A]
+    }
+
+    /// The seven states of eq. 23a.
+    pub fn state(&self) -> [f64; 7] {
+        self.x
+    }
+
+    /// Force of the jackscrew spring on the moving mass, Nj·Kj·(θc − Nj·xo) [N].
+    pub fn spring_force_n(&self) -> f64 {
+        self.nj * self.kj * (self.x[state::THETA_C] - self.nj * self.x[state::X_O])
+    }
+
+    /// The treatment the last step took.
+    pub fn last_step_kind(&self) -> StepKind {
+        self.last_kind
+    }
+
+    /// The jack's switch and stop positions [m].
+    pub fn limits(&self) -> &AxisLimits {
+        &self.limits
+    }
+
+    /// The axis the jack belongs to.
+    pub fn axis(&self) -> Axis {
+        self.axis
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::config::AssemblyParams;
+
+    fn jack(axis: Axis, friction: bool) -> Jack {
+        let p = Params::article();
+        let mut a = AssemblyParams::builtin();
+        a.load.motor_friction = friction;
+        let m = MotorConsts::new(&p, &a);
+        let l = AxisLimits::beyond_soft(-0.1143, 0.10668, &a.limits.jack);
+        Jack::new(&p, axis, m, l, a.simulation.jack_substep_s)
+    }
+
+    fn run(j: &mut Jack, input: &JackInput, steps: usize) -> Vec<StepKind> {
+        (0..steps)
+            .filter_map(|_| j.step(0.02, input).ok())
+            .collect()
+    }
+
+    fn moving(v: f64) -> JackInput {
+        JackInput {
+            command_v: v,
+            powered: true,
+            ..JackInput::default()
+        }
+    }
+
+    #[test]
+    fn without_friction_a_whole_step_is_the_article_drive() {
+        let p = Params::article();
+        let mut j = jack(Axis::Z, false);
+        let mut d = Drive::article(&p, Axis::Z, 0.001).unwrap_or_else(|e| panic!("{e}"));
+        let mut kinds = Vec::new();
+        for k in 0..100 {
+            // slow ramps; the 0.3 V drop at k = 50 is a small change, the start from 0 a large one
+            let v = if k < 50 { 0.3 + 0.01 * k as f64 } else { 0.5 };
+            let input = JackInput {
+                load_n: -20_000.0,
+                ..moving(v)
+            };
+            kinds.extend(j.step(0.02, &input).ok());
+            for _ in 0..20 {
+                d.step_dac(v, -20_000.0);
+            }
+        }
+        // only the start from rest is refined (sampled amplifier, 0.5 ms), the rest is exact
+        assert!(
+            kinds.iter().filter(|k| **k == StepKind::Exact).count() >= 98,
+            "{kinds:?}"
+        );
+        let err = (j.position_m() - d.xo_m()).abs();
+        assert!(
+            err < 1e-6 * d.xo_m().abs(),
+            "{} vs {}: {err}",
+            j.position_m(),
+            d.xo_m()
+        );
+    }
+
+    #[test]
+    fn full_linear_speed_fits_ten_volts() {
+        let p = Params::article();
+        let mut j = jack(Axis::Y, true);
+        // 8.1 V reaches Table 1's 0.00127 m/s against friction
+        run(&mut j, &moving(8.1), 100);
+        assert!(
+            j.speed_m_per_s() > p.positioner.linear_speed_m_per_s,
+            "{}",
+            j.speed_m_per_s()
+        );
+        assert_eq!(j.last_step_kind(), StepKind::Exact);
+    }
+
+    #[test]
+    fn friction_holds_at_rest_and_breaks_away() {
+        let mut j = jack(Axis::Z, true);
+        j.set_at_rest(0.0, -30_000.0);
+        let rest = JackInput {
+            load_n: -30_000.0,
+            ..moving(0.0)
+        };
+        // 30 kN at the jack is 0.112 N m at the motor, above T_f = 0.1 N m: with no command the
+        // rate loop only answers speed, so the motor creeps back at the speed where its current
+        // makes up the difference, 0.012 N m·Ra/(Kt·(Kb + Ka·Kr)) = 0.069 rad/s on average (the
+        // lightly damped torsional modes of eq. 24 ring on top of it), in exact steps
+        run(&mut j, &rest, 25);
+        let x0 = j.position_m();
+        let kinds = run(&mut j, &rest, 50);
+        let exact = kinds.iter().filter(|k| **k == StepKind::Exact).count();
+        assert!(exact >= 45, "{kinds:?}");
+        let creep = (j.position_m() - x0) / 1.0 * Params::article().motor_rad_per_m();
+        assert!(creep < -0.035 && creep > -0.14, "mean creep {creep} rad/s");
+        // below T_f (25 kN = 0.093 N m) friction holds it
+        let light = JackInput {
+            load_n: -25_000.0,
+            ..moving(0.0)
+        };
+        let kinds = run(&mut j, &light, 10);
+        assert_eq!(kinds.last(), Some(&StepKind::Held), "{kinds:?}");
+        let x_held = j.position_m();
+        run(&mut j, &light, 10);
+        assert!((j.position_m() - x_held).abs() < 1e-12);
+        let kinds = run(
+            &mut j,
+            &JackInput {
+                load_n: -30_000.0,
+                ..moving(2.0)
+            },
+            50,
+        );
+        assert!(j.speed_m_per_s() > 2.0e-4, "{}", j.speed_m_per_s());
+        assert_eq!(kinds.last(), Some(&StepKind::Exact));
+        // stop again: friction brings it to rest and holds it
+        let kinds = run(&mut j, &light, 25);
+        assert_eq!(kinds.last(), Some(&StepKind::Held), "{kinds:?}");
+    }
+
+    #[test]
+    fn fine_sub_step_is_converged() {
+        // a start/stop cycle with friction at the default fine step against one 10x finer
+        let p = Params::article();
+        let a = AssemblyParams::builtin();
+        let m = MotorConsts::new(&p, &a);
+        let l = AxisLimits::beyond_soft(-0.1143, 0.10668, &a.limits.jack);
+        let h = a.simulation.jack_substep_s;
+        let mut coarse = Jack::new(&p, Axis::Z, m, l, h);
+        let mut fine = Jack::new(&p, Axis::Z, m, l, h / 10.0);
+        for k in 0..150 {
+            let v = match k {
+                0..=9 => 0.0,
+                10..=12 => 2.8 * (k - 9) as f64,
+                13..=80 => 8.0,
+                81..=83 => 8.0 - 2.8 * (k - 80) as f64,
+                _ => 0.0,
+            };
+            let input = JackInput {
+                load_n: -30_000.0,
+                ..moving(v)
+            };
+            let _ = coarse.step(0.02, &input);
+            let _ = fine.step(0.02, &input);
+        }
+        let travel = fine.position_m();
+        let err = (coarse.position_m() - travel).abs();
+        assert!(travel > 0.05e-3, "{travel}");
+        assert!(err < 1e-3 * travel, "fine step error {err} m of {travel} m");
+    }
+
+    #[test]
+    fn end_stop_holds_and_current_is_limited() {
+        let mut j = jack(Axis::Z, true);
+        j.set_at_rest(0.10668, -35_000.0);
+        let push = JackInput {
+            load_n: -35_000.0,
+            ..moving(8.0)
+        };
+        let mut peak: f64 = 0.0;
+        for _ in 0..700 {
+            let _ = j.step(0.02, &push);
+            peak = peak.max(j.current_a().abs());
+            assert!(j.position_m() <= j.limits().stop_max + 1e-12);
+        }
+        assert!(
+            (j.position_m() - j.limits().stop_max).abs() < 1e-6,
+            "{}",
+            j.position_m()
+        );
+        // the drive's limit is a band on Va (Kb·ω ± Ra·Imax): the current overshoots it by a
+        // few per cent while the train rings against the stop
+        assert!(peak <= 1.03 * 11.76 && peak > 11.0, "{peak}");
+    }
+
+    #[test]
+    fn jam_freezes_travel_and_stalls_the_motor() {
+        let mut j = jack(Axis::Y, true);
+        run(&mut j, &moving(4.0), 50);
+        let x0 = j.position_m();
+        run(
+            &mut j,
+            &JackInput {
+                jam: true,
+                ..moving(4.0)
+            },
+            100,
+        );
+        assert!((j.position_m() - x0).abs() < 1e-12);
+        assert!(
+            j.motor_speed_rad_per_s().abs() < 1.0,
+            "{}",
+            j.motor_speed_rad_per_s()
+        );
+        assert!(j.current_a() > 11.0, "{}", j.current_a());
+        run(&mut j, &moving(4.0), 50);
+        assert!(
+            j.position_m() > x0 + 1e-5,
+            "moves again after the jam clears"
+        );
+    }
+
+    #[test]
+    fn broken_coupling_spins_the_motor_and_not_the_jack() {
+        let mut j = jack(Axis::X, true);
+        let x0 = j.position_m();
+        run(
+            &mut j,
+            &JackInput {
+                broken_coupling: true,
+                ..moving(3.0)
+            },
+            50,
+        );
+        assert_eq!(j.position_m(), x0);
+        assert!(
+            j.motor_speed_rad_per_s() > 100.0,
+            "{}",
+            j.motor_speed_rad_per_s()
+        );
+        assert!(
+            j.current_a().abs() < 0.5,
+            "free motor draws little current: {}",
+            j.current_a()
+        );
+        run(&mut j, &moving(3.0), 50);
+        assert!(j.position_m() > x0 + 1e-5);
+    }
+
+    #[test]
+    fn unpowered_jack_falls_under_gravity_unless_braked() {
+        let load = -35_000.0;
+        let mut j = jack(Axis::Z, true);
+        j.set_at_rest(0.0, load);
+        let off = JackInput {
+            powered: false,
+            load_n: load,
+            ..JackInput::default()
+        };
+        run(
+            &mut j,
+            &JackInput {
+                brake_set: true,
+                ..off
+            },
+            50,
+        );
+        assert!(j.position_m().abs() < 1e-8, "{}", j.position_m());
+        run(&mut j, &off, 50);
+        assert!(j.position_m() < -1e-4, "back-driven: {}", j.position_m());
+        assert_eq!(j.current_a(), 0.0);
+    }
+}

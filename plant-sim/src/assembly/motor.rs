@@ -1,0 +1,245 @@
+//! A bare motor behind its rate-loop amplifier, for the drives that are not a jack's article
+//! model: the two rotation drives, and a jack's motor once its coupling has broken.
+//!
+//! Same motor, amplifier and resolver as the article's jack drive (Tables 2 and 4): armature
+//! `La·İ = Va − Ra·I − Kb·ω`, shaft `Je·ω̇ = Kt·I − Dm·ω − T_f·sgn ω + τ_ext` with
+//! `Je = Jm + Jg` (the gearbox turns with the motor), and the amplifier as the article's DC gain
+//! `Va = 0.45·(r − k_res·ω)` on the rate command `r` [rad/s "as volts", see `[hil]` in
+//! article.toml], `r = v_dac · dac_rad_per_s_per_v`. The load `τ_ext` is what the shaft sees
+//! from the outside (a pinion's mesh torque over the gear ratio, or nothing).
+//!
+//! Integration: per sub-step `h`, the current is advanced exactly for a frozen speed (first-order
+//! decay with `La/Ra`), then clamped to the amplifier's current limit; the speed follows with
+//! semi-implicit Euler, Coulomb friction never reversing the motion within a step (stick when the
+//! driving torque is below `T_f`); the angle last. A set brake locks the shaft; an unpowered
+//! amplifier (disabled, faulted, e-stop) carries no current.
+
+use crate::params::Params;
+
+use super::config::AssemblyParams;
+
+/// Constants of one motor drive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotorConsts {
+    /// Je = Jm + Jg [kg m²].
+    pub inertia_kg_m2: f64,
+    /// Dm [N m s/rad].
+    pub damping_n_m_s_per_rad: f64,
+    /// Kt [N m/A].
+    pub kt_n_m_per_a: f64,
+    /// Kb [V s/rad].
+    pub kb_v_s_per_rad: f64,
+    /// Ra [Ω].
+    pub resistance_ohm: f64,
+    /// La [H].
+    pub inductance_h: f64,
+    /// Amplifier DC gain [V/V].
+    pub amp_gain: f64,
+    /// Resolver feedback scale [V per rad/s].
+    pub resolver_v_per_rad_per_s: f64,
+    /// Rate-loop input per DAC volt [rad/s per V].
+    pub dac_rad_per_s_per_v: f64,
+    /// DAC full scale [V]; commands are clamped to ±this.
+    pub dac_full_scale_v: f64,
+    /// Coulomb (static) friction [N m], 0 = off.
+    pub friction_n_m: f64,
+    /// Amplifier current limit [A].
+    pub current_limit_a: f64,
+}
+
+impl MotorConsts {
+    /// The article's motor and amplifier with the assembly's friction switch and current limit.
+    pub fn new(article: &Params, assembly: &AssemblyParams) -> Self {
+        Self {
+            inertia_kg_m2: article.je_kg_m2(),
+            damping_n_m_s_per_rad: article.motor.viscous_damping_n_m_s_per_rad,
+            kt_n_m_per_a: article.motor.torque_constant_n_m_per_a,
+            kb_v_s_per_rad: article.motor.back_emf_v_s_per_rad,
+            resistance_ohm: article.motor.resistance_ohm,
+            inductance_h: article.motor.inductance_h,
+            amp_gain: article.amplifier.gain_v_per_v,
+            resolver_v_per_rad_per_s: article.resolver_v_per_rad_per_s(),
+            dac_rad_per_s_per_v: article.hil.dac_rad_per_s_per_v,
+            dac_full_scale_v: article.amplifier.input_range_v,
+            friction_n_m: if assembly.load.motor_friction {
+                article.motor.static_friction_n_m
+            } else {
+                0.0
+            },
+            current_limit_a: assembly.load.current_limit_a,
+        }
+    }
+
+    /// Steady no-load speed [rad/s] for a DAC command [V], friction and damping aside:
+    /// `ω = g·r / (Kb + g·k_res)`.
+    pub fn no_load_speed_rad_per_s(&self, command_v: f64) -> f64 {
+        let r = command_v * self.dac_rad_per_s_per_v;
+        self.amp_gain * r / (self.kb_v_s_per_rad + self.amp_gain * self.resolver_v_per_rad_per_s)
+    }
+}
+
+/// What drives a motor during one sub-step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotorDrive {
+    /// DAC command [V] (clamped to full scale).
+    pub command_v: f64,
+    /// Amplifier powered, enabled and not faulted.
+    pub powered: bool,
+    /// Brake set (not released): the shaft is locked.
+    pub brake_set: bool,
+    /// Torque on the shaft from outside [N m].
+    pub external_n_m: f64,
+}
+
+/// State of one motor.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotorState {
+    /// Shaft angle [rad].
+    pub angle_rad: f64,
+    /// Shaft speed [rad/s].
+    pub speed_rad_per_s: f64,
+    /// Armature current [A].
+    pub current_a: f64,
+}
+
+/// Per-step factor of the current's decay, `exp(−h·Ra/La)`.
+pub fn current_decay(c: &MotorConsts, h_s: f64) -> f64 {
+    (-h_s * c.resistance_ohm / c.inductance_h).exp()
+}
+
+impl MotorState {
+    /// Advances one sub-step of `h_s` seconds; `decay` is [`current_decay`] for `h_s`.
+    pub fn step(&mut self, c: &MotorConsts, drive: &MotorDrive, h_s: f64, decay: f64) {
+        let omega = self.speed_rad_per_s;
+        if drive.powered {
+            let v = drive
+                .command_v
+                .clamp(-c.dac_full_scale_v, c.dac_full_scale_v);
+            let r = v * c.dac_rad_per_s_per_v;
+            let va = c.amp_gain * (r - c.resolver_v_per_rad_per_s * omega);
+            let i_ss = (va - c.kb_v_s_per_rad * omega) / c.resistance_ohm;
+            let i = i_ss + (self.current_a - i_ss) * decay;
+            self.current_a = i.clamp(-c.current_limit_a, c.current_limit_a);
+        } else {
+            self.current_a = 0.0;
+        }
+        if drive.brake_set {
+            self.speed_rad_per_s = 0.0;
+            return;
+        }
+        let drive_n_m =
+            c.kt_n_m_per_a * self.current_a - c.damping_n_m_s_per_rad * omega + drive.external_n_m;
+        self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inertia_kg_m2, h_s);
+        self.angle_rad += h_s * self.speed_rad_per_s;
+    }
+}
+
+/// New speed after `h_s` of a body of inertia `inertia` at speed `omega` under `torque`, with
+/// Coulomb friction `friction` that opposes motion, holds a body at rest while
+/// `|torque| ≤ friction`, and never reverses the motion within a step.
+pub fn coulomb_step(omega: f64, torque: f64, friction: f64, inertia: f64, h_s: f64) -> f64 {
+    if friction <= 0.0 {
+        return omega + h_s * torque / inertia;
+    }
+    if omega == 0.0 {
+        if torque.abs() <= friction {
+            return 0.0;
+        }
+        return h_s * (torque - friction.copysign(torque)) / inertia;
+    }
+    let next = omega + h_s * (torque - friction.copysign(omega)) / inertia;
+    if next.signum() != omega.signum() {
+        0.0
+    } else {
+        next
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn consts() -> MotorConsts {
+        MotorConsts::new(&Params::article(), &AssemblyParams::builtin())
+    }
+
+    fn run(c: &MotorConsts, drive: &MotorDrive, seconds: f64) -> MotorState {
+        let h = 1e-4;
+        let decay = current_decay(c, h);
+        let mut m = MotorState::default();
+        for _ in 0..(seconds / h) as usize {
+            m.step(c, drive, h, decay);
+        }
+        m
+    }
+
+    #[test]
+    fn free_motor_reaches_the_rate_loop_speed() {
+        let c = consts();
+        let drive = MotorDrive {
+            command_v: 5.0,
+            powered: true,
+            brake_set: false,
+            external_n_m: 0.0,
+        };
+        let m = run(&c, &drive, 1.0);
+        // steady state with friction and damping: Kt·I = T_f + Dm·ω, I = (Va − Kb·ω)/Ra
+        let r = 5.0 * c.dac_rad_per_s_per_v;
+        let g = c.amp_gain;
+        let k = c.kt_n_m_per_a / c.resistance_ohm;
+        let omega = (k * g * r - c.friction_n_m)
+            / (k * (c.kb_v_s_per_rad + g * c.resolver_v_per_rad_per_s) + c.damping_n_m_s_per_rad);
+        assert!(
+            (m.speed_rad_per_s - omega).abs() < 1e-3 * omega,
+            "{} vs {omega}",
+            m.speed_rad_per_s
+        );
+        // about 0.9 rad/s per rad/s of command: the article's rate-loop DC gain of about -1 dB
+        assert!((c.no_load_speed_rad_per_s(5.0) / r - 0.9).abs() < 0.01);
+    }
+
+    #[test]
+    fn brake_and_power_and_friction() {
+        let c = consts();
+        let braked = MotorDrive {
+            command_v: 5.0,
+            powered: true,
+            brake_set: true,
+            external_n_m: 0.0,
+        };
+        let m = run(&c, &braked, 0.2);
+        assert_eq!(m.speed_rad_per_s, 0.0);
+        assert_eq!(m.angle_rad, 0.0);
+        // stalled against the brake the current settles at 0.45·r/Ra, within the limit
+        assert!(m.current_a > 5.0 && m.current_a <= c.current_limit_a);
+        let off = MotorDrive {
+            command_v: 5.0,
+            powered: false,
+            brake_set: false,
+            external_n_m: 0.0,
+        };
+        let m = run(&c, &off, 0.2);
+        assert_eq!((m.current_a, m.speed_rad_per_s), (0.0, 0.0));
+        // an external torque below T_f does not move the shaft, one above does
+        let weak = MotorDrive {
+            command_v: 0.0,
+            powered: false,
+            brake_set: false,
+            external_n_m: 0.09,
+        };
+        assert_eq!(run(&c, &weak, 0.1).speed_rad_per_s, 0.0);
+        let strong = MotorDrive {
+            external_n_m: 0.11,
+            ..weak
+        };
+        assert!(run(&c, &strong, 0.1).speed_rad_per_s > 0.0);
+    }
+
+    #[test]
+    fn coulomb_step_never_reverses() {
+        assert_eq!(coulomb_step(1.0, 0.0, 10.0, 1.0, 1.0), 0.0);
+        assert_eq!(coulomb_step(0.0, 5.0, 10.0, 1.0, 1.0), 0.0);
+        assert_eq!(coulomb_step(0.0, 15.0, 10.0, 1.0, 1.0), 5.0);
+        assert_eq!(coulomb_step(-2.0, 0.0, 1.0, 1.0, 1.0), -1.0);
+    }
+}
