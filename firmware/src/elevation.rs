@@ -202,3 +202,176 @@ impl ElevationTracker {
         &self.cfg
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+
+    use super::*;
+    use std::prelude::rust_2021::*;
+
+    const SCAN_US: u32 = 20_000;
+    const SAMPLE_US: u32 = 50_000;
+
+    /// Runs a 20 Hz sampled elevation `truth(t_s)` through the tracker at 50 Hz, starting at
+    /// clock value `t0`; each sample is stamped with the clock of the first scan after it was
+    /// taken. Returns (scan time since start [s], true elevation [µdeg], estimate).
+    fn run(
+        t0: u32,
+        seconds: f64,
+        truth: impl Fn(f64) -> f64,
+        drop_after_s: Option<f64>,
+    ) -> Vec<(f64, f64, ElevationEstimate)> {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        let mut out = Vec::new();
+        let mut next_sample_us: u64 = 0;
+        let scans = (seconds * 1e6 / f64::from(SCAN_US)) as u64;
+        for k in 0..scans {
+            let t_us = k * u64::from(SCAN_US);
+            let now = t0.wrapping_add(t_us as u32);
+            while next_sample_us <= t_us {
+                let ts = next_sample_us as f64 * 1e-6;
+                if drop_after_s.is_none_or(|d| ts < d) {
+                    tr.accept(truth(ts).round() as i32, now).unwrap();
+                }
+                next_sample_us += u64::from(SAMPLE_US);
+            }
+            if let Some(e) = tr.estimate(now) {
+                let t = t_us as f64 * 1e-6;
+                out.push((t, truth(t), e));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn nothing_before_the_first_sample() {
+        let tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        assert_eq!(tr.estimate(0), None);
+    }
+
+    #[test]
+    fn out_of_range_samples_are_refused_and_change_nothing() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        tr.accept(30_000_000, 0).unwrap();
+        let before = tr.clone();
+        for e in [-1, 90_000_001, i32::MIN, i32::MAX] {
+            assert_eq!(tr.accept(e, 50_000), Err(ErrorCode::ElevationOutOfRange));
+            assert_eq!(tr, before);
+        }
+    }
+
+    #[test]
+    fn extrapolation_tracks_a_ramp() {
+        // 0.2 deg/s upward ramp from 20 deg (a slow track).
+        let rate = 200_000.0;
+        let truth = |t: f64| 20e6 + rate * t;
+        let run = run(0, 10.0, truth, None);
+        // After the rate baseline has filled, the estimate lags the truth only by the delay
+        // between a sample and the scan that stamps it (≤ 20 ms → ≤ 4000 µdeg at 0.2 deg/s),
+        // against up to 70 ms (14 000 µdeg) for the newest sample alone.
+        let mut worst: f64 = 0.0;
+        let mut worst_hold: f64 = 0.0;
+        for (t, truth_udeg, e) in run.iter().filter(|r| r.0 > 0.5) {
+            assert_eq!(e.state, ElevationState::Tracking, "t={t}");
+            assert!(e.extrapolated() || e.age_us == 0);
+            worst = worst.max((f64::from(e.elevation_udeg) - truth_udeg).abs());
+            let newest = truth(((t * 1e6) as u64 / 50_000 * 50_000) as f64 * 1e-6);
+            worst_hold = worst_hold.max((newest - truth_udeg).abs());
+        }
+        assert!(worst <= 4_100.0, "extrapolated error {worst} µdeg");
+        assert!(worst_hold >= 9_000.0, "hold-last error {worst_hold} µdeg");
+        // The measured rate is within the stamping jitter of the truth.
+        let rate_seen = run.last().unwrap().2.rate_udeg_per_s;
+        assert!(
+            (f64::from(rate_seen) - rate).abs() <= 0.15 * rate,
+            "rate {rate_seen}"
+        );
+    }
+
+    #[test]
+    fn rate_is_bounded() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        tr.accept(10_000_000, 0).unwrap();
+        tr.accept(20_000_000, 60_000).unwrap(); // a 10 deg jump: 166 deg/s
+        let e = tr.estimate(160_000).unwrap();
+        assert_eq!(e.rate_udeg_per_s, 500_000);
+        // Extrapolation ≤ rate bound × horizon = 0.05 deg.
+        assert_eq!(e.elevation_udeg, 20_000_000 + 50_000);
+    }
+
+    #[test]
+    fn horizon_hold_then_stale_freeze() {
+        let truth = |t: f64| 45e6 - 100_000.0 * t; // −0.1 deg/s
+        let run = run(0, 3.0, truth, Some(1.0));
+        let at = |t: f64| run.iter().find(|r| (r.0 - t).abs() < 1e-9).unwrap().2;
+        // Last sample at 0.95 s (stamped at the 0.96 s scan).
+        let tracking = at(1.04);
+        assert_eq!(tracking.state, ElevationState::Tracking);
+        let held = at(1.1);
+        assert_eq!(held.state, ElevationState::Held);
+        let held_later = at(1.2);
+        assert_eq!(held_later.elevation_udeg, held.elevation_udeg);
+        let stale = at(1.3);
+        assert_eq!(stale.state, ElevationState::Stale);
+        assert!(stale.is_stale());
+        // Frozen at the held value: no jump when the link drops, no drift afterwards.
+        assert_eq!(stale.elevation_udeg, held.elevation_udeg);
+        assert_eq!(at(2.98).elevation_udeg, held.elevation_udeg);
+        // Held value = last sample + rate × horizon.
+        let last = truth(0.95);
+        let expect = last - 100_000.0 * 0.1;
+        assert!((f64::from(held.elevation_udeg) - expect).abs() < 1_500.0);
+    }
+
+    #[test]
+    fn recovery_after_stale_restarts_the_rate() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        for k in 0..4u32 {
+            tr.accept(30_000_000 + 10_000 * k as i32, k * 50_000)
+                .unwrap();
+        }
+        assert!(tr.estimate(150_000).unwrap().rate_udeg_per_s > 0);
+        // Link back after 1 s: the old samples give no rate, the new one is used as is.
+        tr.accept(31_000_000, 1_150_000).unwrap();
+        let e = tr.estimate(1_170_000).unwrap();
+        assert_eq!((e.rate_udeg_per_s, e.elevation_udeg), (0, 31_000_000));
+        assert_eq!(e.state, ElevationState::Tracking);
+    }
+
+    #[test]
+    fn two_samples_in_one_scan_keep_the_newer() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        tr.accept(10_000_000, 0).unwrap();
+        tr.accept(10_020_000, 100_000).unwrap();
+        tr.accept(10_021_000, 100_000).unwrap();
+        let e = tr.estimate(100_000).unwrap();
+        assert_eq!(e.elevation_udeg, 10_021_000);
+        assert_eq!(e.rate_udeg_per_s, 210_000);
+    }
+
+    #[test]
+    fn clock_wrap_changes_nothing() {
+        let truth = |t: f64| 60e6 + 150_000.0 * t;
+        let plain = run(0, 2.0, truth, Some(1.0));
+        let wrapped = run(u32::MAX - 300_000, 2.0, truth, Some(1.0));
+        assert_eq!(plain.len(), wrapped.len());
+        for (a, b) in plain.iter().zip(&wrapped) {
+            assert_eq!(a.2, b.2, "t={}", a.0);
+        }
+        // The wrap falls inside the run (at 0.3 s), while tracking.
+        assert!(plain
+            .iter()
+            .any(|r| r.0 > 0.3 && r.2.state == ElevationState::Tracking));
+    }
+
+    #[test]
+    fn estimate_is_clamped_to_ninety_degrees() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        tr.accept(89_990_000, 0).unwrap();
+        tr.accept(90_000_000, 50_000).unwrap();
+        let e = tr.estimate(150_000).unwrap();
+        assert_eq!(e.elevation_udeg, 90_000_000);
+        assert_eq!(e.elevation, crate::table::ELEVATION_MAX);
+    }
+}

@@ -406,3 +406,460 @@ impl TableStore {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+
+    use super::*;
+    use crate::protocol::{
+        Decoder, Message, PositionCommand, RotationCommand, SrcMessage, DEFAULT_RESYNC_AFTER_US,
+        MAX_FRAME,
+    };
+    use proptest::prelude::*;
+    use std::prelude::rust_2021::*;
+    use std::vec;
+
+    const LIMITS: OffsetLimits = OffsetLimits::TABLE_1;
+
+    fn p(elevation_udeg: i32, y_nm: i32, z_nm: i32) -> TablePoint {
+        TablePoint {
+            elevation_udeg,
+            y_nm,
+            z_nm,
+        }
+    }
+
+    /// A gravity-like focus curve, one point per degree (illustrative numbers, not the
+    /// antenna's).
+    fn focus_curve() -> Vec<TablePoint> {
+        (0..=90)
+            .map(|d: i32| {
+                let el = f64::from(d).to_radians();
+                p(
+                    d * 1_000_000,
+                    (20e6 * el.cos() - 10e6) as i32,
+                    (30e6 * (el.sin() - 0.5_f64.sqrt())) as i32,
+                )
+            })
+            .collect()
+    }
+
+    /// f64 interpolation of the stored points (the reference).
+    fn reference(t: &OffsetTable, el: f64) -> (f64, f64) {
+        let pts: Vec<(f64, f64, f64)> = t
+            .points()
+            .map(|(e, o)| (e.to_num(), o.y.to_num(), o.z.to_num()))
+            .collect();
+        let first = pts[0];
+        let last = pts[pts.len() - 1];
+        if el <= first.0 {
+            return (first.1, first.2);
+        }
+        if el >= last.0 {
+            return (last.1, last.2);
+        }
+        let i = pts.iter().rposition(|q| q.0 <= el).unwrap();
+        let (a, b) = (pts[i], pts[i + 1]);
+        let f = (el - a.0) / (b.0 - a.0);
+        (a.1 + f * (b.1 - a.1), a.2 + f * (b.2 - a.2))
+    }
+
+    const LSB_M: f64 = 1.0 / (1u64 << 24) as f64;
+
+    fn max_error(t: &OffsetTable, step_bits: usize) -> f64 {
+        let mut worst: f64 = 0.0;
+        for bits in (0..=ELEVATION_MAX.to_bits()).step_by(step_bits) {
+            let el = Degrees::from_bits(bits);
+            let o = t.offsets_at(el).unwrap();
+            let (y, z) = reference(t, el.to_num());
+            worst = worst
+                .max((o.y.to_num::<f64>() - y).abs())
+                .max((o.z.to_num::<f64>() - z).abs());
+        }
+        worst
+    }
+
+    #[test]
+    fn interpolation_within_one_lsb_of_f64() {
+        let t = OffsetTable::new(&focus_curve(), &LIMITS).unwrap();
+        let worst = max_error(&t, 13);
+        assert!(worst <= LSB_M, "worst {worst:e} m > {LSB_M:e} m");
+        // Steep, uneven segments: full travel within 0.001 deg, then a long flat one.
+        let steep = [
+            p(0, -177_800_000, 106_680_000),
+            p(1_000, 127_000_000, -114_300_000),
+            p(45_000_000, 127_000_000, -114_300_000),
+            p(45_000_016, -177_800_000, 0),
+            p(90_000_000, 0, 106_680_000),
+        ];
+        let t = OffsetTable::new(&steep, &LIMITS).unwrap();
+        let worst = max_error(&t, 1).max(max_error(&t, 7));
+        assert!(worst <= LSB_M, "steep: worst {worst:e} m");
+    }
+
+    #[test]
+    fn against_the_wire_values_the_error_is_sub_micrometre() {
+        // Versus an f64 interpolation of the downloaded nm/µdeg values themselves (so including
+        // the quantisation of the points): below 0.1 µm on the focus curve.
+        let pts = focus_curve();
+        let t = OffsetTable::new(&pts, &LIMITS).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..=9000 {
+            let el_udeg = k * 10_000;
+            let el = crate::protocol::udeg_to_degrees(el_udeg);
+            let o = t.offsets_at(el).unwrap();
+            let e = el.to_num::<f64>() * 1e6;
+            let i = (el_udeg / 1_000_000).min(89) as usize;
+            let (a, b) = (pts[i], pts[i + 1]);
+            let f =
+                (e - f64::from(a.elevation_udeg)) / f64::from(b.elevation_udeg - a.elevation_udeg);
+            let y = (f64::from(a.y_nm) + f * f64::from(b.y_nm - a.y_nm)) * 1e-9;
+            let z = (f64::from(a.z_nm) + f * f64::from(b.z_nm - a.z_nm)) * 1e-9;
+            worst = worst
+                .max((o.y.to_num::<f64>() - y).abs())
+                .max((o.z.to_num::<f64>() - z).abs());
+        }
+        assert!(worst < 1e-7, "worst {worst:e} m");
+    }
+
+    #[test]
+    fn nodes_exact_ends_held_range_checked() {
+        let pts = [
+            p(10_000_000, 1_000_000, -2_000_000),
+            p(80_000_000, -500_000, 3_000_000),
+        ];
+        let t = OffsetTable::new(&pts, &LIMITS).unwrap();
+        let at = |deg: i32| t.offsets_at(Degrees::from_num(deg)).unwrap();
+        let first = Offsets {
+            y: crate::protocol::nm_to_metres(1_000_000),
+            z: crate::protocol::nm_to_metres(-2_000_000),
+        };
+        let last = Offsets {
+            y: crate::protocol::nm_to_metres(-500_000),
+            z: crate::protocol::nm_to_metres(3_000_000),
+        };
+        assert_eq!(at(0), first);
+        assert_eq!(at(10), first);
+        assert_eq!(at(80), last);
+        assert_eq!(at(90), last);
+        assert_eq!(
+            t.offsets_at(-Degrees::DELTA),
+            Err(ErrorCode::ElevationOutOfRange)
+        );
+        assert_eq!(
+            t.offsets_at(ELEVATION_MAX + Degrees::DELTA),
+            Err(ErrorCode::ElevationOutOfRange)
+        );
+        let mid = at(45);
+        assert!((mid.y.to_num::<f64>() - 0.25e-3).abs() <= LSB_M);
+        assert!((mid.z.to_num::<f64>() - 0.5e-3).abs() <= LSB_M);
+    }
+
+    #[test]
+    fn flat_and_single_point_tables() {
+        let flat = OffsetTable::flat();
+        assert_eq!(flat.len(), 1);
+        assert_eq!(flat.crc(), table_crc(&[p(0, 0, 0)]));
+        for deg in [0, 30, 90] {
+            let o = flat.offsets_at(Degrees::from_num(deg)).unwrap();
+            assert_eq!((o.y, o.z), (Metres::ZERO, Metres::ZERO));
+        }
+        let one = OffsetTable::new(&[p(45_000_000, 7_000, -9_000)], &LIMITS).unwrap();
+        assert_eq!(
+            one.offsets_at(Degrees::ZERO).unwrap(),
+            one.offsets_at(ELEVATION_MAX).unwrap()
+        );
+    }
+
+    #[test]
+    fn validation_error_codes() {
+        let ok = p(0, 0, 0);
+        let cases: Vec<(Vec<TablePoint>, ErrorCode)> = vec![
+            (vec![], ErrorCode::FieldOutOfRange),
+            (vec![ok; TABLE_MAX_POINTS + 1], ErrorCode::FieldOutOfRange),
+            (vec![p(-1, 0, 0)], ErrorCode::TableElevationOutOfRange),
+            (
+                vec![ok, p(90_000_001, 0, 0)],
+                ErrorCode::TableElevationOutOfRange,
+            ),
+            (vec![ok, ok], ErrorCode::TableNotIncreasing),
+            (
+                vec![p(5_000_000, 0, 0), p(4_000_000, 0, 0)],
+                ErrorCode::TableNotIncreasing,
+            ),
+            // 5 µdeg apart: the same at the stored 15.3 µdeg resolution.
+            (
+                vec![p(1_000_000, 0, 0), p(1_000_005, 0, 0)],
+                ErrorCode::TableNotIncreasing,
+            ),
+            (
+                vec![p(0, 127_100_000, 0)],
+                ErrorCode::TableOffsetOutsideTravel,
+            ),
+            (
+                vec![p(0, -177_900_000, 0)],
+                ErrorCode::TableOffsetOutsideTravel,
+            ),
+            (
+                vec![p(0, 0, 106_780_000)],
+                ErrorCode::TableOffsetOutsideTravel,
+            ),
+            (
+                vec![p(0, 0, -114_400_000)],
+                ErrorCode::TableOffsetOutsideTravel,
+            ),
+        ];
+        for (pts, code) in cases {
+            assert_eq!(OffsetTable::new(&pts, &LIMITS), Err(code), "{pts:?}");
+        }
+        // The limits themselves are inside.
+        assert!(OffsetTable::new(&[p(0, 127_000_000, -114_300_000)], &LIMITS).is_ok());
+        assert!(OffsetTable::new(&[p(0, -177_800_000, 106_680_000)], &LIMITS).is_ok());
+    }
+
+    fn chunks(points: &[TablePoint]) -> Vec<TableMessage> {
+        points
+            .chunks(crate::protocol::CHUNK_POINTS)
+            .enumerate()
+            .map(|(i, c)| {
+                TableMessage::Chunk(TableChunk {
+                    first_index: (i * crate::protocol::CHUNK_POINTS) as u16,
+                    points: heapless::Vec::from_slice(c).unwrap(),
+                })
+            })
+            .collect()
+    }
+
+    fn begin(points: &[TablePoint]) -> TableMessage {
+        TableMessage::Begin {
+            point_count: points.len() as u16,
+            table_crc: table_crc(points),
+        }
+    }
+
+    #[test]
+    fn download_in_chunks_swaps_on_commit() {
+        let pts = focus_curve();
+        let mut store = TableStore::new(OffsetTable::flat());
+        store.apply(&begin(&pts), &LIMITS).unwrap();
+        for (i, c) in chunks(&pts).iter().enumerate() {
+            assert_eq!(
+                store.active(),
+                &OffsetTable::flat(),
+                "untouched until commit"
+            );
+            store.apply(c, &LIMITS).unwrap();
+            assert_eq!(store.loading(), Some((((i + 1) * 8).min(91), 91)));
+        }
+        store.apply(&TableMessage::Commit, &LIMITS).unwrap();
+        assert_eq!(store.active(), &OffsetTable::new(&pts, &LIMITS).unwrap());
+        assert_eq!(store.active().crc(), table_crc(&pts));
+        assert!(store.is_downloaded());
+        assert_eq!(store.loading(), None);
+    }
+
+    #[test]
+    fn every_download_error_leaves_the_active_table() {
+        let old = OffsetTable::new(&[p(0, 1_000, 2_000)], &LIMITS).unwrap();
+        let pts = focus_curve();
+        let cs = chunks(&pts);
+        let fresh = || TableStore::new(old.clone());
+        let check = |store: &TableStore| {
+            assert_eq!(store.active(), &old);
+            assert!(!store.is_downloaded());
+        };
+
+        let mut s = fresh();
+        assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::TableNotBegun));
+        assert_eq!(
+            s.apply(&TableMessage::Commit, &LIMITS),
+            Err(ErrorCode::TableNotBegun)
+        );
+        check(&s);
+
+        // Out of order (skipped chunk) and repeated chunk: refused, download continues.
+        let mut s = fresh();
+        s.apply(&begin(&pts), &LIMITS).unwrap();
+        assert_eq!(s.apply(&cs[1], &LIMITS), Err(ErrorCode::ChunkOutOfOrder));
+        s.apply(&cs[0], &LIMITS).unwrap();
+        assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::ChunkOutOfOrder));
+        assert_eq!(s.loading(), Some((8, 91)));
+        // Commit while incomplete: refused, download kept; finishing it then works.
+        assert_eq!(
+            s.apply(&TableMessage::Commit, &LIMITS),
+            Err(ErrorCode::TableIncomplete)
+        );
+        check(&s);
+        for c in &cs[1..] {
+            s.apply(c, &LIMITS).unwrap();
+        }
+        s.apply(&TableMessage::Commit, &LIMITS).unwrap();
+        assert!(s.is_downloaded());
+
+        // More points than announced.
+        let mut s = fresh();
+        s.apply(&begin(&pts[..5]), &LIMITS).unwrap();
+        assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::FieldOutOfRange));
+        assert_eq!(s.loading(), Some((0, 5)));
+        check(&s);
+
+        // Whole-table CRC mismatch: refused and discarded.
+        let mut s = fresh();
+        s.apply(
+            &TableMessage::Begin {
+                point_count: 91,
+                table_crc: table_crc(&pts) ^ 1,
+            },
+            &LIMITS,
+        )
+        .unwrap();
+        for c in &cs {
+            s.apply(c, &LIMITS).unwrap();
+        }
+        assert_eq!(
+            s.apply(&TableMessage::Commit, &LIMITS),
+            Err(ErrorCode::TableCrcMismatch)
+        );
+        assert_eq!(s.loading(), None);
+        assert_eq!(
+            s.apply(&TableMessage::Commit, &LIMITS),
+            Err(ErrorCode::TableNotBegun)
+        );
+        check(&s);
+
+        // Content errors found at commit (CRC right, table wrong).
+        for (bad, code) in [
+            (vec![p(0, 0, 0), p(0, 0, 0)], ErrorCode::TableNotIncreasing),
+            (
+                vec![p(0, 0, 0), p(1_000_000, 200_000_000, 0)],
+                ErrorCode::TableOffsetOutsideTravel,
+            ),
+            (
+                vec![p(0, 0, 0), p(91_000_000, 0, 0)],
+                ErrorCode::TableElevationOutOfRange,
+            ),
+        ] {
+            let mut s = fresh();
+            s.apply(&begin(&bad), &LIMITS).unwrap();
+            for c in chunks(&bad) {
+                s.apply(&c, &LIMITS).unwrap();
+            }
+            assert_eq!(s.apply(&TableMessage::Commit, &LIMITS), Err(code));
+            assert_eq!(s.loading(), None);
+            check(&s);
+        }
+
+        // A new begin restarts a download in progress.
+        let mut s = fresh();
+        s.apply(&begin(&pts), &LIMITS).unwrap();
+        s.apply(&cs[0], &LIMITS).unwrap();
+        let small = [p(0, 0, 0), p(90_000_000, 5_000, 5_000)];
+        s.apply(&begin(&small), &LIMITS).unwrap();
+        assert_eq!(s.loading(), Some((0, 2)));
+        for c in chunks(&small) {
+            s.apply(&c, &LIMITS).unwrap();
+        }
+        s.apply(&TableMessage::Commit, &LIMITS).unwrap();
+        assert_eq!(s.active().len(), 2);
+    }
+
+    /// The controller's use of the link, reduced to what this property is about: table
+    /// messages go to the store, position commands become the setpoint.
+    struct Rx {
+        decoder: Decoder<SrcMessage>,
+        store: TableStore,
+        setpoint: Option<PositionCommand>,
+    }
+
+    impl Rx {
+        fn new() -> Self {
+            Self {
+                decoder: Decoder::new(DEFAULT_RESYNC_AFTER_US),
+                store: TableStore::new(OffsetTable::flat()),
+                setpoint: None,
+            }
+        }
+
+        fn push_all(&mut self, bytes: &[u8]) {
+            for &b in bytes {
+                let before = (self.store.active().clone(), self.setpoint);
+                match self.decoder.push(b, 0) {
+                    Some(Ok(r)) => match r.message {
+                        SrcMessage::Table(t) => {
+                            let applied = self.store.apply(&t, &LIMITS);
+                            assert!(applied.is_ok() || self.store.active() == &before.0);
+                        }
+                        SrcMessage::Position(c) => self.setpoint = Some(c),
+                        _ => {}
+                    },
+                    _ => assert_eq!((self.store.active().clone(), self.setpoint), before),
+                }
+            }
+        }
+    }
+
+    fn frames(msgs: &[SrcMessage], first_seq: u16) -> Vec<u8> {
+        let mut out = Vec::new();
+        for (i, m) in msgs.iter().enumerate() {
+            let mut buf = [0u8; MAX_FRAME];
+            let n = m
+                .encode(first_seq.wrapping_add(i as u16), &mut buf)
+                .unwrap();
+            out.extend_from_slice(&buf[..n]);
+        }
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 128,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x00F1_7AB1),
+            ..ProptestConfig::default()
+        })]
+
+        /// Random bytes never panic and never change the active table or the setpoint.
+        #[test]
+        fn random_bytes_change_nothing(bytes in proptest::collection::vec(any::<u8>(), 0..2000)) {
+            let mut rx = Rx::new();
+            rx.push_all(&bytes);
+            prop_assert_eq!(rx.store.active(), &OffsetTable::flat());
+            prop_assert_eq!(rx.setpoint, None);
+        }
+
+        /// A download damaged anywhere by byte errors or noise ends with either the old table or
+        /// exactly the sent one (never a mix), and the setpoint is one that was sent.
+        #[test]
+        fn damaged_download_is_all_or_nothing(
+            n in 1usize..=91,
+            slope_nm_per_deg in -1_000_000i32..1_000_000,
+            damage in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..4),
+            noise in proptest::collection::vec(any::<u8>(), 0..40),
+        ) {
+            let pts: Vec<TablePoint> = (0..n as i32)
+                .map(|i| p(i * 1_000_000, slope_nm_per_deg / 10 * i, -slope_nm_per_deg / 20 * i))
+                .collect();
+            let cmd = PositionCommand { x_nm: 5, y_nm: 6, z_nm: 7, rotation: RotationCommand::AngleUdeg(8) };
+            let mut msgs = vec![SrcMessage::Table(begin(&pts))];
+            msgs.extend(chunks(&pts).into_iter().map(SrcMessage::Table));
+            msgs.push(SrcMessage::Position(cmd));
+            msgs.push(SrcMessage::Table(TableMessage::Commit));
+            let mut stream = noise.clone();
+            stream.extend(frames(&msgs, 100));
+            let clean = damage.is_empty();
+            for (pos, x) in damage {
+                let len = stream.len();
+                stream[pos % len] ^= x;
+            }
+            let mut rx = Rx::new();
+            rx.push_all(&stream);
+            let sent = OffsetTable::new(&pts, &LIMITS).unwrap();
+            let active = rx.store.active().clone();
+            prop_assert!(active == OffsetTable::flat() || active == sent);
+            prop_assert!(rx.setpoint.is_none() || rx.setpoint == Some(cmd));
+            if clean {
+                prop_assert_eq!(active, sent);
+            }
+        }
+    }
+}
