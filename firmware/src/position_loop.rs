@@ -61,7 +61,7 @@ impl LoopGains {
             .saturating_add(1 << 23)
             >> 24;
         // Lossless after the clamp.
-        p.clamp(-32_767, 32_767) as i16
+        p.max(-32_767).min(32_767) as i16
     }
 }
 
@@ -85,13 +85,15 @@ impl PositionLoop {
         let wanted = if drive {
             error_m
                 .saturating_mul(g.kp_per_s)
-                .clamp(-g.speed_limit_m_per_s, g.speed_limit_m_per_s)
+                .max(-g.speed_limit_m_per_s)
+                .min(g.speed_limit_m_per_s)
         } else {
             MetresPerSecond::ZERO
         };
         let dv = wanted
             .saturating_sub(self.speed_m_per_s)
-            .clamp(-g.speed_step_m_per_s, g.speed_step_m_per_s);
+            .max(-g.speed_step_m_per_s)
+            .min(g.speed_step_m_per_s);
         let mut v = self.speed_m_per_s.saturating_add(dv);
         if (v > MetresPerSecond::ZERO && inhibit.positive)
             || (v < MetresPerSecond::ZERO && inhibit.negative)

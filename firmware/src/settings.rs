@@ -140,8 +140,8 @@ impl DeadbandSettings {
     /// step moves), stop inside 5 µm (one tenth of the 0.05 mm accuracy). The 15 µm between the
     /// two is 150 transducer LSBs, so quantisation and noise cannot make the jack chatter.
     pub const DEFAULT: Self = Self {
-        start_m: Metres::lit("0.00002"),
-        stop_m: Metres::lit("0.000005"),
+        start_m: const { Metres::lit("0.00002") },
+        stop_m: const { Metres::lit("0.000005") },
     };
 }
 
@@ -303,12 +303,12 @@ impl Default for Settings {
                 dac_full_scale_mv: 10_000,
             },
             tolerances: Tolerances {
-                skew_m: Metres::lit("0.001"),
-                transducer_margin_m: Metres::lit("0.02"),
-                driven_speed_m_per_s: MetresPerSecond::lit("0.0001"),
+                skew_m: const { Metres::lit("0.001") },
+                transducer_margin_m: const { Metres::lit("0.02") },
+                driven_speed_m_per_s: const { MetresPerSecond::lit("0.0001") },
                 stuck_scans: 25,
                 following_window_scans: 25,
-                following_min_progress: Ratio::lit("0.25"),
+                following_min_progress: const { Ratio::lit("0.25") },
             },
             timeouts: Timeouts {
                 src_command_us: 100_000,
@@ -316,21 +316,25 @@ impl Default for Settings {
                 overrun_trip_scans: 3,
             },
             rotation: RotationSettings {
-                feeds_deg: [Degrees::lit("-120"), Degrees::ZERO, Degrees::lit("120")],
-                min_deg: Degrees::lit("-185"),
-                max_deg: Degrees::lit("185"),
+                feeds_deg: [
+                    const { Degrees::lit("-120") },
+                    Degrees::ZERO,
+                    const { Degrees::lit("120") },
+                ],
+                min_deg: const { Degrees::lit("-185") },
+                max_deg: const { Degrees::lit("185") },
                 speed_limit_deg_per_s: ROTATION_SPEED_LIMIT_DEG_PER_S,
                 accel_deg_per_s2: ROTATION_ACCEL_DEG_PER_S2,
                 in_position_deg: ROTATION_ACCURACY_DEG,
-                kp_per_s: DegreesPerSecond::lit("5"),
-                dac_counts_per_deg_per_s: DegreesPerSecond::lit("6553.6"),
+                kp_per_s: const { DegreesPerSecond::lit("5") },
+                dac_counts_per_deg_per_s: const { DegreesPerSecond::lit("6553.6") },
                 preload_counts: 1638,
-                preload_full_below_deg_per_s: DegreesPerSecond::lit("0.5"),
-                preload_zero_above_deg_per_s: DegreesPerSecond::lit("1"),
-                following_tolerance_deg: Degrees::lit("2"),
-                transducer_margin_deg: Degrees::lit("5"),
+                preload_full_below_deg_per_s: const { DegreesPerSecond::lit("0.5") },
+                preload_zero_above_deg_per_s: const { DegreesPerSecond::lit("1") },
+                following_tolerance_deg: const { Degrees::lit("2") },
+                transducer_margin_deg: const { Degrees::lit("5") },
                 home_deg: Degrees::ZERO,
-                home_window_deg: Degrees::lit("1"),
+                home_window_deg: const { Degrees::lit("1") },
             },
         }
     }
@@ -364,7 +368,8 @@ pub enum SettingsError {
     Deadband = 10,
     /// `dac`: a zero factor, or full speed does not fit ±32767 counts.
     DacScaling = 11,
-    /// `tolerances.skew_m` not in (0, 50 mm].
+    /// `tolerances.skew_m` not in (0, 50 mm], or not above twice the deadband start (jacks
+    /// of one axis stopping at opposite edges of the deadband would trip it).
     SkewTolerance = 12,
     /// `tolerances.transducer_margin_m` not in (0, 0.1 m].
     TransducerMargin = 13,
@@ -413,18 +418,22 @@ fn travel_ok(l: &AxisLimits) -> bool {
 
 impl Settings {
     /// The product default with the article's literal deadband ([`DeadbandSettings::ARTICLE`]).
+    /// Jacks of one axis may then stop anywhere within ±1.27 mm of a common target, so the
+    /// skew tolerance is widened to 3 mm (it must exceed twice the start threshold).
     pub fn article_deadband() -> Self {
-        Self {
+        let mut s = Self {
             deadband: DeadbandSettings::ARTICLE,
             ..Self::default()
-        }
+        };
+        s.tolerances.skew_m = const { Metres::lit("0.003") };
+        s
     }
 
     /// Check every field; the first bad one is reported.
     pub fn validate(&self) -> Result<(), SettingsError> {
         use SettingsError as E;
         let g = &self.geometry;
-        let (lo_m, hi_m) = (Metres::lit("0.1"), Metres::lit("10"));
+        let (lo_m, hi_m) = (const { Metres::lit("0.1") }, const { Metres::lit("10") });
         check(in_range(g.torus_radius_m, lo_m, hi_m), E::TorusRadius)?;
         check(
             in_range(g.y_jack_half_baseline_m, lo_m, hi_m),
@@ -436,14 +445,14 @@ impl Settings {
 
         let p = &self.position_loop;
         check(
-            in_range(p.kp_per_s, PerSecond::ZERO, PerSecond::lit("100")),
+            in_range(p.kp_per_s, PerSecond::ZERO, const { PerSecond::lit("100") }),
             E::Kp,
         )?;
         check(
             in_range(
                 p.speed_limit_m_per_s,
                 MetresPerSecond::ZERO,
-                MetresPerSecond::lit("0.01"),
+                const { MetresPerSecond::lit("0.01") },
             ),
             E::SpeedLimit,
         )?;
@@ -459,7 +468,9 @@ impl Settings {
 
         let d = &self.deadband;
         check(
-            d.stop_m >= Metres::ZERO && d.stop_m <= d.start_m && d.start_m <= Metres::lit("0.01"),
+            d.stop_m >= Metres::ZERO
+                && d.stop_m <= d.start_m
+                && d.start_m <= const { Metres::lit("0.01") },
             E::Deadband,
         )?;
 
@@ -471,11 +482,16 @@ impl Settings {
 
         let t = &self.tolerances;
         check(
-            in_range(t.skew_m, Metres::ZERO, Metres::lit("0.05")),
+            in_range(t.skew_m, Metres::ZERO, const { Metres::lit("0.05") })
+                && t.skew_m > d.start_m.saturating_mul_int(2),
             E::SkewTolerance,
         )?;
         check(
-            in_range(t.transducer_margin_m, Metres::ZERO, Metres::lit("0.1")),
+            in_range(
+                t.transducer_margin_m,
+                Metres::ZERO,
+                const { Metres::lit("0.1") },
+            ),
             E::TransducerMargin,
         )?;
         check(
@@ -503,7 +519,7 @@ impl Settings {
         check(o.overrun_trip_scans > 0, E::OverrunTrip)?;
 
         let r = &self.rotation;
-        let lim = Degrees::lit("400");
+        let lim = const { Degrees::lit("400") };
         check(
             r.min_deg < r.max_deg && r.min_deg >= -lim && r.max_deg <= lim,
             E::RotationLimits,
@@ -518,7 +534,7 @@ impl Settings {
             in_range(
                 r.speed_limit_deg_per_s,
                 DegreesPerSecond::ZERO,
-                DegreesPerSecond::lit("10"),
+                const { DegreesPerSecond::lit("10") },
             ),
             E::RotationSpeed,
         )?;
@@ -526,7 +542,7 @@ impl Settings {
             in_range(
                 r.accel_deg_per_s2,
                 DegreesPerSecondSquared::ZERO,
-                DegreesPerSecondSquared::lit("10"),
+                const { DegreesPerSecondSquared::lit("10") },
             ),
             E::RotationAccel,
         )?;
@@ -538,7 +554,7 @@ impl Settings {
             in_range(
                 r.kp_per_s,
                 DegreesPerSecond::ZERO,
-                DegreesPerSecond::lit("20"),
+                const { DegreesPerSecond::lit("20") },
             ),
             E::RotationKp,
         )?;
@@ -644,6 +660,12 @@ mod tests {
         let mut s = Settings::default();
         s.deadband.stop_m = Metres::lit("0.001");
         assert_eq!(s.validate(), Err(SettingsError::Deadband));
+
+        let s = Settings {
+            deadband: DeadbandSettings::ARTICLE,
+            ..Settings::default()
+        };
+        assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
 
         let mut s = Settings::default();
         s.timeouts.src_command_us = 10_000;

@@ -1,0 +1,942 @@
+//! The scan: one call of [`Controller::step`] is one 20 ms PLC cycle of pure logic.
+//!
+//! `step` is a deterministic function of (run state, input image): no clock, no hardware, no
+//! floats, no heap. [`crate::cabinet::Cabinet`] reads the devices into the image and writes the
+//! output image back; the target self-test replays recorded images through `step` and compares
+//! every output byte.
+//!
+//! Order within a scan (DESIGN.md):
+//! 1. timing (watchdog gap, overrun, cycle statistics);
+//! 2. transducers and switches → positions, transducer/following/limit/drive/e-stop checks;
+//! 3. the elevation link, then the SRC link: every frame validated, answered with an
+//!    acknowledgement; a refused frame changes nothing;
+//! 4. mode: any latched safety interlock forces `Fault` now;
+//! 5. setpoints by mode (auto: command + offset table(elevation) → kinematics → jack targets);
+//! 6. per jack: deadband → P loop (speed and acceleration limits, directional inhibits) → DAC;
+//! 7. rotation: profile, loop, anti-backlash pair;
+//! 8. safe state if required, enables and brakes; status and acknowledgements to the SRC.
+
+use crate::deadband::Deadband;
+use crate::elevation::{ElevationConfig, ElevationTracker};
+use crate::image::{InputImage, OutputImage, DAC_CHANNELS, DRIVES, JACKS, LIMIT_AXES};
+use crate::interlocks::{
+    bits, either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m,
+    InterlockState, ProgressMonitor, StuckDetector,
+};
+use crate::kinematics::{JackPositions, Kinematics, Pose};
+use crate::mode::{self, Mode, Readiness};
+use crate::position_loop::{Inhibit, LoopGains, PositionLoop};
+use crate::protocol::{
+    degrees_to_udeg, flags, metres_to_nm, nm_to_metres, udeg_to_degrees, Ack, AscDecoder,
+    AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, RotationCommand, SrcDecoder,
+    SrcMessage, SrdcMessage, Status, TxSequence, DEFAULT_RESYNC_AFTER_US,
+};
+use crate::rotation::{Rotation, RotationGains};
+use crate::settings::{AxisLimits, Settings, SettingsError};
+use crate::stats::CycleStats;
+use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
+use crate::transducer::{jack_position_m, rotation_angle_deg};
+use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
+
+/// Acknowledgements kept for one scan (more SRC frames than this in one scan are still
+/// processed; their acknowledgements beyond this count are dropped and counted).
+pub const MAX_ACKS_PER_SCAN: usize = 12;
+/// Axis bit for cabinet-wide trips in [`InterlockState::tripped_axes`].
+pub const AXIS_CABINET: u8 = 1 << 7;
+/// Axis bit of the rotation axis.
+pub const AXIS_ROTATION: u8 = 1 << 6;
+
+/// Run state of one linear jack.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct JackState {
+    /// Measured position [m] (held at the last good value while the transducer is faulty).
+    pub measured_m: Metres,
+    /// Measured position of the previous scan [m].
+    pub prev_measured_m: Metres,
+    /// Target [m].
+    pub target_m: Metres,
+    /// Transducer reading valid this scan.
+    pub valid: bool,
+    /// Directional inhibit this scan.
+    pub inhibit: Inhibit,
+    /// Jog speed (manual mode) [m/s].
+    pub jog_m_per_s: MetresPerSecond,
+    /// DAC word written this scan.
+    pub dac: i16,
+    deadband: Deadband,
+    pos_loop: PositionLoop,
+    stuck: StuckDetector,
+    progress: ProgressMonitor,
+    prev_limits: u8,
+}
+
+impl JackState {
+    /// Target − measured [m].
+    pub fn error_m(&self) -> Metres {
+        self.target_m.saturating_sub(self.measured_m)
+    }
+
+    /// The deadband's state: true while moving to the target.
+    pub fn moving(&self) -> bool {
+        self.deadband.is_moving()
+    }
+
+    /// Speed demand of this scan [m/s].
+    pub fn speed_m_per_s(&self) -> MetresPerSecond {
+        self.pos_loop.speed_m_per_s()
+    }
+
+    fn stop(&mut self) {
+        self.pos_loop.reset();
+        self.deadband.reset();
+        self.dac = 0;
+    }
+}
+
+/// The SRDC controller: settings, derived constants and all run state.
+#[derive(Debug)]
+pub struct Controller {
+    settings: Settings,
+    gains: LoopGains,
+    rot_gains: RotationGains,
+    kin: Kinematics,
+    offset_limits: OffsetLimits,
+    period_q32: i64,
+    rot_driven_deg_per_s: DegreesPerSecond,
+
+    mode: Mode,
+    interlocks: InterlockState,
+    stats: CycleStats,
+    src: SrcDecoder,
+    asc: AscDecoder,
+    tx_seq: TxSequence,
+    tracker: ElevationTracker,
+    table: TableStore,
+
+    first_scan: bool,
+    prev_now_us: u32,
+    overrun_run: u8,
+    jacks: [JackState; JACKS],
+    rotation: Rotation,
+    rot_measured_deg: Degrees,
+    rot_valid: bool,
+    rot_stuck: StuckDetector,
+    rot_prev_limits: u8,
+    rot_inhibit: Inhibit,
+    drives_all_ready: bool,
+    rot_jog: DegreesPerSecond,
+    rot_pending: Option<(Degrees, u8)>,
+
+    command: Option<PositionCommand>,
+    last_command_us: u32,
+    offsets: Offsets,
+    elevation_udeg: i32,
+    pose: Pose,
+    src_rx_errors: u16,
+    asc_rx_errors: u16,
+    acks_dropped: u32,
+    acks: heapless::Vec<Ack, MAX_ACKS_PER_SCAN>,
+    out: OutputImage,
+}
+
+impl Controller {
+    /// A controller in `Off`, with a flat (zero) offset table, or the settings' error.
+    pub fn new(settings: Settings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let gains = LoopGains::new(&settings.position_loop, &settings.dac)
+            .ok_or(SettingsError::DacScaling)?;
+        let rot_gains =
+            RotationGains::new(&settings.rotation, settings.position_loop.scan_period_us)
+                .ok_or(SettingsError::RotationPreload)?;
+        let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
+        let t = &settings.travel;
+        Ok(Self {
+            gains,
+            rot_gains,
+            kin,
+            offset_limits: OffsetLimits {
+                y_min: t.y.min_m,
+                y_max: t.y.max_m,
+                z_min: t.z.min_m,
+                z_max: t.z.max_m,
+            },
+            period_q32: scan_period_q32(settings.position_loop.scan_period_us),
+            rot_driven_deg_per_s: settings.rotation.speed_limit_deg_per_s / 40,
+            mode: Mode::Off,
+            interlocks: InterlockState::default(),
+            stats: CycleStats::default(),
+            src: SrcDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            asc: AscDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            tx_seq: TxSequence::starting_at(0),
+            tracker: ElevationTracker::new(ElevationConfig::DEFAULT),
+            table: TableStore::new(OffsetTable::flat()),
+            first_scan: true,
+            prev_now_us: 0,
+            overrun_run: 0,
+            jacks: [JackState::default(); JACKS],
+            rotation: Rotation::default(),
+            rot_measured_deg: Degrees::ZERO,
+            rot_valid: false,
+            rot_stuck: StuckDetector::default(),
+            rot_prev_limits: 0,
+            rot_inhibit: Inhibit::default(),
+            drives_all_ready: false,
+            rot_jog: DegreesPerSecond::ZERO,
+            rot_pending: None,
+            command: None,
+            last_command_us: 0,
+            offsets: Offsets {
+                y: Metres::ZERO,
+                z: Metres::ZERO,
+            },
+            elevation_udeg: 0,
+            pose: Pose::default(),
+            src_rx_errors: 0,
+            asc_rx_errors: 0,
+            acks_dropped: 0,
+            acks: heapless::Vec::new(),
+            out: OutputImage::safe(),
+            settings,
+        })
+    }
+
+    /// One scan (see the module docs).
+    pub fn step(&mut self, input: &InputImage) -> &OutputImage {
+        let now = input.now_us;
+        self.out.src_tx.clear();
+        self.acks.clear();
+        self.interlocks.begin_scan();
+
+        self.check_timing(input);
+        self.read_jacks(input);
+        self.read_rotation(input);
+        self.check_cabinet(input);
+        self.check_skew();
+
+        self.receive_elevation(input);
+        for &b in input.src_rx.iter() {
+            if let Some(r) = self.src.push(b, now) {
+                let ack = match r {
+                    Ok(rx) => {
+                        let t = rx.message.msg_type();
+                        Ack {
+                            acked_seq: rx.seq,
+                            acked_type: t,
+                            result: self.handle(&rx.message, now),
+                        }
+                    }
+                    Err(rej) => {
+                        self.src_rx_errors = self.src_rx_errors.wrapping_add(1);
+                        Ack::rejected(&rej)
+                    }
+                };
+                if self.acks.push(ack).is_err() {
+                    self.acks_dropped = self.acks_dropped.saturating_add(1);
+                }
+            }
+        }
+
+        let timed_out = self.src_timed_out(now);
+        if timed_out && (self.command.is_some() || matches!(self.mode, Mode::Manual | Mode::Auto)) {
+            self.interlocks.raise(bits::SRC_TIMEOUT, 0);
+        }
+        if self.interlocks.safe_state_required() {
+            self.mode = Mode::Fault;
+        }
+
+        let enabled = mode::drives_enabled(self.mode);
+        self.update_setpoints(timed_out);
+        self.run_jacks(enabled);
+        let (rot_a, rot_b) = self.run_rotation(enabled);
+        self.write_outputs(enabled, rot_a, rot_b);
+        self.send_status();
+        self.first_scan = false;
+        &self.out
+    }
+
+    // ---- 1. timing ------------------------------------------------------------------------
+
+    fn check_timing(&mut self, input: &InputImage) {
+        let period = self.settings.position_loop.scan_period_us;
+        if !self.first_scan {
+            let gap = input.now_us.wrapping_sub(self.prev_now_us);
+            if gap > self.settings.timeouts.watchdog_us {
+                self.interlocks.raise(bits::WATCHDOG, AXIS_CABINET);
+            }
+            if self.stats.record(input.last_exec_us, period) {
+                self.interlocks.raise(bits::OVERRUN, 0);
+                self.overrun_run = self.overrun_run.saturating_add(1);
+                if self.overrun_run >= self.settings.timeouts.overrun_trip_scans {
+                    self.interlocks.raise(bits::SCAN_OVERRUN, AXIS_CABINET);
+                }
+            } else {
+                self.overrun_run = 0;
+            }
+        }
+        self.prev_now_us = input.now_us;
+    }
+
+    // ---- 2. transducers, switches, drives -------------------------------------------------
+
+    fn read_jacks(&mut self, input: &InputImage) {
+        let tol = self.settings.tolerances;
+        let travel = self.settings.travel;
+        for (i, ((j, &raw), &lim)) in self
+            .jacks
+            .iter_mut()
+            .zip(input.adc_raw.iter())
+            .zip(input.limits.iter())
+            .enumerate()
+        {
+            let axis = 1u8 << i;
+            let limits = travel.for_jack(i);
+            j.prev_measured_m = j.measured_m;
+            let reading = jack_position_m(raw).filter(|p| {
+                *p >= limits.min_m.saturating_sub(tol.transducer_margin_m)
+                    && *p <= limits.max_m.saturating_add(tol.transducer_margin_m)
+            });
+            j.valid = reading.is_some();
+            match reading {
+                Some(p) => j.measured_m = p,
+                None => self.interlocks.raise(bits::XDCR_FAULT, axis),
+            }
+            if self.first_scan {
+                j.prev_measured_m = j.measured_m;
+                j.target_m = j.measured_m;
+            }
+            let v = j.pos_loop.speed_m_per_s();
+            let driven = v.saturating_abs() >= tol.driven_speed_m_per_s;
+            if j.stuck.update(raw, driven, tol.stuck_scans) {
+                self.interlocks.raise(bits::XDCR_FAULT, axis);
+            }
+            let step = travel_in_scan_m(v, self.period_q32);
+            if j.progress.update(
+                j.prev_measured_m,
+                j.measured_m,
+                driven && j.valid,
+                step,
+                tol.following_window_scans,
+                tol.following_min_progress,
+            ) {
+                self.interlocks.raise(bits::FOLLOWING_ERR, axis);
+            }
+            j.inhibit = limit_checks(&mut self.interlocks, lim, &mut j.prev_limits, axis);
+            let soft = soft_inhibit(j.measured_m, &limits);
+            if soft.positive || soft.negative {
+                self.interlocks.raise(bits::SOFT_LIMIT, axis);
+            }
+            j.inhibit = either(j.inhibit, soft);
+        }
+    }
+
+    fn read_rotation(&mut self, input: &InputImage) {
+        let r = self.settings.rotation;
+        let raw = input
+            .adc_raw
+            .get(crate::image::ADC_ROTATION)
+            .copied()
+            .unwrap_or(crate::image::ADC_FAULT_CODE);
+        let reading = rotation_angle_deg(raw).filter(|a| {
+            *a >= r.min_deg.saturating_sub(r.transducer_margin_deg)
+                && *a <= r.max_deg.saturating_add(r.transducer_margin_deg)
+        });
+        self.rot_valid = reading.is_some();
+        match reading {
+            Some(a) => self.rot_measured_deg = a,
+            None => self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION),
+        }
+        if self.first_scan {
+            self.rotation.hold_at(self.rot_measured_deg);
+        }
+        if input.rotation_home
+            && r.home_window_deg > Degrees::ZERO
+            && self
+                .rot_measured_deg
+                .saturating_sub(r.home_deg)
+                .saturating_abs()
+                > r.home_window_deg
+        {
+            self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION);
+        }
+        let driven = self.rotation.speed_cmd().saturating_abs() >= self.rot_driven_deg_per_s;
+        if self
+            .rot_stuck
+            .update(raw, driven, self.settings.tolerances.stuck_scans)
+        {
+            self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION);
+        }
+        if mode::drives_enabled(self.mode)
+            && self
+                .rotation
+                .profile_deg()
+                .saturating_sub(self.rot_measured_deg)
+                .saturating_abs()
+                > r.following_tolerance_deg
+        {
+            self.interlocks.raise(bits::FOLLOWING_ERR, AXIS_ROTATION);
+        }
+        let lim = input.limits.get(LIMIT_AXES - 1).copied().unwrap_or(0xFF);
+        let sw = limit_checks(
+            &mut self.interlocks,
+            lim,
+            &mut self.rot_prev_limits,
+            AXIS_ROTATION,
+        );
+        let soft = Inhibit {
+            positive: self.rot_measured_deg >= r.max_deg,
+            negative: self.rot_measured_deg <= r.min_deg,
+        };
+        if soft.positive || soft.negative {
+            self.interlocks.raise(bits::SOFT_LIMIT, AXIS_ROTATION);
+        }
+        self.rot_inhibit = either(sw, soft);
+    }
+
+    fn check_cabinet(&mut self, input: &InputImage) {
+        if !input.estop_ok {
+            self.interlocks.raise(bits::ESTOP, AXIS_CABINET);
+        }
+        self.drives_all_ready = input.drive_ready == u8::MAX && input.estop_ok;
+        if input.output_fault {
+            self.interlocks.raise(bits::DRIVE_FAULT, AXIS_CABINET);
+        }
+        if self.mode != Mode::Off {
+            let missing = !input.drive_ready;
+            if missing != 0 {
+                // Drives 0-5 are the jacks (axis bits 0-5), 6 and 7 the rotation pair.
+                let axes = (missing & 0x3F)
+                    | if missing & 0xC0 != 0 {
+                        AXIS_ROTATION
+                    } else {
+                        0
+                    };
+                self.interlocks.raise(bits::DRIVE_FAULT, axes);
+            }
+        }
+    }
+
+    fn check_skew(&mut self) {
+        let tol = self.settings.tolerances.skew_m;
+        let [_, y1, y2, z1, z2, z3] = &self.jacks;
+        if y1.valid && y2.valid && y1.error_m().saturating_sub(y2.error_m()).saturating_abs() > tol
+        {
+            self.interlocks.raise(bits::SKEW_Y, 0b0000_0110);
+        }
+        if z1.valid && z2.valid && z3.valid {
+            let (a, b, c) = (z1.error_m(), z2.error_m(), z3.error_m());
+            if a.max(b).max(c).saturating_sub(a.min(b).min(c)) > tol {
+                self.interlocks.raise(bits::SKEW_Z, 0b0011_1000);
+            }
+        }
+    }
+
+    // ---- 3. links -------------------------------------------------------------------------
+
+    fn receive_elevation(&mut self, input: &InputImage) {
+        let now = input.now_us;
+        for &b in input.asc_rx.iter() {
+            match self.asc.push(b, now) {
+                Some(Ok(rx)) => {
+                    let AscMessage::Elevation { elevation_udeg } = rx.message;
+                    if self.tracker.accept(elevation_udeg, now).is_err() {
+                        self.asc_rx_errors = self.asc_rx_errors.wrapping_add(1);
+                    }
+                }
+                Some(Err(_)) => self.asc_rx_errors = self.asc_rx_errors.wrapping_add(1),
+                None => {}
+            }
+        }
+        if let Some(est) = self.tracker.estimate(now) {
+            if est.is_stale() {
+                // Offsets stay as they were (frozen), flagged.
+                self.interlocks.raise(bits::ELEV_STALE, 0);
+            } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
+                self.offsets = o;
+                self.elevation_udeg = est.elevation_udeg;
+            }
+        }
+    }
+
+    fn src_timed_out(&self, now: u32) -> bool {
+        match self.command {
+            None => true,
+            Some(_) => {
+                now.wrapping_sub(self.last_command_us) > self.settings.timeouts.src_command_us
+            }
+        }
+    }
+
+    fn readiness(&self) -> Readiness {
+        let a = self.interlocks.active();
+        Readiness {
+            drives_ready: a & (bits::DRIVE_FAULT | bits::ESTOP) == 0 && self.drives_all_ready,
+            elevation_valid: self.tracker.estimate(self.prev_now_us).is_some(),
+        }
+    }
+
+    /// Apply one accepted SRC message; `Err` leaves everything as it was.
+    fn handle(&mut self, msg: &SrcMessage, now: u32) -> Result<(), ErrorCode> {
+        match msg {
+            SrcMessage::Position(cmd) => self.accept_position(cmd, now),
+            SrcMessage::ModeRequest(m) => {
+                let next = mode::request(self.mode, *m, self.readiness())?;
+                self.enter_mode(next);
+                Ok(())
+            }
+            SrcMessage::FaultAck(a) => {
+                let still = self.interlocks.acknowledge(a.interlock_mask);
+                if self.mode == Mode::Fault && still == 0 {
+                    self.enter_mode(Mode::Off);
+                }
+                if still & a.interlock_mask != 0 {
+                    Err(ErrorCode::InterlockActive)
+                } else {
+                    Ok(())
+                }
+            }
+            SrcMessage::Jog(j) => self.accept_jog(j, now),
+            SrcMessage::Table(t) => self.table.apply(t, &self.offset_limits),
+        }
+    }
+
+    fn rotation_goal(&self, r: &RotationCommand) -> (Degrees, u8) {
+        match r {
+            RotationCommand::Feed(cone) => (
+                self.settings
+                    .rotation
+                    .feeds_deg
+                    .get(cone.index())
+                    .copied()
+                    .unwrap_or(Degrees::ZERO),
+                cone.number(),
+            ),
+            RotationCommand::AngleUdeg(u) => (udeg_to_degrees(*u), 0),
+        }
+    }
+
+    fn accept_position(&mut self, cmd: &PositionCommand, now: u32) -> Result<(), ErrorCode> {
+        let t = self.settings.travel;
+        let (x, y, z) = (
+            nm_to_metres(cmd.x_nm),
+            nm_to_metres(cmd.y_nm),
+            nm_to_metres(cmd.z_nm),
+        );
+        if !(t.x.contains(x) && t.y.contains(y) && t.z.contains(z)) {
+            return Err(ErrorCode::CommandOutsideTravel);
+        }
+        if self.mode == Mode::Auto
+            && !(t.y.contains(y.saturating_add(self.offsets.y))
+                && t.z.contains(z.saturating_add(self.offsets.z)))
+        {
+            return Err(ErrorCode::CommandOutsideTravel);
+        }
+        let (goal, feed) = self.rotation_goal(&cmd.rotation);
+        let r = &self.settings.rotation;
+        if crate::rotation::route(self.rotation.profile_deg(), goal, r.min_deg, r.max_deg).is_none()
+        {
+            return Err(ErrorCode::CommandOutsideTravel);
+        }
+        let changed = self.command.as_ref() != Some(cmd);
+        let rot_changed = self.command.map(|c| c.rotation) != Some(cmd.rotation);
+        self.command = Some(*cmd);
+        self.last_command_us = now;
+        if rot_changed {
+            self.rot_pending = Some((goal, feed));
+        }
+        if self.mode == Mode::Manual && changed {
+            // Manual: an absolute command is applied when it changes (jogs move the targets
+            // in between; the SRC repeating the same command does not undo them).
+            self.set_pose_targets(Pose {
+                x_m: x,
+                y_m: y,
+                z_m: z,
+                ..Pose::default()
+            });
+        }
+        Ok(())
+    }
+
+    fn accept_jog(&mut self, j: &Jog, now: u32) -> Result<(), ErrorCode> {
+        if self.mode != Mode::Manual {
+            return Err(ErrorCode::NotAllowedInMode);
+        }
+        let permille = i32::from(j.speed_permille);
+        match j.axis {
+            JogAxis::Jack(jack) => {
+                let v = self.gains.speed_limit_m_per_s.saturating_mul_int(permille) / 1000;
+                if let Some(s) = self.jacks.get_mut(jack.index()) {
+                    s.jog_m_per_s = v;
+                }
+            }
+            JogAxis::Rotation => {
+                self.rot_jog = self
+                    .settings
+                    .rotation
+                    .speed_limit_deg_per_s
+                    .saturating_mul_int(permille)
+                    / 1000;
+            }
+        }
+        self.last_command_us = now;
+        Ok(())
+    }
+
+    fn enter_mode(&mut self, next: Mode) {
+        let was = mode::drives_enabled(self.mode);
+        if mode::drives_enabled(next) && !was {
+            for j in self.jacks.iter_mut() {
+                j.target_m = j.measured_m;
+                j.stop();
+            }
+            self.rotation.hold_at(self.rot_measured_deg);
+        }
+        if next == Mode::Standby && was {
+            for j in self.jacks.iter_mut() {
+                j.target_m = j.measured_m;
+            }
+        }
+        if next == Mode::Auto {
+            self.rot_pending = self.command.map(|c| self.rotation_goal(&c.rotation));
+        }
+        for j in self.jacks.iter_mut() {
+            j.jog_m_per_s = MetresPerSecond::ZERO;
+        }
+        self.rot_jog = DegreesPerSecond::ZERO;
+        self.mode = next;
+    }
+
+    // ---- 5. setpoints ---------------------------------------------------------------------
+
+    fn set_pose_targets(&mut self, p: Pose) {
+        let targets = self.kin.jacks_from_pose(&p);
+        let travel = self.settings.travel;
+        let mut clamped = false;
+        for (i, (j, t)) in self.jacks.iter_mut().zip(targets.iter()).enumerate() {
+            let l = travel.for_jack(i);
+            let c = (*t).max(l.min_m).min(l.max_m);
+            clamped |= c != *t;
+            j.target_m = c;
+        }
+        if clamped {
+            self.interlocks.raise(bits::TARGET_CLAMPED, 0);
+        }
+    }
+
+    fn update_setpoints(&mut self, timed_out: bool) {
+        match self.mode {
+            Mode::Off | Mode::Fault => {
+                for j in self.jacks.iter_mut() {
+                    j.target_m = j.measured_m;
+                }
+            }
+            Mode::Standby => {}
+            Mode::Manual => {
+                if timed_out {
+                    for j in self.jacks.iter_mut() {
+                        j.jog_m_per_s = MetresPerSecond::ZERO;
+                    }
+                    self.rot_jog = DegreesPerSecond::ZERO;
+                }
+                self.jog_targets();
+            }
+            Mode::Auto => {
+                if let (Some(c), false) = (self.command, timed_out) {
+                    self.set_pose_targets(Pose {
+                        x_m: nm_to_metres(c.x_nm),
+                        y_m: nm_to_metres(c.y_nm).saturating_add(self.offsets.y),
+                        z_m: nm_to_metres(c.z_nm).saturating_add(self.offsets.z),
+                        ..Pose::default()
+                    });
+                }
+                // Timed out: targets held where they are.
+            }
+        }
+        let mut measured: JackPositions = [Metres::ZERO; JACKS];
+        for (m, j) in measured.iter_mut().zip(self.jacks.iter()) {
+            *m = j.measured_m;
+        }
+        self.pose = self.kin.pose_from_jacks(&measured);
+    }
+
+    /// Manual jogs move the targets by `v·T`, within travel, and never so far that the
+    /// commanded skew of an axis exceeds the skew tolerance.
+    fn jog_targets(&mut self) {
+        let travel = self.settings.travel;
+        let tol = self.settings.tolerances.skew_m;
+        for i in 0..JACKS {
+            let Some(j) = self.jacks.get(i) else { continue };
+            if j.jog_m_per_s == MetresPerSecond::ZERO {
+                continue;
+            }
+            let l = travel.for_jack(i);
+            let t = j
+                .target_m
+                .saturating_add(travel_in_scan_m(j.jog_m_per_s, self.period_q32))
+                .max(l.min_m)
+                .min(l.max_m);
+            let group = match i {
+                1 | 2 => 1..3,
+                3..=5 => 3..6,
+                _ => 0..1,
+            };
+            let within = group.filter(|&k| k != i).all(|k| {
+                self.jacks
+                    .get(k)
+                    .is_none_or(|o| o.target_m.saturating_sub(t).saturating_abs() <= tol)
+            });
+            if within {
+                if let Some(j) = self.jacks.get_mut(i) {
+                    j.target_m = t;
+                }
+            }
+        }
+    }
+
+    // ---- 6. jacks -------------------------------------------------------------------------
+
+    fn run_jacks(&mut self, enabled: bool) {
+        let db = self.settings.deadband;
+        for j in self.jacks.iter_mut() {
+            if !enabled {
+                j.stop();
+                continue;
+            }
+            let e = j.error_m();
+            let drive = j.deadband.update(&db, e);
+            let v = j.pos_loop.step(&self.gains, e, drive, j.inhibit);
+            j.dac = self.gains.dac_word(v);
+        }
+    }
+
+    // ---- 7. rotation ----------------------------------------------------------------------
+
+    fn run_rotation(&mut self, enabled: bool) -> (i16, i16) {
+        if !enabled {
+            self.rotation.hold_at(self.rot_measured_deg);
+            return (0, 0);
+        }
+        if let Some((goal, feed)) = self.rot_pending.take() {
+            // Routed from where the profile is now (checked when the command was accepted).
+            let _ = self.rotation.command(&self.rot_gains, goal, feed);
+        }
+        if self.mode == Mode::Manual && self.rot_jog != DegreesPerSecond::ZERO {
+            self.rotation.jog(&self.rot_gains, self.rot_jog);
+        }
+        let out = self
+            .rotation
+            .step(&self.rot_gains, self.rot_measured_deg, self.rot_inhibit);
+        (out.dac_a, out.dac_b)
+    }
+
+    // ---- 8. outputs and status ------------------------------------------------------------
+
+    fn write_outputs(&mut self, enabled: bool, rot_a: i16, rot_b: i16) {
+        let safe = !enabled || self.interlocks.safe_state_required();
+        if safe {
+            self.out.dac_words = [0; DAC_CHANNELS];
+            self.out.enables = 0;
+            self.out.brakes_released = 0;
+            for j in self.jacks.iter_mut() {
+                j.stop();
+            }
+        } else {
+            for (w, j) in self.out.dac_words.iter_mut().zip(self.jacks.iter()) {
+                *w = j.dac;
+            }
+            if let Some(w) = self.out.dac_words.get_mut(crate::image::DAC_ROTATION_A) {
+                *w = rot_a;
+            }
+            if let Some(w) = self.out.dac_words.get_mut(crate::image::DAC_ROTATION_B) {
+                *w = rot_b;
+            }
+            let all = u8::MAX >> (8 - DRIVES);
+            self.out.enables = all;
+            self.out.brakes_released = all;
+        }
+        self.out.feed_watchdog = true;
+    }
+
+    fn status_flags(&self) -> u16 {
+        let mut f = 0u16;
+        let a = self.interlocks.active();
+        if let Some(est) = self.tracker.estimate(self.prev_now_us) {
+            f |= flags::ELEVATION_VALID;
+            if est.extrapolated() {
+                f |= flags::ELEVATION_EXTRAPOLATED;
+            }
+        }
+        if a & bits::ELEV_STALE != 0 {
+            f |= flags::ELEVATION_STALE;
+        }
+        if self.table.is_downloaded() {
+            f |= flags::TABLE_DOWNLOADED;
+        }
+        if self.table.loading().is_some() {
+            f |= flags::TABLE_LOADING;
+        }
+        if a & bits::SRC_TIMEOUT != 0 {
+            f |= flags::SRC_TIMEOUT;
+        }
+        if self.out.enables != 0 {
+            f |= flags::DRIVES_ENABLED;
+        }
+        if self.out.brakes_released != 0 {
+            f |= flags::BRAKES_RELEASED;
+        }
+        let start = self.settings.deadband.start_m;
+        if self
+            .jacks
+            .iter()
+            .all(|j| j.error_m().saturating_abs() <= start)
+        {
+            f |= flags::IN_POSITION;
+        }
+        if self
+            .rotation
+            .in_position(&self.rot_gains, self.rot_measured_deg)
+        {
+            f |= flags::ROTATION_IN_POSITION;
+        }
+        f
+    }
+
+    /// The status this scan reports.
+    pub fn status(&self) -> Status {
+        let mut pos = [0i32; JACKS];
+        let mut err = [0i32; JACKS];
+        for ((p, e), j) in pos.iter_mut().zip(err.iter_mut()).zip(self.jacks.iter()) {
+            *p = metres_to_nm(j.measured_m);
+            *e = metres_to_nm(j.error_m());
+        }
+        Status {
+            mode: self.mode,
+            flags: self.status_flags(),
+            active_interlocks: self.interlocks.active(),
+            latched_interlocks: self.interlocks.latched(),
+            jack_position_nm: pos,
+            jack_error_nm: err,
+            pose_x_nm: metres_to_nm(self.pose.x_m),
+            pose_y_nm: metres_to_nm(self.pose.y_m),
+            pose_z_nm: metres_to_nm(self.pose.z_m),
+            rotation_udeg: degrees_to_udeg(self.rot_measured_deg),
+            rotation_error_udeg: degrees_to_udeg(
+                self.rotation
+                    .target_deg()
+                    .saturating_sub(self.rot_measured_deg),
+            ),
+            feed: self.rotation.feed(),
+            elevation_udeg: self.elevation_udeg,
+            table_points: u8::try_from(self.table.active().len()).unwrap_or(u8::MAX),
+            table_crc: self.table.active().crc(),
+            exec_min_us: self.stats.min_us(),
+            exec_max_us: self.stats.max_us(),
+            exec_mean_us: self.stats.mean_us(),
+            overrun_count: self.stats.overruns(),
+            last_src_seq: self.src.sequence().last().unwrap_or(0),
+            src_rx_errors: self.src_rx_errors,
+            asc_rx_errors: self.asc_rx_errors,
+        }
+    }
+
+    fn send_status(&mut self) {
+        let status = SrdcMessage::Status(self.status());
+        let seq = self.tx_seq.next_seq();
+        // The buffer is empty here and holds 256 bytes: the status frame always fits.
+        let _ = status.encode_into(seq, &mut self.out.src_tx);
+        for ack in self.acks.iter() {
+            let seq = self.tx_seq.next_seq();
+            if SrdcMessage::Ack(*ack)
+                .encode_into(seq, &mut self.out.src_tx)
+                .is_err()
+            {
+                self.acks_dropped = self.acks_dropped.saturating_add(1);
+            }
+        }
+    }
+
+    // ---- accessors ------------------------------------------------------------------------
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The operating mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Interlocks (active and latched bits, tripped axes).
+    pub fn interlocks(&self) -> &InterlockState {
+        &self.interlocks
+    }
+
+    /// Per-jack state (measured, target, deadband, speed, DAC), [`crate::image::Jack`] order.
+    pub fn jacks(&self) -> &[JackState; JACKS] {
+        &self.jacks
+    }
+
+    /// Overall pose computed from the measured jacks.
+    pub fn pose(&self) -> &Pose {
+        &self.pose
+    }
+
+    /// Rotation run state (target, profile, feed).
+    pub fn rotation(&self) -> &Rotation {
+        &self.rotation
+    }
+
+    /// Measured rotation angle [deg].
+    pub fn rotation_deg(&self) -> Degrees {
+        self.rot_measured_deg
+    }
+
+    /// The offset-table store (active table, download progress).
+    pub fn table(&self) -> &TableStore {
+        &self.table
+    }
+
+    /// The table offsets in use [m].
+    pub fn offsets(&self) -> Offsets {
+        self.offsets
+    }
+
+    /// Cycle statistics.
+    pub fn stats(&self) -> &CycleStats {
+        &self.stats
+    }
+
+    /// Acknowledgements that did not fit the scan's transmit buffer since start.
+    pub fn acks_dropped(&self) -> u32 {
+        self.acks_dropped
+    }
+
+    /// The output image of the last scan.
+    pub fn output(&self) -> &OutputImage {
+        &self.out
+    }
+}
+
+/// Limit-switch checks of one axis: pre-limits inhibit, final limits latch on their rising
+/// edge; returns the directional inhibit.
+fn limit_checks(il: &mut InterlockState, lim: u8, prev: &mut u8, axis: u8) -> Inhibit {
+    use crate::image::{LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG, LIMIT_PRE_POS};
+    if final_limit_edges(*prev, lim) != 0 {
+        il.latch_edge(bits::FINAL_LIMIT, axis);
+    }
+    if lim & (LIMIT_FINAL_POS | LIMIT_FINAL_NEG) != 0 {
+        il.raise(bits::FINAL_LIMIT, axis);
+    }
+    if lim & (LIMIT_PRE_POS | LIMIT_PRE_NEG) != 0 {
+        il.raise(bits::PRE_LIMIT, axis);
+    }
+    *prev = lim;
+    switch_inhibit(lim)
+}
+
+fn soft_inhibit(pos: Metres, l: &AxisLimits) -> Inhibit {
+    Inhibit {
+        positive: pos >= l.max_m,
+        negative: pos <= l.min_m,
+    }
+}

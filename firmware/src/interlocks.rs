@@ -1,0 +1,350 @@
+//! Interlocks: trip conditions, latching, acknowledge, and the per-axis detectors.
+//!
+//! The status frame carries two masks of the bits in [`bits`]: *active* (the condition is
+//! present this scan) and *latched* (tripped, awaiting a fault acknowledge). Bits 0-15 are
+//! **safety** interlocks: they latch, and the scan that sees one puts every output in the safe
+//! state (rate 0, enables off, brakes set) before it writes the output image. Bits 16 and up
+//! are **inhibits and warnings**: they never latch; they stop motion in one direction or hold
+//! a setpoint, and clear themselves.
+//!
+//! | bit | name | trips when | action |
+//! |---|---|---|---|
+//! | 0 | `ESTOP` | e-stop loop open | safe state, latched |
+//! | 1 | `DRIVE_FAULT` | drive-ready lost (any mode but off), or a HAL write failed | safe, latched |
+//! | 2 | `XDCR_FAULT` | ADC fault code; reading beyond travel ± margin; reading frozen while driven; rotation encoder off its home window while the home switch is actuated | safe, latched |
+//! | 3 | `FINAL_LIMIT` | a final-limit switch trips (rising edge) | safe, latched; after the acknowledge, motion away from the switch only |
+//! | 4 | `FOLLOWING_ERR` | jack: over a window of driven scans the travel is below a fraction of the commanded travel; rotation: \|profile − angle\| above tolerance | safe, latched |
+//! | 5 | `SKEW_Y` | \|(y1 − y2) − commanded (y1 − y2)\| above tolerance | safe, latched |
+//! | 6 | `SKEW_Z` | spread of z1..z3 errors above tolerance | safe, latched |
+//! | 7 | `WATCHDOG` | gap between two scans longer than the watchdog time | safe, latched |
+//! | 8 | `SCAN_OVERRUN` | that many consecutive scans overran the period | safe, latched |
+//! | 16 | `PRE_LIMIT` | a pre-limit switch is tripped | no motion further in |
+//! | 17 | `SOFT_LIMIT` | a reading is at or beyond its soft travel limit | no motion further out |
+//! | 18 | `SRC_TIMEOUT` | no valid SRC command for the SRC timeout | hold position |
+//! | 19 | `ELEV_STALE` | elevation estimate stale | offsets frozen |
+//! | 20 | `OVERRUN` | this scan's predecessor overran the period | counted |
+//! | 21 | `TARGET_CLAMPED` | command + offset beyond travel | target clamped to travel |
+//!
+//! An acknowledge clears the latched bits it names whose condition is no longer active.
+//! `FINAL_LIMIT` is edge-latched, so it can be acknowledged while the switch is still tripped:
+//! the only way off a final limit is to drive away from it, which the directional inhibit
+//! allows and the latch would not.
+
+use crate::image::{LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG, LIMIT_PRE_POS};
+use crate::position_loop::Inhibit;
+use crate::units::{Metres, MetresPerSecond, Ratio};
+
+/// Interlock bits (see the module table).
+pub mod bits {
+    /// E-stop loop open.
+    pub const ESTOP: u32 = 1 << 0;
+    /// Drive not ready, or an output could not be written.
+    pub const DRIVE_FAULT: u32 = 1 << 1;
+    /// Transducer (or rotation encoder) fault.
+    pub const XDCR_FAULT: u32 = 1 << 2;
+    /// Final-limit switch tripped.
+    pub const FINAL_LIMIT: u32 = 1 << 3;
+    /// Following error.
+    pub const FOLLOWING_ERR: u32 = 1 << 4;
+    /// y1/y2 skew.
+    pub const SKEW_Y: u32 = 1 << 5;
+    /// z1/z2/z3 skew.
+    pub const SKEW_Z: u32 = 1 << 6;
+    /// Scan gap longer than the watchdog time.
+    pub const WATCHDOG: u32 = 1 << 7;
+    /// Consecutive scan overruns.
+    pub const SCAN_OVERRUN: u32 = 1 << 8;
+    /// All safety (latching) bits.
+    pub const SAFETY: u32 = 0xFFFF;
+    /// Safety bits that latch on the rising edge of their condition only, and can be
+    /// acknowledged while the condition persists.
+    pub const EDGE_LATCHED: u32 = FINAL_LIMIT;
+    /// Pre-limit switch tripped (directional inhibit).
+    pub const PRE_LIMIT: u32 = 1 << 16;
+    /// At or beyond a soft travel limit (directional inhibit).
+    pub const SOFT_LIMIT: u32 = 1 << 17;
+    /// SRC command timeout (holding position).
+    pub const SRC_TIMEOUT: u32 = 1 << 18;
+    /// Elevation stale (offsets frozen).
+    pub const ELEV_STALE: u32 = 1 << 19;
+    /// The previous scan overran its period.
+    pub const OVERRUN: u32 = 1 << 20;
+    /// A target was clamped to the travel limits.
+    pub const TARGET_CLAMPED: u32 = 1 << 21;
+}
+
+/// Latched and active interlock bits, and which axes tripped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct InterlockState {
+    latched: u32,
+    active: u32,
+    tripped_axes: u8,
+}
+
+impl InterlockState {
+    /// Start a scan: forget last scan's active bits (latches stay).
+    pub fn begin_scan(&mut self) {
+        self.active = 0;
+    }
+
+    /// Report a condition present this scan. Safety bits (other than the edge-latched ones)
+    /// latch and record `axes` (bit i = axis i, 6 = rotation, 7 = cabinet-wide).
+    pub fn raise(&mut self, bit: u32, axes: u8) {
+        self.active |= bit;
+        let latching = bit & bits::SAFETY & !bits::EDGE_LATCHED;
+        if latching != 0 {
+            self.latched |= latching;
+            self.tripped_axes |= axes;
+        }
+    }
+
+    /// Latch a safety bit without it being active afterwards (edge-triggered trips).
+    pub fn latch_edge(&mut self, bit: u32, axes: u8) {
+        self.latched |= bit & bits::SAFETY;
+        self.tripped_axes |= axes;
+    }
+
+    /// Clear the latched bits of `mask` whose condition is not active; returns what is still
+    /// latched.
+    pub fn acknowledge(&mut self, mask: u32) -> u32 {
+        let persisting = self.active & !bits::EDGE_LATCHED;
+        self.latched &= !(mask & !persisting);
+        if self.latched == 0 {
+            self.tripped_axes = 0;
+        }
+        self.latched
+    }
+
+    /// Bits latched and awaiting acknowledge.
+    pub fn latched(&self) -> u32 {
+        self.latched
+    }
+
+    /// Bits whose condition is present this scan.
+    pub fn active(&self) -> u32 {
+        self.active
+    }
+
+    /// Axes that contributed to the latched faults (bit i = axis i, 6 rotation, 7 cabinet).
+    pub fn tripped_axes(&self) -> u8 {
+        self.tripped_axes
+    }
+
+    /// True while any safety interlock is latched or active: outputs must be safe.
+    pub fn safe_state_required(&self) -> bool {
+        self.latched != 0 || self.active & bits::SAFETY & !bits::EDGE_LATCHED != 0
+    }
+}
+
+/// Directional inhibit from the limit switches of one axis (`LIMIT_*` bits, set = tripped):
+/// a tripped positive-side switch forbids motion towards +, motion towards − stays allowed.
+pub fn switch_inhibit(limit_bits: u8) -> Inhibit {
+    Inhibit {
+        positive: limit_bits & (LIMIT_PRE_POS | LIMIT_FINAL_POS) != 0,
+        negative: limit_bits & (LIMIT_PRE_NEG | LIMIT_FINAL_NEG) != 0,
+    }
+}
+
+/// Combine two inhibits (either forbids).
+pub fn either(a: Inhibit, b: Inhibit) -> Inhibit {
+    Inhibit {
+        positive: a.positive || b.positive,
+        negative: a.negative || b.negative,
+    }
+}
+
+/// Final-limit bits that went from clear to tripped this scan.
+pub fn final_limit_edges(prev: u8, now: u8) -> u8 {
+    now & !prev & (LIMIT_FINAL_POS | LIMIT_FINAL_NEG)
+}
+
+/// Detects a transducer whose raw reading does not change while its axis is driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StuckDetector {
+    prev_raw: i32,
+    count: u16,
+}
+
+impl StuckDetector {
+    /// Feed this scan's raw word and whether the axis was driven in the previous scan; true
+    /// when the word has been frozen for `limit` consecutive driven scans.
+    pub fn update(&mut self, raw: i32, driven: bool, limit: u16) -> bool {
+        self.count = if driven && raw == self.prev_raw {
+            self.count.saturating_add(1)
+        } else {
+            0
+        };
+        self.prev_raw = raw;
+        self.count >= limit
+    }
+}
+
+/// Detects a jack that does not make the travel it is commanded to (jam, broken coupling,
+/// drive not following). Over each window of consecutive driven scans it compares the measured
+/// travel with the commanded travel `Σ v·T`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ProgressMonitor {
+    count: u16,
+    start_m: Metres,
+    commanded_m: Metres,
+}
+
+impl ProgressMonitor {
+    /// Feed one scan: the position before (`prev_m`) and now (`pos_m`), the speed demand that
+    /// acted in between, whether it counts as driven, and the travel it commanded
+    /// (`step_m` = v·T). True when a window ends short of `min_progress` of the command.
+    pub fn update(
+        &mut self,
+        prev_m: Metres,
+        pos_m: Metres,
+        driven: bool,
+        step_m: Metres,
+        window: u16,
+        min_progress: Ratio,
+    ) -> bool {
+        if !driven {
+            self.count = 0;
+            return false;
+        }
+        if self.count == 0 {
+            self.start_m = prev_m;
+            self.commanded_m = Metres::ZERO;
+        }
+        self.count = self.count.saturating_add(1);
+        self.commanded_m = self.commanded_m.saturating_add(step_m);
+        if self.count < window {
+            return false;
+        }
+        self.count = 0;
+        let made = pos_m.saturating_sub(self.start_m);
+        let wanted = self.commanded_m.saturating_mul(min_progress);
+        if wanted >= Metres::ZERO {
+            made < wanted
+        } else {
+            made > wanted
+        }
+    }
+}
+
+/// Travel `v·T` [m] of a speed over one scan, with `T` given as a Q32 fraction of a second
+/// (see [`scan_period_q32`]).
+pub fn travel_in_scan_m(v: MetresPerSecond, period_q32: i64) -> Metres {
+    Metres::from_bits((i64::from(v.to_bits()).saturating_mul(period_q32) >> 32) as i32)
+}
+
+/// The scan period as a Q32 fraction of a second (`T·2³²`, rounded), for `v·T` products
+/// without a division in the scan.
+pub fn scan_period_q32(period_us: u32) -> i64 {
+    ((i64::from(period_us) << 32) + 500_000) / 1_000_000
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_latched_fault_needs_acknowledge_and_stays_while_present() {
+        let mut s = InterlockState::default();
+        s.begin_scan();
+        s.raise(bits::ESTOP, 0x80);
+        assert!(s.safe_state_required());
+        // Acknowledge while the e-stop is still open: it stays.
+        assert_eq!(s.acknowledge(u32::MAX), bits::ESTOP);
+        s.begin_scan();
+        // Closed again, but still latched until acknowledged.
+        assert!(s.safe_state_required());
+        assert_eq!(
+            s.acknowledge(bits::DRIVE_FAULT),
+            bits::ESTOP,
+            "other bits do not clear it"
+        );
+        assert_eq!(s.acknowledge(bits::ESTOP), 0);
+        assert!(!s.safe_state_required());
+        assert_eq!(s.tripped_axes(), 0);
+    }
+
+    #[test]
+    fn test_inhibits_never_latch() {
+        let mut s = InterlockState::default();
+        s.begin_scan();
+        s.raise(bits::PRE_LIMIT | bits::SRC_TIMEOUT, 1);
+        assert_eq!(s.latched(), 0);
+        assert!(!s.safe_state_required());
+        s.begin_scan();
+        assert_eq!(s.active(), 0);
+    }
+
+    #[test]
+    fn test_final_limit_allows_motion_away() {
+        let inh = switch_inhibit(LIMIT_FINAL_POS | LIMIT_PRE_POS);
+        assert!(inh.positive && !inh.negative);
+        let inh = switch_inhibit(LIMIT_PRE_NEG);
+        assert!(!inh.positive && inh.negative);
+        // Edge: only a newly tripped final limit latches.
+        assert_eq!(final_limit_edges(0, LIMIT_FINAL_POS), LIMIT_FINAL_POS);
+        assert_eq!(final_limit_edges(LIMIT_FINAL_POS, LIMIT_FINAL_POS), 0);
+        assert_eq!(final_limit_edges(0, LIMIT_PRE_POS), 0);
+        // Latched on the edge, acknowledgeable while the switch is still tripped, and then
+        // no longer forcing the safe state.
+        let mut s = InterlockState::default();
+        s.begin_scan();
+        s.latch_edge(bits::FINAL_LIMIT, 1);
+        s.raise(bits::FINAL_LIMIT, 1);
+        assert!(s.safe_state_required());
+        assert_eq!(s.acknowledge(bits::FINAL_LIMIT), 0);
+        s.begin_scan();
+        s.raise(bits::FINAL_LIMIT, 1);
+        assert!(!s.safe_state_required());
+        assert_eq!(s.latched(), 0);
+    }
+
+    #[test]
+    fn test_stuck_transducer_detected_only_while_driven() {
+        let mut d = StuckDetector::default();
+        for _ in 0..100 {
+            assert!(!d.update(42, false, 25), "an idle jack may read constant");
+        }
+        for i in 0..24 {
+            assert!(!d.update(42, true, 25), "scan {i}");
+        }
+        assert!(d.update(42, true, 25));
+        assert!(!d.update(43, true, 25), "a change resets the count");
+    }
+
+    #[test]
+    fn test_jam_trips_following_error_and_healthy_jack_does_not() {
+        let t = scan_period_q32(20_000);
+        let v = MetresPerSecond::from_num(0.00127);
+        let step = travel_in_scan_m(v, t);
+        assert!(
+            (step.to_num::<f64>() - 0.0000254).abs() < 6e-8,
+            "within 1 LSB"
+        );
+        let ratio = Ratio::from_num(0.25);
+        // Healthy at −7 dB (45 % of the command): no trip over many windows.
+        let mut m = ProgressMonitor::default();
+        let mut pos = Metres::ZERO;
+        for _ in 0..200 {
+            let next = pos + step * Ratio::from_num(0.45);
+            assert!(!m.update(pos, next, true, step, 25, ratio));
+            pos = next;
+        }
+        // Jammed: trips at the end of the first window.
+        let mut m = ProgressMonitor::default();
+        let mut trips = [false; 25];
+        for t in trips.iter_mut() {
+            *t = m.update(pos, pos, true, step, 25, ratio);
+        }
+        assert!(trips[..24].iter().all(|t| !t) && trips[24]);
+        // Moving the wrong way trips too (negative command).
+        let mut m = ProgressMonitor::default();
+        let mut p = Metres::ZERO;
+        let mut tripped = false;
+        for _ in 0..25 {
+            let next = p + step;
+            tripped |= m.update(p, next, true, -step, 25, ratio);
+            p = next;
+        }
+        assert!(tripped);
+    }
+}

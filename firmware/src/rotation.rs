@@ -1,0 +1,411 @@
+//! The rotation axis: feed selection by the shortest route, a trapezoidal profile, a position
+//! loop around it, and the dual-drive anti-backlash bias.
+//!
+//! # Range and route
+//! The axis turns between [`RotationSettings::min_deg`] and `max_deg` (default −185° … +185°:
+//! just over one turn, so every angle is reachable and some twice). A target angle (a feed
+//! position, or a commanded angle 0-360°) is reached the shortest way, CW or CCW: the target is
+//! the present position plus the difference to the goal taken modulo 360° into (−180°, 180°];
+//! if that lands outside the range, the other way round (± 360°) is taken; if neither fits
+//! (a range narrower than a turn) the command is refused.
+//!
+//! # Profile
+//! Each scan the reference speed moves by at most `a·T` towards
+//! `min(v_max, √(2·a·|d| + (a·T/2)²) − a·T/2)` in the direction of the remaining distance
+//! `d`: the largest speed from which a deceleration of `a·T` per scan lands exactly on the
+//! target (discrete trapezoid: `d = a·T²·n(n+1)/2` at speed `n·a·T`). The rate demand is the
+//! profile speed plus `Kp·(profile − measured)`, clamped to `v_max`.
+//!
+//! # Anti-backlash
+//! Two drives (A on DAC 6, B on DAC 7, mounted so that a positive word turns the ring the same
+//! way) share the rate demand. Below [`RotationSettings::preload_full_below_deg_per_s`] of
+//! profile speed A gets `+preload` and B `−preload` on top: they push the ring gear from both
+//! sides and the backlash is held closed. Above `preload_zero_above_deg_per_s` both drive the
+//! same way without bias; in between the bias fades linearly with speed, so the change is
+//! continuous.
+//!
+//! Formats: angles `I16F16` deg (15.3 µdeg), speeds `I16F16` deg/s; `v·T` uses a Q32 scan
+//! period (no division in the scan); the square root is `fixed`'s exact integer square root.
+
+use crate::interlocks::scan_period_q32;
+use crate::position_loop::Inhibit;
+use crate::settings::RotationSettings;
+use crate::units::{Degrees, DegreesPerSecond};
+
+/// 360° in `I16F16` bits.
+const FULL_TURN_BITS: i32 = 360 << 16;
+/// 180° in `I16F16` bits.
+const HALF_TURN_BITS: i32 = 180 << 16;
+
+/// Constants of the axis, derived once from the settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RotationGains {
+    s: RotationSettings,
+    period_q32: i64,
+    accel_step: DegreesPerSecond,
+    two_a: DegreesPerSecond,
+    half_at: DegreesPerSecond,
+    half_at_sq: DegreesPerSecond,
+    inv_fade_span: DegreesPerSecond,
+}
+
+impl RotationGains {
+    /// Derive the constants; `None` if the fade span is empty.
+    pub fn new(s: &RotationSettings, scan_period_us: u32) -> Option<Self> {
+        let period_q32 = scan_period_q32(scan_period_us);
+        let accel_step = times_period(s.accel_deg_per_s2, period_q32);
+        let half_at = accel_step / 2;
+        let span = s
+            .preload_zero_above_deg_per_s
+            .checked_sub(s.preload_full_below_deg_per_s)?;
+        // Scans per second in I16F16 bits: 2¹⁶·10⁶/T.
+        let per_s = DegreesPerSecond::from_bits(
+            i32::try_from((1_i64 << 16).checked_mul(1_000_000)? / i64::from(scan_period_us.max(1)))
+                .ok()?,
+        );
+        Some(Self {
+            s: *s,
+            period_q32,
+            accel_step,
+            // 2·a from the quantised per-scan step, so the braking curve matches the
+            // deceleration the profile can actually make.
+            two_a: accel_step.checked_mul(per_s)?.checked_mul_int(2)?,
+            half_at,
+            half_at_sq: half_at.checked_mul(half_at)?,
+            inv_fade_span: DegreesPerSecond::ONE.checked_div(span)?,
+        })
+    }
+
+    /// The settings these gains came from.
+    pub fn settings(&self) -> &RotationSettings {
+        &self.s
+    }
+
+    /// Anti-backlash bias for a profile speed [DAC counts]: full preload at low speed, none
+    /// at high speed, linear in between.
+    pub fn preload_counts(&self, profile_speed: DegreesPerSecond) -> i16 {
+        let v = profile_speed.saturating_abs();
+        let f = self
+            .s
+            .preload_zero_above_deg_per_s
+            .saturating_sub(v)
+            .saturating_mul(self.inv_fade_span)
+            .max(DegreesPerSecond::ZERO)
+            .min(DegreesPerSecond::ONE);
+        DegreesPerSecond::from_num(self.s.preload_counts)
+            .saturating_mul(f)
+            .saturating_round()
+            .saturating_to_num::<i16>()
+    }
+
+    fn dac_word(&self, v: DegreesPerSecond) -> i32 {
+        v.saturating_mul(self.s.dac_counts_per_deg_per_s)
+            .saturating_round()
+            .saturating_to_num::<i32>()
+    }
+}
+
+/// `x·T` with `T` as a Q32 fraction of a second.
+fn times_period(x: DegreesPerSecond, period_q32: i64) -> DegreesPerSecond {
+    DegreesPerSecond::from_bits((i64::from(x.to_bits()).saturating_mul(period_q32) >> 32) as i32)
+}
+
+/// The shortest-route target for `goal` (any angle; taken modulo 360°) from `from`, within
+/// `[min, max]`; `None` if neither direction stays in range.
+pub fn route(from: Degrees, goal: Degrees, min: Degrees, max: Degrees) -> Option<Degrees> {
+    let raw = goal.to_bits().wrapping_sub(from.to_bits());
+    let mut d = raw.rem_euclid(FULL_TURN_BITS);
+    if d > HALF_TURN_BITS {
+        d -= FULL_TURN_BITS;
+    }
+    let other = if d > 0 {
+        d - FULL_TURN_BITS
+    } else {
+        d + FULL_TURN_BITS
+    };
+    [d, other]
+        .into_iter()
+        .map(|delta| Degrees::from_bits(from.to_bits().saturating_add(delta)))
+        .find(|t| *t >= min && *t <= max)
+}
+
+/// What the axis writes this scan.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RotationOutput {
+    /// DAC word of drive A.
+    pub dac_a: i16,
+    /// DAC word of drive B.
+    pub dac_b: i16,
+    /// Rate demand [deg/s] (before the bias).
+    pub speed_deg_per_s: DegreesPerSecond,
+}
+
+/// Run state of the axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rotation {
+    target_deg: Degrees,
+    profile_deg: Degrees,
+    profile_speed: DegreesPerSecond,
+    speed_cmd: DegreesPerSecond,
+    feed: u8,
+}
+
+impl Rotation {
+    /// Aim at `goal` the shortest way from the present profile position; `feed` is the feed
+    /// number to report (1..=3) or 0 for a free angle. `false` (and nothing changes) when no
+    /// route stays within the limits.
+    pub fn command(&mut self, g: &RotationGains, goal: Degrees, feed: u8) -> bool {
+        match route(self.profile_deg, goal, g.s.min_deg, g.s.max_deg) {
+            Some(t) => {
+                self.target_deg = t;
+                self.feed = feed;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Move the target by `speed·T` (manual jog), clamped to the limits.
+    pub fn jog(&mut self, g: &RotationGains, speed: DegreesPerSecond) {
+        self.target_deg = self
+            .target_deg
+            .saturating_add(times_period(speed, g.period_q32))
+            .max(g.s.min_deg)
+            .min(g.s.max_deg);
+        self.feed = 0;
+    }
+
+    /// Drives off: follow the measured angle so that enabling starts without a jump.
+    pub fn disable(&mut self, measured: Degrees) {
+        self.profile_deg = measured;
+        self.profile_speed = DegreesPerSecond::ZERO;
+        self.speed_cmd = DegreesPerSecond::ZERO;
+    }
+
+    /// Hold where the axis is (drives disabled, or a fresh start): target = measured.
+    pub fn hold_at(&mut self, measured: Degrees) {
+        self.disable(measured);
+        self.target_deg = measured;
+    }
+
+    /// One scan with the drives enabled.
+    pub fn step(
+        &mut self,
+        g: &RotationGains,
+        measured: Degrees,
+        inhibit: Inhibit,
+    ) -> RotationOutput {
+        let s = &g.s;
+        let d = self.target_deg.saturating_sub(self.profile_deg);
+        let reach = d
+            .saturating_abs()
+            .saturating_mul(g.two_a)
+            .saturating_add(g.half_at_sq)
+            .checked_sqrt()
+            .unwrap_or(DegreesPerSecond::ZERO)
+            .saturating_sub(g.half_at)
+            .max(DegreesPerSecond::ZERO)
+            .min(s.speed_limit_deg_per_s);
+        let wanted = if d < Degrees::ZERO { -reach } else { reach };
+        let v = wanted
+            .max(self.profile_speed.saturating_sub(g.accel_step))
+            .min(self.profile_speed.saturating_add(g.accel_step));
+        self.profile_deg = self
+            .profile_deg
+            .saturating_add(times_period(v, g.period_q32));
+        self.profile_speed = v;
+        // Land exactly: the quantised last step of a move leaves a residue below one
+        // acceleration step of travel (≤ a·T² = 0.0004 deg); the speed, already within one
+        // step of zero, reaches zero in the next scan.
+        let left = self
+            .target_deg
+            .saturating_sub(self.profile_deg)
+            .saturating_abs();
+        if left <= times_period(g.accel_step, g.period_q32) && v.saturating_abs() <= g.accel_step {
+            self.profile_deg = self.target_deg;
+        }
+
+        let mut cmd = self
+            .profile_speed
+            .saturating_add(
+                self.profile_deg
+                    .saturating_sub(measured)
+                    .saturating_mul(s.kp_per_s),
+            )
+            .max(-s.speed_limit_deg_per_s)
+            .min(s.speed_limit_deg_per_s);
+        if (cmd > DegreesPerSecond::ZERO && inhibit.positive)
+            || (cmd < DegreesPerSecond::ZERO && inhibit.negative)
+        {
+            cmd = DegreesPerSecond::ZERO;
+        }
+        self.speed_cmd = cmd;
+        let base = g.dac_word(cmd);
+        let bias = i32::from(g.preload_counts(self.profile_speed));
+        RotationOutput {
+            dac_a: base.saturating_add(bias).max(-32_767).min(32_767) as i16,
+            dac_b: base.saturating_sub(bias).max(-32_767).min(32_767) as i16,
+            speed_deg_per_s: cmd,
+        }
+    }
+
+    /// The target angle [deg].
+    pub fn target_deg(&self) -> Degrees {
+        self.target_deg
+    }
+
+    /// The profile (reference) angle [deg].
+    pub fn profile_deg(&self) -> Degrees {
+        self.profile_deg
+    }
+
+    /// The profile speed [deg/s].
+    pub fn profile_speed(&self) -> DegreesPerSecond {
+        self.profile_speed
+    }
+
+    /// The rate demand of the last scan [deg/s].
+    pub fn speed_cmd(&self) -> DegreesPerSecond {
+        self.speed_cmd
+    }
+
+    /// The feed number aimed at (1..=3), 0 for a free angle.
+    pub fn feed(&self) -> u8 {
+        self.feed
+    }
+
+    /// True when the profile has arrived and `measured` is within the accuracy.
+    pub fn in_position(&self, g: &RotationGains, measured: Degrees) -> bool {
+        self.profile_deg == self.target_deg
+            && self.profile_speed == DegreesPerSecond::ZERO
+            && self.target_deg.saturating_sub(measured).saturating_abs() <= g.s.in_position_deg
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings::Settings;
+
+    fn gains() -> RotationGains {
+        let s = Settings::default();
+        RotationGains::new(&s.rotation, s.position_loop.scan_period_us).unwrap()
+    }
+
+    fn deg(v: f64) -> Degrees {
+        Degrees::from_num(v)
+    }
+
+    #[test]
+    fn test_route_takes_shortest_way_within_limits() {
+        let (lo, hi) = (deg(-185.0), deg(185.0));
+        assert_eq!(route(deg(0.0), deg(120.0), lo, hi), Some(deg(120.0)), "CW");
+        assert_eq!(
+            route(deg(0.0), deg(-120.0), lo, hi),
+            Some(deg(-120.0)),
+            "CCW"
+        );
+        assert_eq!(
+            route(deg(0.0), deg(240.0), lo, hi),
+            Some(deg(-120.0)),
+            "240° is −120°"
+        );
+        // −120 → +120: the short way (+120° through 180°) would end at 240°, outside the
+        // range, so the long way (−240°) is taken.
+        assert_eq!(route(deg(-120.0), deg(120.0), lo, hi), Some(deg(120.0)));
+        // 170 → −170: short way is +20° → 190°, outside; goes −340°.
+        assert_eq!(route(deg(170.0), deg(-170.0), lo, hi), Some(deg(-170.0)));
+        // 180 → 184 (short +4) fits; 180 → −176 (same angle) too.
+        assert_eq!(route(deg(180.0), deg(-176.0), lo, hi), Some(deg(184.0)));
+        // A range narrower than a turn can refuse.
+        assert_eq!(route(deg(0.0), deg(180.0), deg(-10.0), deg(10.0)), None);
+    }
+
+    /// An ideal axis (measured = profile) moving 120°: peak speed, acceleration, landing.
+    #[test]
+    fn test_trapezoid_respects_limits_and_lands_on_target() {
+        let g = gains();
+        let mut r = Rotation::default();
+        assert!(r.command(&g, deg(120.0), 3));
+        let mut prev_v = 0.0f64;
+        let mut scans = 0;
+        let mut max_v = 0.0f64;
+        while !r.in_position(&g, r.profile_deg()) {
+            let m = r.profile_deg();
+            r.step(&g, m, Inhibit::default());
+            let v: f64 = r.profile_speed().to_num();
+            assert!(v <= 4.0 + 1e-9, "speed {v}");
+            assert!(
+                (v - prev_v).abs() <= 0.02 + 1e-4,
+                "accel step {}",
+                v - prev_v
+            );
+            assert!(
+                r.profile_deg() <= deg(120.0) + deg(0.0022),
+                "overshoot: {} at {v} deg/s, scan {scans}",
+                r.profile_deg()
+            );
+            max_v = max_v.max(v);
+            prev_v = v;
+            scans += 1;
+            assert!(scans < 5000);
+        }
+        assert!(max_v > 3.99, "reaches 4 deg/s: {max_v}");
+        // 120° at 4 deg/s with 4 s ramps each way: 30 s + 4 s = 34 s ≈ 1700 scans.
+        assert!((1690..=1720).contains(&scans), "{scans} scans");
+        assert_eq!(r.profile_deg(), deg(120.0));
+    }
+
+    #[test]
+    fn test_antibacklash_preload_at_rest_same_way_at_speed_and_continuous() {
+        let g = gains();
+        // At rest: A and B opposed by the full preload.
+        assert_eq!(g.preload_counts(DegreesPerSecond::ZERO), 1638);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(0.4)), 1638);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(1.2)), 0);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(-3.0)), 0);
+        // Continuous: no jump larger than the fade slope allows between neighbouring speeds.
+        let mut prev = g.preload_counts(DegreesPerSecond::ZERO);
+        for i in 1..=2000 {
+            let v = DegreesPerSecond::from_num(f64::from(i) * 0.001);
+            let b = g.preload_counts(v);
+            assert!((i32::from(b) - i32::from(prev)).abs() <= 4, "jump at {v}");
+            assert!(b <= prev);
+            prev = b;
+        }
+        // At rest with no error: A pushes +, B pushes −.
+        let mut r = Rotation::default();
+        let out = r.step(&g, Degrees::ZERO, Inhibit::default());
+        assert_eq!((out.dac_a, out.dac_b), (1638, -1638));
+        // At full speed both drive the same way.
+        let mut r = Rotation::default();
+        r.command(&g, deg(120.0), 3);
+        let mut out = RotationOutput::default();
+        for _ in 0..400 {
+            let m = r.profile_deg();
+            out = r.step(&g, m, Inhibit::default());
+        }
+        assert_eq!(out.dac_a, out.dac_b);
+        assert!(out.dac_a > 26_000, "4 deg/s ≈ 8 V: {}", out.dac_a);
+    }
+
+    #[test]
+    fn test_rotation_inhibit_and_hold() {
+        let g = gains();
+        let mut r = Rotation::default();
+        r.command(&g, deg(10.0), 0);
+        let out = r.step(
+            &g,
+            Degrees::ZERO,
+            Inhibit {
+                positive: true,
+                negative: false,
+            },
+        );
+        assert_eq!(out.speed_deg_per_s, DegreesPerSecond::ZERO);
+        r.hold_at(deg(5.0));
+        assert_eq!(r.target_deg(), deg(5.0));
+        assert!(r.in_position(&g, deg(5.001)));
+        assert!(!r.in_position(&g, deg(5.003)));
+    }
+}
