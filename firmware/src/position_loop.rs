@@ -61,7 +61,7 @@ impl LoopGains {
             .saturating_add(1 << 23)
             >> 24;
         // Lossless after the clamp.
-        p.max(-32_767).min(32_767) as i16
+        p.clamp(-32_767, 32_767) as i16
     }
 }
 

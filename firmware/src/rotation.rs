@@ -243,8 +243,8 @@ impl Rotation {
         let base = g.dac_word(cmd);
         let bias = i32::from(g.preload_counts(self.profile_speed));
         RotationOutput {
-            dac_a: base.saturating_add(bias).max(-32_767).min(32_767) as i16,
-            dac_b: base.saturating_sub(bias).max(-32_767).min(32_767) as i16,
+            dac_a: base.saturating_add(bias).clamp(-32_767, 32_767) as i16,
+            dac_b: base.saturating_sub(bias).clamp(-32_767, 32_767) as i16,
             speed_deg_per_s: cmd,
         }
     }
