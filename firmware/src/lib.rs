@@ -37,6 +37,7 @@ pub mod log;
 pub mod protocol;
 pub mod table;
 pub mod units;
+pub mod cabinet;
 pub mod controller;
 pub mod transducer;
 pub mod mode;

@@ -1,0 +1,289 @@
+//! The drive cabinet: the devices behind the HAL traits, and the scan wrapper around
+//! [`Controller::step`].
+//!
+//! [`Cabinet::scan`] does, in order: clock → read every input into the [`InputImage`] →
+//! `step` → write the [`OutputImage`] → feed the watchdog (only if the output image says so) →
+//! measure the execution time, which goes into the NEXT image's `last_exec_us`.
+//!
+//! A HAL error never panics and never goes unnoticed: a failed ADC transaction reads as
+//! [`ADC_FAULT_CODE`] on every channel; a pin that cannot be read reads as its fail-safe
+//! value (limit tripped, drive not ready, e-stop open, home not actuated); a failed DAC or
+//! output-pin write sets `output_fault` in the next image (the controller trips
+//! `DRIVE_FAULT`); serial errors drop the byte (the frame's CRC then refuses the frame).
+//! Word formats: [`crate::image`].
+
+use crate::controller::Controller;
+use crate::hal::{serial, InputPin, MonotonicClock, Operation, OutputPin, SpiDevice, Watchdog};
+use crate::image::{
+    InputImage, OutputImage, ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, DAC_CHANNELS,
+    DAC_CMD_WRITE_ALL, DRIVES, LIMIT_AXES, LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG,
+    LIMIT_PRE_POS, LINK_BYTES,
+};
+
+/// Limit-switch bits in the order of a pin quadruple `[pre+, pre−, final+, final−]`.
+const LIMIT_BITS: [u8; 4] = [
+    LIMIT_PRE_POS,
+    LIMIT_PRE_NEG,
+    LIMIT_FINAL_POS,
+    LIMIT_FINAL_NEG,
+];
+
+/// The digital I/O of the cabinet, one erased pin type per direction.
+///
+/// Wiring (image.rs): limit switches, e-stop and drive-ready are normally closed, high = OK;
+/// the rotation home switch reads high when actuated; an enable or brake-release pin driven
+/// high enables the drive / releases the brake.
+#[derive(Debug)]
+pub struct CabinetPins<I, O> {
+    /// Per axis (six jacks, rotation) `[pre+, pre−, final+, final−]`.
+    pub limits: [[I; 4]; LIMIT_AXES],
+    /// Drive ready per drive (six jacks, rotation A, rotation B).
+    pub drive_ready: [I; DRIVES],
+    /// E-stop loop.
+    pub estop: I,
+    /// Rotation home switch.
+    pub rotation_home: I,
+    /// Drive enables.
+    pub enables: [O; DRIVES],
+    /// Brake releases.
+    pub brake_releases: [O; DRIVES],
+}
+
+/// What one scan did, for the caller (HIL runner, target main loop).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ScanReport {
+    /// Clock at the start of the scan [µs].
+    pub start_us: u32,
+    /// Execution time of this scan, read → write → watchdog [µs].
+    pub exec_us: u32,
+    /// The ADC transaction failed (all channels read as the fault code).
+    pub adc_error: bool,
+    /// At least one input pin could not be read (read as its fail-safe value).
+    pub pin_error: bool,
+    /// The DAC transaction or an output pin write failed.
+    pub output_error: bool,
+    /// Bytes of the SRC transmit buffer the link did not take this scan (dropped).
+    pub src_tx_dropped: u16,
+    /// Receive errors on the SRC and elevation links (bytes dropped).
+    pub rx_errors: u16,
+    /// The watchdog was fed.
+    pub watchdog_fed: bool,
+}
+
+/// The devices of the drive cabinet.
+#[derive(Debug)]
+pub struct Cabinet<I, O, Adc, Dac, Src, Asc, Clk, Wdg> {
+    /// Digital inputs and outputs.
+    pub pins: CabinetPins<I, O>,
+    /// Transducer ADC.
+    pub adc: Adc,
+    /// Rate-command DAC.
+    pub dac: Dac,
+    /// Serial link to the SRC (status out, commands in).
+    pub src: Src,
+    /// Serial link from the antenna servo controller (elevation).
+    pub asc: Asc,
+    /// Microsecond clock.
+    pub clock: Clk,
+    /// Watchdog.
+    pub watchdog: Wdg,
+    image: InputImage,
+    last_exec_us: u32,
+    output_fault: bool,
+}
+
+impl<I, O, Adc, Dac, Src, Asc, Clk, Wdg> Cabinet<I, O, Adc, Dac, Src, Asc, Clk, Wdg>
+where
+    I: InputPin,
+    O: OutputPin,
+    Adc: SpiDevice,
+    Dac: SpiDevice,
+    Src: serial::Read<u8> + serial::Write<u8>,
+    Asc: serial::Read<u8>,
+    Clk: MonotonicClock,
+    Wdg: Watchdog,
+{
+    /// A cabinet over these devices.
+    pub fn new(
+        pins: CabinetPins<I, O>,
+        adc: Adc,
+        dac: Dac,
+        src: Src,
+        asc: Asc,
+        clock: Clk,
+        watchdog: Wdg,
+    ) -> Self {
+        Self {
+            pins,
+            adc,
+            dac,
+            src,
+            asc,
+            clock,
+            watchdog,
+            image: InputImage::failsafe(0),
+            last_exec_us: 0,
+            output_fault: false,
+        }
+    }
+
+    /// The input image of the last scan.
+    pub fn input_image(&self) -> &InputImage {
+        &self.image
+    }
+
+    /// One scan: read → `controller.step` → write → watchdog → timing.
+    pub fn scan(&mut self, controller: &mut Controller) -> ScanReport {
+        let start_us = self.clock.now_us();
+        let mut report = ScanReport {
+            start_us,
+            ..ScanReport::default()
+        };
+        self.read_into_image(start_us, &mut report);
+        let out = controller.step(&self.image);
+        self.write(out, &mut report);
+        self.output_fault = report.output_error;
+        if out.feed_watchdog {
+            self.watchdog.feed();
+            report.watchdog_fed = true;
+        }
+        let exec_us = self.clock.now_us().wrapping_sub(start_us);
+        self.last_exec_us = exec_us;
+        report.exec_us = exec_us;
+        report
+    }
+
+    /// Read every input into a fresh image (also usable alone, e.g. by a recorder).
+    pub fn read_inputs(&mut self) -> InputImage {
+        let now = self.clock.now_us();
+        let mut report = ScanReport::default();
+        self.read_into_image(now, &mut report);
+        self.image.clone()
+    }
+
+    /// Write an output image to the devices; true when every write succeeded.
+    pub fn write_outputs(&mut self, out: &OutputImage) -> bool {
+        let mut report = ScanReport::default();
+        self.write(out, &mut report);
+        self.output_fault = report.output_error;
+        !report.output_error
+    }
+
+    fn read_into_image(&mut self, now_us: u32, report: &mut ScanReport) {
+        let img = &mut self.image;
+        img.now_us = now_us;
+        img.last_exec_us = self.last_exec_us;
+        img.output_fault = self.output_fault;
+
+        // ADC: Write([0xA5]) then Read(21 bytes): seven big-endian 24-bit words.
+        let mut buf = [0u8; ADC_CHANNELS * 3];
+        let ok = self
+            .adc
+            .transaction(&mut [
+                Operation::Write(&[ADC_CMD_READ_ALL]),
+                Operation::Read(&mut buf),
+            ])
+            .is_ok();
+        report.adc_error = !ok;
+        for (w, b) in img.adc_raw.iter_mut().zip(buf.chunks_exact(3)) {
+            *w = match (ok, b) {
+                (true, [hi, mid, lo]) => {
+                    // Sign-extend 24 → 32 bit.
+                    i32::from_be_bytes([*hi, *mid, *lo, 0]) >> 8
+                }
+                _ => ADC_FAULT_CODE,
+            };
+        }
+
+        let mut pin_error = false;
+        let mut ok_high = |p: &mut I| match p.is_high() {
+            Ok(v) => v,
+            Err(_) => {
+                pin_error = true;
+                false
+            }
+        };
+        for (bits, quad) in img.limits.iter_mut().zip(self.pins.limits.iter_mut()) {
+            *bits = 0;
+            for (pin, bit) in quad.iter_mut().zip(LIMIT_BITS) {
+                // Normally closed: low (or unreadable) = tripped.
+                if !ok_high(pin) {
+                    *bits |= bit;
+                }
+            }
+        }
+        img.drive_ready = 0;
+        for (i, pin) in self.pins.drive_ready.iter_mut().enumerate() {
+            if ok_high(pin) {
+                img.drive_ready |= 1 << i;
+            }
+        }
+        img.estop_ok = ok_high(&mut self.pins.estop);
+        img.rotation_home = ok_high(&mut self.pins.rotation_home);
+        report.pin_error = pin_error;
+
+        img.src_rx.clear();
+        img.asc_rx.clear();
+        report.rx_errors = drain(&mut self.src, &mut img.src_rx)
+            .saturating_add(drain(&mut self.asc, &mut img.asc_rx));
+    }
+
+    fn write(&mut self, out: &OutputImage, report: &mut ScanReport) {
+        // DAC: Write([0x5A, 8 × i16 BE]).
+        let mut frame = [0u8; 1 + 2 * DAC_CHANNELS];
+        if let Some((cmd, words)) = frame.split_first_mut() {
+            *cmd = DAC_CMD_WRITE_ALL;
+            for (dst, w) in words.chunks_exact_mut(2).zip(out.dac_words.iter()) {
+                dst.copy_from_slice(&w.to_be_bytes());
+            }
+        }
+        let mut failed = self.dac.write(&frame).is_err();
+        for (i, (en, br)) in self
+            .pins
+            .enables
+            .iter_mut()
+            .zip(self.pins.brake_releases.iter_mut())
+            .enumerate()
+        {
+            let on = out.enables & (1 << i) != 0;
+            let released = out.brakes_released & (1 << i) != 0;
+            failed |= if on { en.set_high() } else { en.set_low() }.is_err();
+            failed |= if released {
+                br.set_high()
+            } else {
+                br.set_low()
+            }
+            .is_err();
+        }
+        report.output_error = failed;
+
+        let mut sent = 0usize;
+        for &b in out.src_tx.iter() {
+            match self.src.write(b) {
+                Ok(()) => sent = sent.saturating_add(1),
+                Err(_) => break,
+            }
+        }
+        let _ = self.src.flush();
+        report.src_tx_dropped =
+            u16::try_from(out.src_tx.len().saturating_sub(sent)).unwrap_or(u16::MAX);
+    }
+}
+
+/// Move the bytes waiting on a link into `buf` (at most [`LINK_BYTES`] attempts, so an
+/// erroring link cannot stall the scan); returns the number of receive errors.
+fn drain<R: serial::Read<u8>>(link: &mut R, buf: &mut heapless::Vec<u8, LINK_BYTES>) -> u16 {
+    let mut errors = 0u16;
+    for _ in 0..LINK_BYTES {
+        match link.read() {
+            Ok(b) => {
+                if buf.push(b).is_err() {
+                    break;
+                }
+            }
+            Err(nb::Error::WouldBlock) => break,
+            Err(nb::Error::Other(_)) => errors = errors.saturating_add(1),
+        }
+    }
+    errors
+}
