@@ -1,0 +1,489 @@
+//! The HIL runner: the unmodified firmware against the simulated plant, one scan at a time.
+//!
+//! Every scan period (20 ms):
+//! 1. the harness already holds the sensor sample taken after the previous plant step;
+//! 2. the firmware's `Cabinet::scan` runs once: clock, read every device, `Controller::step`,
+//!    write every device, feed the watchdog;
+//! 3. the observer (if any) sees the scan's input and output images;
+//! 4. the watchdog is checked (a missing feed drops the safety relay);
+//! 5. the SRC and ASC simulators read what the board sent and send what is due;
+//! 6. the DAC words, enables and brakes go into the plant, which advances to the next scan
+//!    (20 ms, or the scan's execution time if it overran), and the sensors are sampled.
+//!
+//! Faults that concern the cabinet rather than the physics (link loss, corruption, a bad table
+//! download, a slow scan) are flags in the assembly's [`FaultSet`]; the runner turns them into
+//! link states, SRC behaviour and simulated execution time here.
+
+use firmware::controller::Controller;
+use firmware::hal::{
+    serial::Read, InputPin, MonotonicClock, Operation, OutputPin, SpiDevice, Watchdog,
+};
+use firmware::image::{
+    InputImage, OutputImage, ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, ADC_ROTATION,
+    DAC_CHANNELS, DAC_CMD_WRITE_ALL,
+};
+use firmware::protocol::{Mode, PositionCommand, RotationCommand};
+use firmware::settings::{Settings, SettingsError};
+use firmware::table::{table_crc, TablePoint};
+use plant_sim::assembly::{Assembly, AssemblyInputs, FaultSet, SensorSample};
+
+use crate::asc_sim::AscSim;
+use crate::harness::{AnalogInput, Harness, SharedHarness};
+use crate::serial::{Link, LinkConfig, SharedLink};
+use crate::src_sim::{SrcConfig, SrcSim};
+use crate::wiring::Devices;
+
+/// Interim scan wrapper until `firmware::cabinet::Cabinet` lands: clock, read every device into
+/// the input image, `Controller::step`, write every device, feed the watchdog, measure the
+/// execution time into the next image.
+pub struct VirtualCabinet {
+    d: Devices,
+    last_exec_us: u32,
+    output_fault: bool,
+    last_input: InputImage,
+}
+
+/// What one scan reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ScanReport {
+    /// Execution time of the scan [µs].
+    pub exec_us: u32,
+}
+
+impl VirtualCabinet {
+    fn new(d: Devices) -> Self {
+        Self {
+            d,
+            last_exec_us: 0,
+            output_fault: false,
+            last_input: InputImage::failsafe(0),
+        }
+    }
+
+    fn read_inputs(&mut self, now_us: u32) -> InputImage {
+        let mut img = InputImage::failsafe(now_us);
+        img.last_exec_us = self.last_exec_us;
+        img.output_fault = self.output_fault;
+        let mut buf = [0u8; 3 * ADC_CHANNELS];
+        let ok = self
+            .d
+            .adc
+            .transaction(&mut [
+                Operation::Write(&[ADC_CMD_READ_ALL]),
+                Operation::Read(&mut buf),
+            ])
+            .is_ok();
+        for (w, b) in img.adc_raw.iter_mut().zip(buf.chunks_exact(3)) {
+            *w = if ok {
+                let v = (i32::from(b[0]) << 16) | (i32::from(b[1]) << 8) | i32::from(b[2]);
+                (v << 8) >> 8
+            } else {
+                ADC_FAULT_CODE
+            };
+        }
+        for (l, pins) in img.limits.iter_mut().zip(self.d.limits.iter_mut()) {
+            *l = 0;
+            for (bit, p) in crate::wiring::LIMIT_BITS.iter().zip(pins.iter_mut()) {
+                if !p.is_high().unwrap_or(false) {
+                    *l |= bit;
+                }
+            }
+        }
+        img.drive_ready = 0;
+        for (i, p) in self.d.drive_ready.iter_mut().enumerate() {
+            if p.is_high().unwrap_or(false) {
+                img.drive_ready |= 1 << i;
+            }
+        }
+        img.estop_ok = self.d.estop.is_high().unwrap_or(false);
+        img.rotation_home = self.d.rotation_home.is_high().unwrap_or(false);
+        while let Ok(b) = self.d.src.read() {
+            if img.src_rx.push(b).is_err() {
+                break;
+            }
+        }
+        while let Ok(b) = self.d.asc.read() {
+            if img.asc_rx.push(b).is_err() {
+                break;
+            }
+        }
+        img
+    }
+
+    fn write_outputs(&mut self, out: &OutputImage) {
+        let mut frame = [0u8; 1 + 2 * DAC_CHANNELS];
+        frame[0] = DAC_CMD_WRITE_ALL;
+        for (c, w) in frame[1..].chunks_exact_mut(2).zip(out.dac_words) {
+            c.copy_from_slice(&w.to_be_bytes());
+        }
+        let mut fault = self.d.dac.write(&frame).is_err();
+        for (i, (en, br)) in self
+            .d
+            .enables
+            .iter_mut()
+            .zip(self.d.brakes.iter_mut())
+            .enumerate()
+        {
+            let r1 = if out.enables & (1 << i) != 0 {
+                en.set_high()
+            } else {
+                en.set_low()
+            };
+            let r2 = if out.brakes_released & (1 << i) != 0 {
+                br.set_high()
+            } else {
+                br.set_low()
+            };
+            fault |= r1.is_err() || r2.is_err();
+        }
+        for &b in &out.src_tx {
+            let _ = embedded_hal_nb::serial::Write::write(&mut self.d.src, b);
+        }
+        self.output_fault = fault;
+    }
+
+    /// One scan of `controller`.
+    pub fn scan(&mut self, controller: &mut Controller) -> ScanReport {
+        let start = self.d.clock.now_us();
+        let input = self.read_inputs(start);
+        let out = controller.step(&input).clone();
+        self.write_outputs(&out);
+        if out.feed_watchdog {
+            self.d.watchdog.feed();
+        }
+        let end = self.d.clock.now_us();
+        self.last_exec_us = end.wrapping_sub(start);
+        self.last_input = input;
+        ScanReport {
+            exec_us: self.last_exec_us,
+        }
+    }
+
+    /// The input image of the last scan.
+    pub fn last_input(&self) -> &InputImage {
+        &self.last_input
+    }
+}
+
+/// The scan period [µs].
+pub const SCAN_PERIOD_US: u64 = 20_000;
+
+/// Simulated execution time of a normal scan [µs]. *Illustrative*: about 4,000 instructions on
+/// a Cortex-M4F at 100 MHz take 40 µs; 200 µs leaves room for the bus transfers.
+pub const NOMINAL_EXEC_US: u32 = 200;
+
+/// A per-scan hook: it sees every scan's input and output image (for recording replay vectors,
+/// or for checks that look inside a scan).
+pub type Observer = Box<dyn FnMut(&InputImage, &OutputImage)>;
+
+/// How a HIL run is set up.
+#[derive(Clone, Debug)]
+pub struct HilConfig {
+    /// Controller settings.
+    pub settings: Settings,
+    /// Impairments of the SRC link.
+    pub src_link: LinkConfig,
+    /// Impairments of the elevation link.
+    pub asc_link: LinkConfig,
+    /// Seed of the link impairments.
+    pub seed: u64,
+    /// The offset table the SRC downloads at start-up (`None`: none, the built-in one stays).
+    pub table: Option<Vec<TablePoint>>,
+    /// The SRC's position command (nominal pose and rotation).
+    pub command: PositionCommand,
+    /// The mode the SRC requests after the download.
+    pub mode: Mode,
+}
+
+/// Why a HIL could not be built.
+#[derive(Debug)]
+pub enum HilError {
+    /// The controller refused its settings.
+    Settings(SettingsError),
+    /// The plant refused an input.
+    Plant(plant_sim::assembly::AssemblyError),
+}
+
+impl std::fmt::Display for HilError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HilError::Settings(e) => write!(f, "controller settings refused: {e:?}"),
+            HilError::Plant(e) => write!(f, "plant refused an input: {e:?}"),
+        }
+    }
+}
+
+impl std::error::Error for HilError {}
+
+/// The offset table sampled from the plant's deformation model (1° steps, 0..90°), in wire
+/// units.
+pub fn table_from_plant(plant: &Assembly) -> Vec<TablePoint> {
+    let nm = |m: f64| (m * 1e9).round() as i32;
+    plant
+        .offset_table(0.0, 90.0, 91)
+        .unwrap_or_default()
+        .iter()
+        .map(|p| TablePoint {
+            elevation_udeg: (p.elevation_deg * 1e6).round() as i32,
+            y_nm: nm(p.y_m),
+            z_nm: nm(p.z_m),
+        })
+        .collect()
+}
+
+/// Copy a sensor sample onto the harness inputs.
+pub fn sample_to_harness(s: &SensorSample, h: &mut Harness) {
+    for (inp, v) in h.adc_inputs.iter_mut().zip(s.jack_m) {
+        *inp = v.map_or(AnalogInput::Fault, AnalogInput::Value);
+    }
+    if let Some(inp) = h.adc_inputs.get_mut(ADC_ROTATION) {
+        *inp = s
+            .rotation_deg
+            .map_or(AnalogInput::Fault, AnalogInput::Value);
+    }
+    h.limits_open = s.limits;
+    h.drive_ready = s.drive_ready;
+    h.estop_ok = s.estop_ok;
+    h.rotation_home = s.rotation_home;
+}
+
+/// The plant inputs the harness outputs command (the watchdog relay cuts enables and brakes).
+pub fn harness_to_inputs(h: &Harness, elevation_deg: f64) -> AssemblyInputs {
+    let mut command_v = [0.0; DAC_CHANNELS];
+    for (i, v) in command_v.iter_mut().enumerate() {
+        *v = h.dac_volts(i);
+    }
+    let (enables, brakes_released) = if h.watchdog_tripped {
+        (0, 0)
+    } else {
+        (h.enables, h.brakes_released)
+    };
+    AssemblyInputs {
+        command_v,
+        enables,
+        brakes_released,
+        elevation_deg,
+    }
+}
+
+/// A bad table: the given one with two elevations swapped (not strictly increasing), under
+/// the CRC of what is sent, so only the whole-table validation can catch it.
+pub fn corrupt_table(points: &[TablePoint]) -> Vec<TablePoint> {
+    let mut bad = points.to_vec();
+    if bad.len() >= 3 {
+        let mid = bad.len() / 2;
+        let e = bad[mid].elevation_udeg;
+        bad[mid].elevation_udeg = bad[mid + 1].elevation_udeg;
+        bad[mid + 1].elevation_udeg = e;
+    }
+    bad
+}
+
+/// Firmware, virtual cabinet, plant and the two peers, advanced together.
+pub struct Hil {
+    /// The simulated positioner.
+    pub plant: Assembly,
+    /// The controller under test.
+    pub controller: Controller,
+    /// The firmware's cabinet over the virtual devices.
+    pub cabinet: VirtualCabinet,
+    /// The cabinet wiring.
+    pub harness: SharedHarness,
+    /// The simulated SRC.
+    pub src: SrcSim,
+    /// The simulated antenna servo controller.
+    pub asc: AscSim,
+    /// The SRC link.
+    pub src_link: SharedLink,
+    /// The elevation link.
+    pub asc_link: SharedLink,
+    elevation: Box<dyn Fn(f64) -> f64>,
+    observer: Option<Observer>,
+    src_link_config: LinkConfig,
+    asc_link_config: LinkConfig,
+    table: Option<Vec<TablePoint>>,
+    bad_table_sent: bool,
+    last_report: Option<ScanReport>,
+    scans: u64,
+    watchdog_trips: u64,
+}
+
+impl Hil {
+    /// A HIL of `plant` with `config`, the antenna following `elevation(t_s)` [deg].
+    ///
+    /// The plant is taken as it is (place its jacks first if it should not start at zero).
+    pub fn new(
+        mut plant: Assembly,
+        config: HilConfig,
+        elevation: Box<dyn Fn(f64) -> f64>,
+    ) -> Result<Self, HilError> {
+        let controller = Controller::new(config.settings).map_err(HilError::Settings)?;
+        let harness = Harness::new().shared();
+        harness.borrow_mut().watchdog_timeout_us = u64::from(config.settings.timeouts.watchdog_us);
+        let src_link = Link::new(config.src_link, config.seed).shared();
+        let asc_link = Link::new(config.asc_link, config.seed ^ 0x5A5A_5A5A).shared();
+        let d = Devices::new(&harness, &src_link, &asc_link);
+        let cabinet = VirtualCabinet::new(d);
+        let mut src = SrcSim::new(src_link.clone(), SrcConfig::default(), config.command);
+        if let Some(t) = &config.table {
+            src.download_table(t, table_crc(t));
+        }
+        src.request_mode(Mode::Standby);
+        if config.mode != Mode::Standby {
+            src.request_mode(config.mode);
+        }
+        let asc = AscSim::new(asc_link.clone());
+        let el0 = elevation(0.0);
+        plant
+            .set_inputs(AssemblyInputs {
+                elevation_deg: el0,
+                ..AssemblyInputs::default()
+            })
+            .map_err(HilError::Plant)?;
+        let sample = plant.sample_sensors();
+        sample_to_harness(&sample, &mut harness.borrow_mut());
+        Ok(Self {
+            plant,
+            controller,
+            cabinet,
+            harness,
+            src,
+            asc,
+            src_link,
+            asc_link,
+            elevation,
+            observer: None,
+            src_link_config: config.src_link,
+            asc_link_config: config.asc_link,
+            table: config.table,
+            bad_table_sent: false,
+            last_report: None,
+            scans: 0,
+            watchdog_trips: 0,
+        })
+    }
+
+    /// Install a per-scan observer.
+    pub fn set_observer(&mut self, observer: Observer) {
+        self.observer = Some(observer);
+    }
+
+    /// Simulation time [s].
+    pub fn time_s(&self) -> f64 {
+        self.harness.borrow().time_us as f64 * 1e-6
+    }
+
+    /// The antenna elevation now [deg].
+    pub fn elevation_deg(&self) -> f64 {
+        (self.elevation)(self.time_s())
+    }
+
+    /// Scans run so far.
+    pub fn scans(&self) -> u64 {
+        self.scans
+    }
+
+    /// Watchdog trips so far.
+    pub fn watchdog_trips(&self) -> u64 {
+        self.watchdog_trips
+    }
+
+    /// The firmware's report of the last scan.
+    pub fn last_report(&self) -> Option<&ScanReport> {
+        self.last_report.as_ref()
+    }
+
+    /// Turn the cabinet-level fault flags into link states, SRC behaviour and exec time.
+    fn apply_cabinet_faults(&mut self, faults: &FaultSet) {
+        {
+            let mut l = self.src_link.borrow_mut();
+            l.down = faults.src_link_loss;
+            l.set_config(LinkConfig {
+                bit_error_rate: self
+                    .src_link_config
+                    .bit_error_rate
+                    .max(faults.bit_error_rate),
+                ..self.src_link_config
+            });
+        }
+        {
+            let mut l = self.asc_link.borrow_mut();
+            l.down = faults.elevation_link_loss;
+            l.set_config(LinkConfig {
+                bit_error_rate: self
+                    .asc_link_config
+                    .bit_error_rate
+                    .max(faults.bit_error_rate),
+                ..self.asc_link_config
+            });
+        }
+        if faults.bad_table_download && !self.bad_table_sent {
+            self.bad_table_sent = true;
+            if let Some(t) = &self.table {
+                let bad = corrupt_table(t);
+                let crc = table_crc(&bad);
+                self.src.download_table(&bad, crc);
+            }
+        }
+        if !faults.bad_table_download {
+            self.bad_table_sent = false;
+        }
+        self.harness.borrow_mut().scan_exec_us =
+            NOMINAL_EXEC_US.saturating_add(faults.slow_scan_extra_us);
+    }
+
+    /// One scan of the firmware, then the plant up to the next scan.
+    pub fn step(&mut self) -> Result<(), HilError> {
+        let faults = self.plant.faults().clone();
+        self.apply_cabinet_faults(&faults);
+        self.harness.borrow_mut().clock_calls_in_scan = 0;
+
+        let report = self.cabinet.scan(&mut self.controller);
+        if let Some(obs) = self.observer.as_mut() {
+            obs(self.cabinet.last_input(), self.controller.output());
+        }
+        self.last_report = Some(report);
+        self.scans += 1;
+
+        let now_us = self.harness.borrow().time_us;
+        let el = (self.elevation)(now_us as f64 * 1e-6);
+        self.asc.poll(now_us, el);
+        self.src.poll(now_us);
+
+        let exec_us = u64::from(self.harness.borrow().scan_exec_us);
+        let dt_us = SCAN_PERIOD_US.max(exec_us);
+        let inputs = {
+            let mut h = self.harness.borrow_mut();
+            h.time_us += dt_us;
+            if h.check_watchdog() {
+                self.watchdog_trips += 1;
+            }
+            harness_to_inputs(&h, el)
+        };
+        self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
+        self.plant
+            .step(dt_us as f64 * 1e-6)
+            .map_err(HilError::Plant)?;
+        let sample = self.plant.sample_sensors();
+        sample_to_harness(&sample, &mut self.harness.borrow_mut());
+        Ok(())
+    }
+
+    /// Run until simulation time `t_s`, calling `each` after every scan.
+    pub fn run_until(&mut self, t_s: f64, mut each: impl FnMut(&mut Hil)) -> Result<(), HilError> {
+        let end_us = (t_s * 1e6).round() as u64;
+        while self.harness.borrow().time_us < end_us {
+            self.step()?;
+            each(self);
+        }
+        Ok(())
+    }
+
+    /// The rotation command for feed cone `n` (1..=3).
+    pub fn feed_command(n: u8) -> RotationCommand {
+        match firmware::protocol::FeedCone::new(n) {
+            Some(c) => RotationCommand::Feed(c),
+            None => RotationCommand::AngleUdeg(0),
+        }
+    }
+}

@@ -1,0 +1,167 @@
+//! `deadband`: the article's literal 1.27 mm deadband against the product default.
+//!
+//! The article (§II) drives a jack only when its error exceeds 0.00127 m, yet asks for
+//! 0.00005 m accuracy (Table 1) and settles 0.0000254 m steps (§V.C): taken literally these
+//! contradict each other. This scenario shows it with the firmware in the loop: z steps of the
+//! article's four sizes and a slow z ramp (0.03 mm/s for 60 s: 1.8 mm), once with
+//! `DeadbandSettings::ARTICLE` and once with the default (start 20 µm, stop 5 µm), friction on.
+//!
+//! Checks: the default meets 0.05 mm on every step and along the ramp; the article setting
+//! leaves every step below 1.27 mm unmoved (residual = step) and lets the ramp error grow to
+//! about 1.27 mm, i.e. it cannot meet Table 1 (that is the finding, so it is what is checked).
+
+use std::time::Instant;
+
+use firmware::settings::{DeadbandSettings, Settings};
+
+use super::manual::{run_move, MoveRun, PoseAxis};
+use super::steps::ARTICLE_STEPS_M;
+use super::track::LINEAR_ACCURACY_M;
+use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
+use crate::report::{Check, TimeSeries};
+
+/// Ramp rate of the slow-ramp case [m/s] (0.03 mm/s).
+pub const RAMP_M_PER_S: f64 = 3.0e-5;
+/// Ramp duration [s].
+pub const RAMP_S: f64 = 60.0;
+/// The article's deadband [m].
+pub const ARTICLE_DEADBAND_M: f64 = 0.00127;
+
+fn ramp(t: f64) -> f64 {
+    RAMP_M_PER_S * t.clamp(0.0, RAMP_S)
+}
+
+/// Run the deadband scenario.
+pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, ScenarioError> {
+    let wall = Instant::now();
+    let j = PoseAxis::Z.first_jack();
+    let variants = [
+        (
+            "article",
+            Settings {
+                deadband: DeadbandSettings::ARTICLE,
+                ..opts.settings
+            },
+        ),
+        (
+            "default",
+            Settings {
+                deadband: DeadbandSettings::DEFAULT,
+                ..opts.settings
+            },
+        ),
+    ];
+    let mut checks = Vec::new();
+    let mut figures = Vec::new();
+    let mut sim_s = 0.0;
+    let mut series = TimeSeries::new(&["t_s", "target_m", "article_m", "default_m"]);
+    let mut ramps: Vec<MoveRun> = Vec::new();
+    let total = (variants.len() * (ARTICLE_STEPS_M.len() + 1)) as f64;
+    let mut done = 0.0;
+    for (name, settings) in variants {
+        for size in ARTICLE_STEPS_M {
+            let run = run_move(
+                opts,
+                settings,
+                true,
+                PoseAxis::Z,
+                Box::new(move |_| size),
+                4.0,
+            )?;
+            sim_s += run.sim_s;
+            let residual = (size - run.final_travel_m(j)).abs();
+            let starts = run.motor_starts[j];
+            if name == "default" {
+                checks.push(Check::at_most(
+                    format!("default: z {size} m step residual [m] (Table 1: 0.05 mm)"),
+                    residual,
+                    LINEAR_ACCURACY_M,
+                ));
+            } else if size < ARTICLE_DEADBAND_M {
+                checks.push(Check::at_least(
+                    format!("article: z {size} m step never moves (residual [m] = step)"),
+                    residual,
+                    0.99 * size,
+                ));
+            } else {
+                checks.push(Check::at_most(
+                    format!("article: z {size} m step residual [m] <= 1.27 mm"),
+                    residual,
+                    ARTICLE_DEADBAND_M,
+                ));
+            }
+            figures.push(serde_json::json!({
+                "deadband": name, "case": "step", "size_m": size,
+                "residual_m": residual, "motor_starts": starts,
+            }));
+            done += 1.0;
+            progress(done / total);
+        }
+        let run = run_move(
+            opts,
+            settings,
+            true,
+            PoseAxis::Z,
+            Box::new(ramp),
+            RAMP_S + 4.0,
+        )?;
+        sim_s += run.sim_s;
+        let max_err = run.max_error_m(j, 0.0);
+        let residual = (ramp(RAMP_S) - run.final_travel_m(j)).abs();
+        let starts = run.motor_starts[j];
+        if name == "default" {
+            checks.push(Check::at_most(
+                "default: ramp 0.03 mm/s, largest error [m] (Table 1: 0.05 mm)",
+                max_err,
+                LINEAR_ACCURACY_M,
+            ));
+        } else {
+            checks.push(Check::at_least(
+                "article: ramp 0.03 mm/s, error grows to the deadband [m] (>= 1.2 mm)",
+                max_err,
+                0.0012,
+            ));
+        }
+        figures.push(serde_json::json!({
+            "deadband": name, "case": "ramp", "rate_m_per_s": RAMP_M_PER_S,
+            "max_error_m": max_err, "residual_m": residual, "motor_starts": starts,
+        }));
+        ramps.push(run);
+        done += 1.0;
+        progress(done / total);
+    }
+    if let [a, d] = ramps.as_slice() {
+        let n = a.t_s.len().min(d.t_s.len());
+        for k in 0..n {
+            series.push(vec![
+                a.t_s[k],
+                a.target_m[k],
+                a.travel_m[k][j],
+                d.travel_m[k][j],
+            ]);
+        }
+    }
+    let mm = |col: &str| -> Vec<(f64, f64)> {
+        series
+            .pairs("t_s", col)
+            .into_iter()
+            .map(|(t, v)| (t, v * 1e3))
+            .collect()
+    };
+    let mut out = Outcome::new("deadband", checks)
+        .timed(sim_s, wall.elapsed().as_secs_f64())
+        .figure("cases", serde_json::Value::Array(figures));
+    out.plots.push(PlotSpec {
+        file: "ramp".into(),
+        title: "Slow z ramp (0.03 mm/s): article 1.27 mm deadband vs default".into(),
+        x_label: "time [s]".into(),
+        y_label: "z1 travel [mm]".into(),
+        series: vec![
+            ("command".into(), mm("target_m")),
+            ("article deadband".into(), mm("article_m")),
+            ("default deadband".into(), mm("default_m")),
+        ],
+    });
+    out.series.push(("ramp".into(), series));
+    Ok(out)
+}

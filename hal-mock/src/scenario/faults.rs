@@ -1,0 +1,540 @@
+//! One scenario per injected fault: the expected interlock trips, the outputs are safe in the
+//! same scan, no jack passes its final limit, nothing moves until the acknowledge, and normal
+//! work resumes after it.
+//!
+//! Every fault scenario (except the limit-switch one) runs the same timeline while the antenna
+//! tracks (elevation rising from 30° at 0.25 deg/s, auto mode, so every jack is driven):
+//!
+//! | t | event |
+//! |---|---|
+//! | 0 s | start: table download, auto mode |
+//! | 20 s | the fault is switched on ([`FAULT_AT_S`]) |
+//! | 26 s | the fault is repaired (switched off) ([`REPAIR_AT_S`]) |
+//! | 28 s | the SRC acknowledges all latched interlocks ([`ACK_AT_S`]); it then asks for auto again |
+//! | 50 s | end; the last 10 s must track within Table 1's 0.05 mm ([`END_S`]) |
+//!
+//! Safety faults (e-stop, drive fault, transducer faults, jam, broken coupling, a broken
+//! final-limit wire, scan overrun) must latch their interlock and put the outputs in the safe
+//! state (all DAC words 0, every enable off, every brake set) in the scan that latches it, and
+//! nothing may move from 0.2 s after the trip until the acknowledge. Link faults are not latched:
+//! the controller holds (SRC timeout) or freezes the offsets (elevation stale) and resumes by
+//! itself. Corruption and a bad table must be refused frame by frame without disturbing the
+//! tracking. A failed-open limit switch is silent by definition: its scenario shows that the
+//! soft travel limit still stops a jog before the switch.
+
+use std::time::Instant;
+
+use firmware::image::Jack as FwJack;
+use firmware::interlocks::bits;
+use firmware::protocol::{Jog, JogAxis, Mode, PositionCommand, SrcMessage};
+use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule, LimitSwitch, JACKS};
+
+use super::manual::standing_hil;
+use super::record::interlock_names;
+use super::track::LINEAR_ACCURACY_M;
+use super::{Options, Outcome, Progress, ScenarioError};
+use crate::hil::{table_from_plant, Hil, HilConfig};
+use crate::report::{Check, InterlockEvent, TimeSeries};
+
+/// Fault switched on [s].
+pub const FAULT_AT_S: f64 = 20.0;
+/// Fault switched off (repaired) [s].
+pub const REPAIR_AT_S: f64 = 26.0;
+/// SRC acknowledges [s].
+pub const ACK_AT_S: f64 = 28.0;
+/// End of the run [s].
+pub const END_S: f64 = 50.0;
+/// Start of the tracking check at the end [s].
+pub const RESUME_CHECK_FROM_S: f64 = 40.0;
+
+/// Detection limit of a fault the input image shows directly [s]: the fault acts during the
+/// plant step after the scan at [`FAULT_AT_S`], so the next scan (20 ms later) must trip.
+pub const ONE_SCAN_S: f64 = 0.02 + 1e-6;
+
+/// How the controller must answer a fault.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Expect {
+    /// A safety interlock (any of these bits) latches within `within_s` of the fault.
+    Latch {
+        /// Acceptable bits.
+        any_of: u32,
+        /// Detection time limit [s].
+        within_s: f64,
+    },
+    /// A non-latching interlock (any of these bits) becomes active within `within_s`.
+    Inhibit {
+        /// Acceptable bits.
+        any_of: u32,
+        /// Detection time limit [s].
+        within_s: f64,
+    },
+    /// No safety interlock at all; frames are refused (the link's error counter rises).
+    Refuse,
+}
+
+/// One fault scenario.
+#[derive(Clone, Copy, Debug)]
+pub struct FaultCase {
+    /// Scenario name (`fault-…`).
+    pub name: &'static str,
+    /// The injected fault.
+    pub fault: Fault,
+    /// The expected reaction.
+    pub expect: Expect,
+}
+
+/// Every fault scenario (except the limit-switch one, see [`limit_switch_failed_open`]).
+pub fn cases() -> Vec<FaultCase> {
+    use Expect::*;
+    let z1 = FwJack::Z1.index();
+    let y1 = FwJack::Y1.index();
+    vec![
+        FaultCase {
+            name: "fault-estop",
+            fault: Fault::EStop,
+            expect: Latch {
+                any_of: bits::ESTOP,
+                within_s: ONE_SCAN_S,
+            },
+        },
+        FaultCase {
+            name: "fault-drive",
+            fault: Fault::DriveFault {
+                drive: FwJack::Z2.index(),
+            },
+            expect: Latch {
+                any_of: bits::DRIVE_FAULT,
+                within_s: ONE_SCAN_S,
+            },
+        },
+        FaultCase {
+            name: "fault-transducer-dead",
+            fault: Fault::TransducerDead { channel: z1 },
+            expect: Latch {
+                any_of: bits::XDCR_FAULT,
+                within_s: ONE_SCAN_S,
+            },
+        },
+        FaultCase {
+            name: "fault-transducer-out-of-range",
+            fault: Fault::TransducerOutOfRange { channel: y1 },
+            expect: Latch {
+                any_of: bits::XDCR_FAULT,
+                within_s: ONE_SCAN_S,
+            },
+        },
+        FaultCase {
+            name: "fault-transducer-stuck",
+            fault: Fault::TransducerStuck { channel: y1 },
+            expect: Latch {
+                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
+                within_s: 2.0,
+            },
+        },
+        FaultCase {
+            name: "fault-jam",
+            fault: Fault::Jam { jack: y1 },
+            expect: Latch {
+                any_of: bits::FOLLOWING_ERR | bits::SKEW_Y,
+                within_s: 2.0,
+            },
+        },
+        FaultCase {
+            name: "fault-broken-coupling",
+            fault: Fault::BrokenCoupling { jack: y1 },
+            expect: Latch {
+                any_of: bits::FOLLOWING_ERR | bits::SKEW_Y,
+                within_s: 2.0,
+            },
+        },
+        FaultCase {
+            name: "fault-final-limit-wire-broken",
+            fault: Fault::LimitSwitchWireBroken {
+                axis: z1,
+                switch: LimitSwitch::FinalPos,
+            },
+            expect: Latch {
+                any_of: bits::FINAL_LIMIT,
+                within_s: ONE_SCAN_S,
+            },
+        },
+        FaultCase {
+            name: "fault-slow-scan",
+            fault: Fault::SlowScan { extra_us: 25_000 },
+            expect: Latch {
+                any_of: bits::SCAN_OVERRUN | bits::WATCHDOG,
+                within_s: 0.2,
+            },
+        },
+        FaultCase {
+            name: "fault-src-link-loss",
+            fault: Fault::SrcLinkLoss,
+            expect: Inhibit {
+                any_of: bits::SRC_TIMEOUT,
+                within_s: 0.2,
+            },
+        },
+        FaultCase {
+            name: "fault-elevation-link-loss",
+            fault: Fault::ElevationLinkLoss,
+            expect: Inhibit {
+                any_of: bits::ELEV_STALE,
+                within_s: 2.0,
+            },
+        },
+        FaultCase {
+            name: "fault-corrupt-frames",
+            fault: Fault::CorruptFrames {
+                bit_error_rate: 1.0e-3,
+            },
+            expect: Refuse,
+        },
+        FaultCase {
+            name: "fault-bad-table",
+            fault: Fault::BadTableDownload,
+            expect: Refuse,
+        },
+    ]
+}
+
+/// Run every fault scenario.
+pub fn faults(opts: &Options, progress: Progress<'_>) -> Result<Vec<Outcome>, ScenarioError> {
+    let cases = cases();
+    let total = cases.len() as f64 + 1.0;
+    let mut out = Vec::new();
+    for (i, c) in cases.iter().enumerate() {
+        out.push(run_case(opts, c)?);
+        progress((i as f64 + 1.0) / total);
+    }
+    out.push(limit_switch_failed_open(opts)?);
+    progress(1.0);
+    Ok(out)
+}
+
+fn elevation(t: f64) -> f64 {
+    (30.0 + 0.25 * t).min(88.0)
+}
+
+/// Run one fault case on the tracking timeline.
+pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioError> {
+    let wall = Instant::now();
+    let mut plant = opts.plant()?;
+    plant
+        .set_inputs(AssemblyInputs {
+            elevation_deg: elevation(0.0),
+            ..Default::default()
+        })
+        .map_err(ScenarioError::Plant)?;
+    plant.place_at_best_focus();
+    let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
+    plant.place_rotation_deg(feed2);
+    plant.set_schedule(
+        FaultSchedule::new()
+            .with_window(FAULT_AT_S, REPAIR_AT_S, case.fault)
+            .map_err(|e| ScenarioError::Plant(e.into()))?,
+    );
+    let table = table_from_plant(&plant);
+    let config = HilConfig {
+        settings: opts.settings,
+        src_link: opts.src_link,
+        asc_link: opts.asc_link,
+        seed: opts.seed,
+        table: Some(table),
+        command: PositionCommand {
+            x_nm: 0,
+            y_nm: 0,
+            z_nm: 0,
+            rotation: Hil::feed_command(2),
+        },
+        mode: Mode::Auto,
+    };
+    let mut hil = Hil::new(plant, config, Box::new(elevation))?;
+
+    let mut series = TimeSeries::new(&[
+        "t_s",
+        "focus_error_y_m",
+        "focus_error_z_m",
+        "active",
+        "latched",
+        "enables",
+        "mode",
+    ]);
+    let mut events: Vec<InterlockEvent> = Vec::new();
+    let (mut prev_active, mut prev_latched) = (0u32, 0u32);
+    let mut first_hit_s: Option<f64> = None;
+    let mut unsafe_latched_scans = 0u64;
+    let mut moved_while_tripped_m: f64 = 0.0;
+    let mut enabled_while_tripped = 0u64;
+    let mut trip_pos: Option<[f64; JACKS]> = None;
+    let mut acked = false;
+    let mut resume_err: f64 = 0.0;
+    let mut hold_moved_m: f64 = 0.0;
+    let mut hold_ref: Option<[f64; JACKS]> = None;
+    let table_crc_before = std::cell::Cell::new(None);
+    let rx_errors_at_fault = std::cell::Cell::new(None);
+    let mut safety_seen = 0u32;
+    let expected_bits = match case.expect {
+        Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
+        Expect::Refuse => 0,
+    };
+    while hil.time_s() < END_S {
+        let t_scan = hil.time_s();
+        if !acked && t_scan >= ACK_AT_S {
+            acked = true;
+            hil.src.acknowledge(u32::MAX);
+        }
+        if t_scan >= FAULT_AT_S && table_crc_before.get().is_none() {
+            table_crc_before.set(Some(hil.controller.table().active().crc()));
+            let s = hil.controller.status();
+            rx_errors_at_fault.set(Some((s.src_rx_errors, s.asc_rx_errors)));
+        }
+        hil.step()?;
+        let il = hil.controller.interlocks();
+        let (active, latched) = (il.active(), il.latched());
+        safety_seen |= latched & bits::SAFETY;
+        for (old, new, up, down) in [
+            (prev_active, active, "active", "cleared"),
+            (prev_latched, latched, "latched", "acknowledged"),
+        ] {
+            for b in 0..32 {
+                let m = 1u32 << b;
+                if new & m != old & m {
+                    events.push(InterlockEvent {
+                        t_s: t_scan,
+                        name: super::record::interlock_name(b),
+                        event: if new & m != 0 { up } else { down },
+                    });
+                }
+            }
+        }
+        prev_active = active;
+        prev_latched = latched;
+        if first_hit_s.is_none() && t_scan >= FAULT_AT_S && (active | latched) & expected_bits != 0
+        {
+            first_hit_s = Some(t_scan);
+        }
+        {
+            let h = hil.harness.borrow();
+            let safe =
+                h.dac_words.iter().all(|&w| w == 0) && h.enables == 0 && h.brakes_released == 0;
+            if latched & bits::SAFETY != 0 && !safe {
+                unsafe_latched_scans += 1;
+            }
+            if latched & bits::SAFETY != 0 && h.enables != 0 {
+                enabled_while_tripped += 1;
+            }
+        }
+        let pos = hil.plant.jack_positions_m();
+        if let Some(s) = first_hit_s {
+            if matches!(case.expect, Expect::Latch { .. }) && !acked && t_scan >= s + 0.2 {
+                {
+                    let r = *trip_pos.get_or_insert(pos);
+                    for (p, q) in pos.iter().zip(r) {
+                        moved_while_tripped_m = moved_while_tripped_m.max((p - q).abs());
+                    }
+                }
+            }
+            if matches!(case.expect, Expect::Inhibit { .. })
+                && t_scan < REPAIR_AT_S
+                && t_scan >= s + 0.2
+            {
+                let r = *hold_ref.get_or_insert(pos);
+                for (p, q) in pos.iter().zip(r) {
+                    hold_moved_m = hold_moved_m.max((p - q).abs());
+                }
+            }
+        }
+        let (ey, ez) = hil.plant.focus_error_m();
+        if t_scan >= RESUME_CHECK_FROM_S {
+            resume_err = resume_err.max(ey.abs()).max(ez.abs());
+        }
+        if hil.scans().is_multiple_of(5) {
+            let mode = f64::from(hil.controller.mode() as u8);
+            let en = f64::from(hil.harness.borrow().enables);
+            series.push(vec![
+                t_scan,
+                ey,
+                ez,
+                f64::from(active),
+                f64::from(latched),
+                en,
+                mode,
+            ]);
+        }
+    }
+
+    let violations = hil
+        .plant
+        .final_limit_violations()
+        .iter()
+        .filter(|&&v| v)
+        .count();
+    let end_mode = hil.controller.mode();
+    let end_latched = hil.controller.interlocks().latched();
+    let mut checks = Vec::new();
+    match case.expect {
+        Expect::Latch { any_of, within_s } => {
+            checks.push(Check::at_most(
+                format!(
+                    "expected interlock ({}) latched within [s]",
+                    interlock_names(any_of)
+                ),
+                first_hit_s.map_or(f64::INFINITY, |s| s - FAULT_AT_S),
+                within_s,
+            ));
+            checks.push(Check::at_most(
+                "scans with a latched safety interlock and outputs not safe",
+                unsafe_latched_scans as f64,
+                0.0,
+            ));
+            checks.push(Check::at_most(
+                "largest jack motion from trip + 0.2 s to acknowledge [m]",
+                moved_while_tripped_m,
+                2.0e-6,
+            ));
+            checks.push(Check::at_most(
+                "scans with drives enabled while tripped",
+                enabled_while_tripped as f64,
+                0.0,
+            ));
+        }
+        Expect::Inhibit { any_of, within_s } => {
+            checks.push(Check::at_most(
+                format!(
+                    "expected inhibit ({}) active within [s]",
+                    interlock_names(any_of)
+                ),
+                first_hit_s.map_or(f64::INFINITY, |s| s - FAULT_AT_S),
+                within_s,
+            ));
+            checks.push(Check::at_most(
+                "safety interlocks latched",
+                f64::from(safety_seen.count_ones()),
+                0.0,
+            ));
+            checks.push(Check::at_most(
+                "largest jack motion while holding [m] (within the 20 um deadband start)",
+                hold_moved_m,
+                25.0e-6,
+            ));
+        }
+        Expect::Refuse => {
+            checks.push(Check::at_most(
+                "safety interlocks latched",
+                f64::from(safety_seen.count_ones()),
+                0.0,
+            ));
+            let s = hil.controller.status();
+            let (src0, asc0) = rx_errors_at_fault.get().unwrap_or((0, 0));
+            if case.name == "fault-bad-table" {
+                checks.push(Check::holds(
+                    "bad table refused: active table unchanged",
+                    table_crc_before.get() == Some(hil.controller.table().active().crc()),
+                ));
+                checks.push(Check::holds(
+                    "bad table refused: the SRC got an error acknowledgement",
+                    hil.src.last_rejection().is_some(),
+                ));
+            } else {
+                checks.push(Check::at_least(
+                    "corrupted frames refused (SRC + ASC rx error count)",
+                    f64::from(s.src_rx_errors.wrapping_sub(src0))
+                        + f64::from(s.asc_rx_errors.wrapping_sub(asc0)),
+                    1.0,
+                ));
+            }
+        }
+    }
+    checks.push(Check::at_most(
+        "axes past a final limit",
+        violations as f64,
+        0.0,
+    ));
+    checks.push(Check::holds(
+        "back in auto mode at the end",
+        end_mode == Mode::Auto,
+    ));
+    checks.push(Check::at_most(
+        "latched interlocks at the end",
+        f64::from(end_latched.count_ones()),
+        0.0,
+    ));
+    checks.push(Check::at_most(
+        "focus error after resuming (last 10 s) [m] (Table 1: 0.05 mm)",
+        resume_err,
+        LINEAR_ACCURACY_M,
+    ));
+    let mut out = Outcome::new(case.name, checks)
+        .timed(hil.time_s(), wall.elapsed().as_secs_f64())
+        .figure("detected_after_s", first_hit_s.map(|s| s - FAULT_AT_S))
+        .figure("final_limit_violations", violations as u64)
+        .figure("src_retries", hil.src.stats().retries);
+    out.interlocks = events;
+    out.series.push(("fault".into(), series));
+    Ok(out)
+}
+
+/// The x jack's final-limit (+) switch has failed open (it will not report). A manual jog at
+/// full speed towards +x must still stop at the soft travel limit (Table 1: +0.0762 m), before
+/// the pre-limit switch, and nothing may pass a final limit.
+pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError> {
+    let wall = Instant::now();
+    let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
+    let mut hil = standing_hil(opts, opts.settings, true, feed2, 2, Mode::Manual)?;
+    hil.plant
+        .set_fault(
+            Fault::LimitSwitchFailedOpen {
+                axis: FwJack::X.index(),
+                switch: LimitSwitch::FinalPos,
+            },
+            true,
+        )
+        .map_err(ScenarioError::Plant)?;
+    hil.run_until(2.0, |_| {})?;
+    let mut jog_sent = false;
+    let mut safety_seen = 0u32;
+    let soft_max = opts.article.positioner.x_travel_max_m;
+    let pre = hil
+        .plant
+        .axis_limits(FwJack::X.index())
+        .map_or(soft_max, |l| l.pre_max);
+    let mut max_x: f64 = 0.0;
+    while hil.time_s() < 75.0 {
+        if !jog_sent && hil.controller.mode() == Mode::Manual {
+            jog_sent = true;
+            hil.src.send_control(SrcMessage::Jog(Jog {
+                axis: JogAxis::Jack(FwJack::X),
+                speed_permille: 1000,
+            }));
+        }
+        hil.step()?;
+        safety_seen |= hil.controller.interlocks().latched() & bits::SAFETY;
+        max_x = max_x.max(hil.plant.jack_positions_m()[0]);
+    }
+    let violations = hil
+        .plant
+        .final_limit_violations()
+        .iter()
+        .filter(|&&v| v)
+        .count();
+    let checks = vec![
+        Check::holds("jog accepted in manual mode", jog_sent),
+        Check::at_least(
+            "x jog reached the soft limit [m] (-1 mm)",
+            max_x,
+            soft_max - 0.001,
+        ),
+        Check::at_most("x stopped before the pre-limit switch [m]", max_x, pre),
+        Check::at_most("axes past a final limit", violations as f64, 0.0),
+        Check::at_most(
+            "safety interlocks latched",
+            f64::from(safety_seen.count_ones()),
+            0.0,
+        ),
+    ];
+    Ok(Outcome::new("fault-limit-switch-failed-open", checks)
+        .timed(hil.time_s(), wall.elapsed().as_secs_f64())
+        .figure("x_max_m", max_x)
+        .figure("x_soft_limit_m", soft_max)
+        .figure("x_pre_limit_m", pre))
+}

@@ -1,0 +1,245 @@
+//! Per-scan measurements shared by the scenarios: focus error statistics, motor starts, peak
+//! currents, interlock events and a decimated time series.
+
+use firmware::image::DAC_CHANNELS;
+use firmware::protocol::Status;
+use plant_sim::assembly::{DRIVES, JACKS};
+
+use crate::hil::Hil;
+use crate::report::{InterlockEvent, TimeSeries};
+
+/// Running max / RMS of one signal.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stat {
+    /// Largest absolute value.
+    pub max_abs: f64,
+    sum_sq: f64,
+    n: u64,
+}
+
+impl Stat {
+    /// Add a sample.
+    pub fn add(&mut self, v: f64) {
+        self.max_abs = self.max_abs.max(v.abs());
+        self.sum_sq += v * v;
+        self.n += 1;
+    }
+
+    /// Root mean square (0 with no samples).
+    pub fn rms(&self) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            (self.sum_sq / self.n as f64).sqrt()
+        }
+    }
+
+    /// Samples seen.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+}
+
+/// The controller's interlock bits with their names (`firmware::interlocks::bits`).
+pub const INTERLOCK_NAMES: [(u32, &str); 15] = {
+    use firmware::interlocks::bits::*;
+    [
+        (ESTOP, "ESTOP"),
+        (DRIVE_FAULT, "DRIVE_FAULT"),
+        (XDCR_FAULT, "XDCR_FAULT"),
+        (FINAL_LIMIT, "FINAL_LIMIT"),
+        (FOLLOWING_ERR, "FOLLOWING_ERR"),
+        (SKEW_Y, "SKEW_Y"),
+        (SKEW_Z, "SKEW_Z"),
+        (WATCHDOG, "WATCHDOG"),
+        (SCAN_OVERRUN, "SCAN_OVERRUN"),
+        (PRE_LIMIT, "PRE_LIMIT"),
+        (SOFT_LIMIT, "SOFT_LIMIT"),
+        (SRC_TIMEOUT, "SRC_TIMEOUT"),
+        (ELEV_STALE, "ELEV_STALE"),
+        (OVERRUN, "OVERRUN"),
+        (TARGET_CLAMPED, "TARGET_CLAMPED"),
+    ]
+};
+
+/// Name of interlock bit number `bit` (0..32) as the controller's ICD names it.
+pub fn interlock_name(bit: u32) -> String {
+    let mask = 1u32.checked_shl(bit).unwrap_or(0);
+    INTERLOCK_NAMES
+        .iter()
+        .find(|(m, _)| *m == mask)
+        .map_or_else(|| format!("BIT{bit}"), |(_, n)| (*n).to_string())
+}
+
+/// Names of the bits set in `mask`, joined with `|`.
+pub fn interlock_names(mask: u32) -> String {
+    let v: Vec<String> = (0..32)
+        .filter(|b| mask & (1 << b) != 0)
+        .map(interlock_name)
+        .collect();
+    v.join("|")
+}
+
+/// What a recorder accumulates.
+#[derive(Clone, Debug)]
+pub struct Recorder {
+    /// Focus error y over the measurement window [m].
+    pub focus_y: Stat,
+    /// Focus error z over the measurement window [m].
+    pub focus_z: Stat,
+    /// Motor starts per drive: DAC word going from zero to non-zero with the drive enabled.
+    pub motor_starts: [u64; DRIVES],
+    /// Peak |armature current| per drive [A].
+    pub peak_current_a: [f64; DRIVES],
+    /// Interlock events from the status frames the SRC received.
+    pub interlocks: Vec<InterlockEvent>,
+    /// Decimated time series.
+    pub series: TimeSeries,
+    /// Record every this many scans.
+    pub decimate: u64,
+    last_dac: [i16; DAC_CHANNELS],
+    last_active: u32,
+    last_latched: u32,
+    seen_status: u64,
+}
+
+/// Columns of the recorded time series.
+pub const COLUMNS: [&str; 22] = [
+    "t_s",
+    "elevation_deg",
+    "best_y_m",
+    "best_z_m",
+    "pose_y_m",
+    "pose_z_m",
+    "focus_error_y_m",
+    "focus_error_z_m",
+    "jack_x_m",
+    "jack_y1_m",
+    "jack_y2_m",
+    "jack_z1_m",
+    "jack_z2_m",
+    "jack_z3_m",
+    "rotation_deg",
+    "current_x_a",
+    "current_y1_a",
+    "current_z1_a",
+    "current_rot_a_a",
+    "current_rot_b_a",
+    "mode",
+    "active_interlocks",
+];
+
+impl Recorder {
+    /// A recorder keeping every `decimate`-th scan in its series.
+    pub fn new(decimate: u64) -> Self {
+        Self {
+            focus_y: Stat::default(),
+            focus_z: Stat::default(),
+            motor_starts: [0; DRIVES],
+            peak_current_a: [0.0; DRIVES],
+            interlocks: Vec::new(),
+            series: TimeSeries::new(&COLUMNS),
+            decimate: decimate.max(1),
+            last_dac: [0; DAC_CHANNELS],
+            last_active: 0,
+            last_latched: 0,
+            seen_status: 0,
+        }
+    }
+
+    fn status_events(&mut self, t_s: f64, s: &Status) {
+        let diff = |old: u32,
+                    new: u32,
+                    up: &'static str,
+                    down: &'static str,
+                    out: &mut Vec<InterlockEvent>| {
+            for bit in 0..32 {
+                let m = 1u32 << bit;
+                if new & m != 0 && old & m == 0 {
+                    out.push(InterlockEvent {
+                        t_s,
+                        name: interlock_name(bit),
+                        event: up,
+                    });
+                } else if new & m == 0 && old & m != 0 {
+                    out.push(InterlockEvent {
+                        t_s,
+                        name: interlock_name(bit),
+                        event: down,
+                    });
+                }
+            }
+        };
+        diff(
+            self.last_active,
+            s.active_interlocks,
+            "active",
+            "cleared",
+            &mut self.interlocks,
+        );
+        diff(
+            self.last_latched,
+            s.latched_interlocks,
+            "latched",
+            "acknowledged",
+            &mut self.interlocks,
+        );
+        self.last_active = s.active_interlocks;
+        self.last_latched = s.latched_interlocks;
+    }
+
+    /// Record the scan just run; focus error counts only when `in_window`.
+    pub fn record(&mut self, hil: &Hil, in_window: bool) {
+        let t_s = hil.time_s();
+        let plant = &hil.plant;
+        let (ey, ez) = plant.focus_error_m();
+        if in_window {
+            self.focus_y.add(ey);
+            self.focus_z.add(ez);
+        }
+        {
+            let h = hil.harness.borrow();
+            for (d, (&now, last)) in h.dac_words.iter().zip(self.last_dac.iter_mut()).enumerate() {
+                if *last == 0 && now != 0 && h.drive_powered(d) {
+                    if let Some(c) = self.motor_starts.get_mut(d) {
+                        *c += 1;
+                    }
+                }
+                *last = now;
+            }
+        }
+        for (p, i) in self.peak_current_a.iter_mut().zip(plant.motor_currents_a()) {
+            *p = p.max(i.abs());
+        }
+        let stats = hil.src.stats();
+        if stats.status_received != self.seen_status {
+            self.seen_status = stats.status_received;
+            if let Some(s) = hil.src.last_status().copied() {
+                self.status_events(t_s, &s);
+            }
+        }
+        if hil.scans().is_multiple_of(self.decimate) {
+            let (by, bz) = plant.best_focus_m();
+            let pose = plant.pose();
+            let j = plant.jack_positions_m();
+            let i = plant.motor_currents_a();
+            let (mode, active) = hil.src.last_status().map_or((-1.0, 0.0), |s| {
+                (f64::from(s.mode as u8), f64::from(s.active_interlocks))
+            });
+            let mut row = vec![
+                t_s,
+                plant.inputs().elevation_deg,
+                by,
+                bz,
+                pose.y_m,
+                pose.z_m,
+                ey,
+                ez,
+            ];
+            row.extend_from_slice(&j[..JACKS]);
+            row.push(pose.rotation_deg);
+            row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, active]);
+            self.series.push(row);
+        }
+    }
+}
