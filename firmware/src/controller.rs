@@ -940,3 +940,7 @@ fn soft_inhibit(pos: Metres, l: &AxisLimits) -> Inhibit {
         negative: pos <= l.min_m,
     }
 }
+
+#[cfg(test)]
+#[path = "controller_tests.rs"]
+mod tests;

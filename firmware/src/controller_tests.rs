@@ -1,0 +1,517 @@
+//! Scenario tests of [`Controller::step`] over synthetic input images, with a minimal ideal
+//! plant (each jack moves at the speed its DAC word commands; the rotation at the mean of its
+//! two drives) so that closed-loop behaviour can be checked without the full simulator.
+
+use super::*;
+use crate::image::{ADC_FAULT_CODE, LIMIT_FINAL_POS, LIMIT_PRE_POS};
+use crate::protocol::{FaultAck, FeedCone, SrdcDecoder, TableChunk, TableMessage, CHUNK_POINTS};
+use crate::table::{table_crc, TablePoint};
+
+const T_US: u32 = 20_000;
+
+/// The test bench: a controller, an ideal plant, and the SRC/ASC senders.
+struct Bench {
+    c: Controller,
+    img: InputImage,
+    pos_m: [f64; JACKS],
+    rot_deg: f64,
+    /// Multiplies the speed each jack actually makes (1 = healthy, 0 = jammed).
+    gain: [f64; JACKS],
+    src_seq: u16,
+    asc_seq: u16,
+    status_rx: SrdcDecoder,
+    acks: std::vec::Vec<Ack>,
+    last_status: Option<Status>,
+}
+
+extern crate std;
+
+impl Bench {
+    fn new(settings: Settings) -> Self {
+        let mut img = InputImage::failsafe(1_000);
+        img.limits = [0; LIMIT_AXES];
+        img.drive_ready = 0xFF;
+        img.estop_ok = true;
+        let mut b = Self {
+            c: Controller::new(settings).unwrap(),
+            img,
+            pos_m: [0.0; JACKS],
+            rot_deg: 0.0,
+            gain: [1.0; JACKS],
+            src_seq: 1,
+            asc_seq: 1,
+            status_rx: SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            acks: std::vec::Vec::new(),
+            last_status: None,
+        };
+        b.fill_adc();
+        b
+    }
+
+    fn fill_adc(&mut self) {
+        for (w, p) in self.img.adc_raw.iter_mut().zip(self.pos_m.iter()) {
+            *w = (p * 1e7).round() as i32;
+        }
+        self.img.adc_raw[6] = (self.rot_deg * 1e4).round() as i32;
+    }
+
+    fn send(&mut self, m: SrcMessage) {
+        let seq = self.src_seq;
+        self.src_seq = self.src_seq.wrapping_add(1);
+        m.encode_into(seq, &mut self.img.src_rx).unwrap();
+    }
+
+    fn elevation(&mut self, deg: f64) {
+        let seq = self.asc_seq;
+        self.asc_seq += 1;
+        AscMessage::Elevation {
+            elevation_udeg: (deg * 1e6) as i32,
+        }
+        .encode_into(seq, &mut self.img.asc_rx)
+        .unwrap();
+    }
+
+    fn position(&mut self, x: f64, y: f64, z: f64, feed: u8) {
+        self.send(SrcMessage::Position(PositionCommand {
+            x_nm: (x * 1e9) as i32,
+            y_nm: (y * 1e9) as i32,
+            z_nm: (z * 1e9) as i32,
+            rotation: RotationCommand::Feed(FeedCone::new(feed).unwrap()),
+        }));
+    }
+
+    /// One scan, then the plant moves for 20 ms.
+    fn scan(&mut self) -> OutputImage {
+        let out = self.c.step(&self.img).clone();
+        self.img.src_rx.clear();
+        self.img.asc_rx.clear();
+        self.img.now_us = self.img.now_us.wrapping_add(T_US);
+        self.img.last_exec_us = 150;
+        let g = self.c.gains.counts_per_m_per_s as f64;
+        for i in 0..JACKS {
+            if out.enables & (1 << i) != 0 {
+                self.pos_m[i] += f64::from(out.dac_words[i]) / g * 0.02 * self.gain[i];
+            }
+        }
+        if out.enables & 0xC0 == 0xC0 {
+            let w = (f64::from(out.dac_words[6]) + f64::from(out.dac_words[7])) / 2.0;
+            self.rot_deg += w / 6553.6 * 0.02;
+        }
+        self.fill_adc();
+        for &b in out.src_tx.iter() {
+            if let Some(Ok(rx)) = self.status_rx.push(b, 0) {
+                match rx.message {
+                    SrdcMessage::Status(s) => self.last_status = Some(s),
+                    SrdcMessage::Ack(a) => self.acks.push(a),
+                }
+            }
+        }
+        out
+    }
+
+    fn scans(&mut self, n: usize) -> OutputImage {
+        let mut out = OutputImage::safe();
+        for _ in 0..n {
+            out = self.scan();
+        }
+        out
+    }
+
+    fn last_ack(&self) -> Ack {
+        *self.acks.last().unwrap()
+    }
+
+    /// Elevation and position commands at their rates for `n` scans.
+    fn track(&mut self, n: usize, el: f64, x: f64, y: f64, z: f64, feed: u8) -> OutputImage {
+        let mut out = OutputImage::safe();
+        for k in 0..n {
+            if k % 5 == 0 || k % 5 == 2 {
+                self.elevation(el);
+            }
+            self.position(x, y, z, feed);
+            out = self.scan();
+        }
+        out
+    }
+
+    fn request_mode(&mut self, m: Mode) {
+        self.send(SrcMessage::ModeRequest(m));
+        self.scan();
+        assert_eq!(self.last_ack().result, Ok(()), "mode request {m:?}");
+        assert_eq!(self.c.mode(), m);
+    }
+
+    fn download(&mut self, points: &[TablePoint]) {
+        self.send(SrcMessage::Table(TableMessage::Begin {
+            point_count: points.len() as u16,
+            table_crc: table_crc(points),
+        }));
+        self.scan();
+        for (k, chunk) in points.chunks(CHUNK_POINTS).enumerate() {
+            let mut v = heapless::Vec::new();
+            for p in chunk {
+                v.push(*p).unwrap();
+            }
+            self.send(SrcMessage::Table(TableMessage::Chunk(TableChunk {
+                first_index: (k * CHUNK_POINTS) as u16,
+                points: v,
+            })));
+            self.scan();
+            assert_eq!(self.last_ack().result, Ok(()));
+        }
+        self.send(SrcMessage::Table(TableMessage::Commit));
+        self.scan();
+        assert_eq!(self.last_ack().result, Ok(()));
+    }
+}
+
+fn is_safe(out: &OutputImage) -> bool {
+    out.enables == 0 && out.brakes_released == 0 && out.dac_words == [0; DAC_CHANNELS]
+}
+
+#[test]
+fn test_power_up_is_off_safe_and_reports_status_every_scan() {
+    let mut b = Bench::new(Settings::default());
+    for k in 0..3 {
+        let out = b.scan();
+        assert!(is_safe(&out));
+        assert!(out.feed_watchdog);
+        let st = b.last_status.take().expect("a status frame every scan");
+        assert_eq!(st.mode, Mode::Off, "scan {k}");
+        assert_eq!(st.latched_interlocks, 0);
+    }
+}
+
+#[test]
+fn test_auto_tracks_command_plus_table_offset() {
+    let mut b = Bench::new(Settings::default());
+    // Table: y from 0 to +2 mm, z from 0 to −3 mm over 0-90 deg.
+    let pts: std::vec::Vec<TablePoint> = (0..=9)
+        .map(|k| TablePoint {
+            elevation_udeg: k * 10_000_000,
+            y_nm: k * 222_222,
+            z_nm: -k * 333_333,
+        })
+        .collect();
+    b.download(&pts);
+    b.track(3, 45.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    // 1.5 mm at 1.27 mm/s with the ramps: well inside 4 s.
+    b.track(200, 45.0, 0.001, 0.0005, -0.0002, 2);
+    let y_off = 4.5 * 222_222e-9;
+    let z_off = -4.5 * 333_333e-9;
+    let want = [
+        0.001,
+        0.0005 + y_off,
+        0.0005 + y_off,
+        -0.0002 + z_off,
+        -0.0002 + z_off,
+        -0.0002 + z_off,
+    ];
+    for (i, w) in want.iter().enumerate() {
+        assert!(
+            (b.pos_m[i] - w).abs() < 5e-6,
+            "jack {i}: {} vs {w}",
+            b.pos_m[i]
+        );
+    }
+    let st = b.last_status.unwrap();
+    assert_eq!(st.mode, Mode::Auto);
+    assert_ne!(st.flags & flags::IN_POSITION, 0);
+    assert_ne!(st.flags & flags::TABLE_DOWNLOADED, 0);
+    assert_eq!(st.latched_interlocks, 0);
+    assert!((f64::from(st.pose_y_nm) * 1e-9 - (0.0005 + y_off)).abs() < 5e-6);
+    assert_eq!(st.table_points, 10);
+}
+
+#[test]
+fn test_speed_and_accel_limits_in_closed_loop() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    let mut prev_v = 0.0;
+    let mut max_v: f64 = 0.0;
+    for _ in 0..100 {
+        let x0 = b.pos_m[0];
+        b.track(1, 30.0, 0.05, 0.0, 0.0, 2);
+        let v = (b.pos_m[0] - x0) / 0.02;
+        assert!(v <= 0.00127 + 1e-7, "speed {v}");
+        assert!((v - prev_v).abs() <= 0.025 * 0.02 + 1e-7, "accel");
+        max_v = max_v.max(v);
+        prev_v = v;
+    }
+    assert!(max_v > 0.00126);
+}
+
+#[test]
+fn test_small_steps_default_moves_article_does_not() {
+    for (settings, moves) in [
+        (Settings::default(), true),
+        (Settings::article_deadband(), false),
+    ] {
+        let mut b = Bench::new(settings);
+        b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+        b.request_mode(Mode::Standby);
+        b.request_mode(Mode::Auto);
+        b.track(50, 30.0, 0.0, 0.0, 0.0, 2);
+        // §V.C: 0.0000254 m step on x.
+        b.track(150, 30.0, 0.0000254, 0.0, 0.0, 2);
+        let err = (b.pos_m[0] - 0.0000254).abs();
+        if moves {
+            assert!(err < 5e-6, "default settles within 5 µm: {err}");
+        } else {
+            assert_eq!(b.pos_m[0], 0.0, "article deadband ignores it");
+        }
+        // A 2.54 mm step: the article setting stops once within 1.27 mm.
+        b.track(250, 30.0, 0.00254, 0.0, 0.0, 2);
+        let err = (b.pos_m[0] - 0.00254).abs();
+        if moves {
+            assert!(err < 5e-6, "{err}");
+        } else {
+            assert!(err > 1e-3 && err < 1.27e-3, "article leaves {err} m");
+        }
+    }
+}
+
+#[test]
+fn test_estop_safe_state_in_same_scan_and_acknowledge() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    let out = b.track(20, 30.0, 0.01, 0.0, 0.0, 2);
+    assert!(!is_safe(&out), "moving");
+    b.img.estop_ok = false;
+    let out = b.track(1, 30.0, 0.01, 0.0, 0.0, 2);
+    assert!(is_safe(&out), "safe in the scan that saw the e-stop");
+    assert_eq!(b.c.mode(), Mode::Fault);
+    assert_ne!(b.c.interlocks().latched() & bits::ESTOP, 0);
+    // Acknowledge while still open: refused, still latched.
+    b.send(SrcMessage::FaultAck(FaultAck {
+        interlock_mask: u32::MAX,
+    }));
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::InterlockActive));
+    b.img.estop_ok = true;
+    let out = b.track(5, 30.0, 0.01, 0.0, 0.0, 2);
+    assert!(is_safe(&out), "nothing moves until acknowledged");
+    b.send(SrcMessage::ModeRequest(Mode::Auto));
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::NotAllowedInMode));
+    b.send(SrcMessage::FaultAck(FaultAck {
+        interlock_mask: u32::MAX,
+    }));
+    b.scan();
+    assert_eq!(b.last_ack().result, Ok(()));
+    assert_eq!(b.c.mode(), Mode::Off);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    let out = b.track(5, 30.0, 0.01, 0.0, 0.0, 2);
+    assert!(!is_safe(&out), "normal work resumes");
+}
+
+#[test]
+fn test_bad_command_is_refused_and_changes_nothing() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.track(10, 30.0, 0.001, 0.0, 0.0, 2);
+    let before: std::vec::Vec<_> = b.c.jacks().iter().map(|j| j.target_m).collect();
+    // x beyond +0.0762 m.
+    b.position(0.08, 0.0, 0.0, 2);
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::CommandOutsideTravel));
+    let after: std::vec::Vec<_> = b.c.jacks().iter().map(|j| j.target_m).collect();
+    assert_eq!(before, after);
+    // Jog outside manual mode.
+    b.send(SrcMessage::Jog(Jog {
+        axis: JogAxis::Rotation,
+        speed_permille: 100,
+    }));
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::NotAllowedInMode));
+    // A corrupted frame: refused with a CRC error, nothing else changes.
+    let mut frame = heapless::Vec::<u8, 64>::new();
+    SrcMessage::ModeRequest(Mode::Off)
+        .encode_into(b.src_seq, &mut frame)
+        .unwrap();
+    frame[3] ^= 0x40;
+    b.img.src_rx.extend_from_slice(&frame).unwrap();
+    b.scan();
+    assert!(b.last_ack().result.is_err());
+    assert_eq!(b.c.mode(), Mode::Auto);
+}
+
+#[test]
+fn test_src_timeout_holds_position() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.track(20, 30.0, 0.01, 0.0, 0.0, 2);
+    let held = b.c.jacks()[0].target_m;
+    // Commands stop; elevation keeps coming.
+    for _ in 0..10 {
+        b.elevation(30.0);
+        b.scan();
+    }
+    assert_ne!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+    assert_eq!(b.c.jacks()[0].target_m, held, "target held");
+    assert_eq!(b.c.mode(), Mode::Auto, "a timeout is not a fault");
+    b.track(1, 30.0, 0.01, 0.0, 0.0, 2);
+    assert_eq!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+}
+
+#[test]
+fn test_final_limit_allows_motion_away_in_controller() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Manual);
+    b.position(0.01, 0.0, 0.0, 2);
+    b.scans(10);
+    b.img.limits[0] = LIMIT_FINAL_POS | LIMIT_PRE_POS;
+    let out = b.scan();
+    assert!(is_safe(&out));
+    assert_eq!(b.c.mode(), Mode::Fault);
+    b.send(SrcMessage::FaultAck(FaultAck {
+        interlock_mask: bits::FINAL_LIMIT,
+    }));
+    b.scan();
+    assert_eq!(b.c.mode(), Mode::Off, "acknowledged while on the switch");
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Manual);
+    b.position(0.02, 0.0, 0.0, 2);
+    let out = b.scans(5);
+    assert_eq!(out.dac_words[0], 0, "no motion further in");
+    assert_ne!(out.enables, 0);
+    b.position(0.0, 0.0, 0.0, 2);
+    let out = b.scans(5);
+    assert!(out.dac_words[0] < 0, "motion away allowed");
+}
+
+#[test]
+fn test_transducer_fault_code_trips_at_once() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.track(5, 30.0, 0.01, 0.0, 0.0, 2);
+    b.img.adc_raw[4] = ADC_FAULT_CODE;
+    let out = b.c.step(&b.img).clone();
+    assert!(is_safe(&out));
+    assert_ne!(b.c.interlocks().latched() & bits::XDCR_FAULT, 0);
+    assert_eq!(b.c.interlocks().tripped_axes() & (1 << 4), 1 << 4);
+}
+
+#[test]
+fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.gain[0] = 0.0;
+    b.track(40, 30.0, 0.01, 0.0, 0.0, 2);
+    let l = b.c.interlocks().latched();
+    assert_ne!(l & (bits::XDCR_FAULT | bits::FOLLOWING_ERR), 0, "{l:#x}");
+    assert_eq!(b.c.mode(), Mode::Fault);
+
+    // A y jack at half speed: skew between y1 and y2 trips before 1 mm of travel difference
+    // turns into more.
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.gain[1] = 0.5;
+    let mut tripped_at = None;
+    for k in 0..300 {
+        b.track(1, 30.0, 0.0, 0.02, 0.0, 2);
+        if b.c.interlocks().latched() != 0 {
+            tripped_at = Some(k);
+            break;
+        }
+    }
+    assert!(tripped_at.is_some());
+    assert_eq!(b.c.interlocks().latched(), bits::SKEW_Y);
+    assert!((b.pos_m[1] - b.pos_m[2]).abs() < 1.1e-3);
+}
+
+#[test]
+fn test_drive_fault_and_output_fault() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.img.drive_ready = 0x7F;
+    b.send(SrcMessage::ModeRequest(Mode::Standby));
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::InterlockActive));
+    b.img.drive_ready = 0xFF;
+    b.request_mode(Mode::Standby);
+    b.img.output_fault = true;
+    let out = b.scan();
+    assert!(is_safe(&out));
+    assert_ne!(b.c.interlocks().latched() & bits::DRIVE_FAULT, 0);
+}
+
+#[test]
+fn test_watchdog_gap_and_overruns() {
+    let mut b = Bench::new(Settings::default());
+    b.scans(3);
+    b.img.now_us = b.img.now_us.wrapping_add(100_000);
+    b.scan();
+    assert_ne!(b.c.interlocks().latched() & bits::WATCHDOG, 0);
+    let mut b = Bench::new(Settings::default());
+    b.scans(2);
+    for k in 0..3 {
+        b.img.last_exec_us = 25_000;
+        b.c.step(&b.img);
+        b.img.now_us = b.img.now_us.wrapping_add(T_US);
+        let latched = b.c.interlocks().latched() & bits::SCAN_OVERRUN != 0;
+        assert_eq!(latched, k == 2, "third consecutive overrun trips");
+    }
+    assert_eq!(b.c.stats().overruns(), 3);
+    assert_eq!(b.c.stats().max_us(), 25_000);
+}
+
+#[test]
+fn test_rotation_feed_change_takes_shortest_way_and_lands() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    // Feed 2 (0°) → feed 3 (+120°): CW; 120° takes 34 s.
+    b.track(1800, 30.0, 0.0, 0.0, 0.0, 3);
+    assert!((b.rot_deg - 120.0).abs() < 0.0022, "{}", b.rot_deg);
+    let st = b.last_status.unwrap();
+    assert_ne!(st.flags & flags::ROTATION_IN_POSITION, 0);
+    assert_eq!(st.feed, 3);
+    // Feed 3 (+120°) → feed 1 (−120°): the short way through 180° leaves the range, so the
+    // axis goes back through 0°.
+    let mut min_seen = f64::MAX;
+    let mut max_seen = f64::MIN;
+    for _ in 0..3500 {
+        b.track(1, 30.0, 0.0, 0.0, 0.0, 1);
+        min_seen = min_seen.min(b.rot_deg);
+        max_seen = max_seen.max(b.rot_deg);
+    }
+    assert!((b.rot_deg + 120.0).abs() < 0.0022, "{}", b.rot_deg);
+    assert!(max_seen < 120.01 && min_seen > -120.01);
+}
+
+#[test]
+fn test_step_is_deterministic() {
+    let run = || {
+        let mut b = Bench::new(Settings::default());
+        b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+        b.request_mode(Mode::Standby);
+        b.request_mode(Mode::Auto);
+        let mut outs = std::vec::Vec::new();
+        for _ in 0..50 {
+            outs.push(b.track(1, 30.0, 0.002, 0.001, 0.0, 3));
+        }
+        outs
+    };
+    assert_eq!(run(), run());
+}
