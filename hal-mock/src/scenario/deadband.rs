@@ -4,7 +4,8 @@
 //! 0.00005 m accuracy (Table 1) and settles 0.0000254 m steps (§V.C): taken literally these
 //! contradict each other. This scenario shows it with the firmware in the loop: z steps of the
 //! article's four sizes and a slow z ramp (0.03 mm/s for 60 s: 1.8 mm), once with
-//! `DeadbandSettings::ARTICLE` and once with the default (start 20 µm, stop 5 µm), friction on.
+//! `DeadbandSettings::ARTICLE` and once with the default (start 20 µm, stop 5 µm), on the
+//! assembly's drive (motor friction, current limit).
 //!
 //! Checks: the default meets 0.05 mm on every step and along the ramp; the article setting
 //! leaves every step below 1.27 mm unmoved (residual = step) and lets the ramp error grow to
@@ -35,14 +36,13 @@ fn ramp(t: f64) -> f64 {
 pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, ScenarioError> {
     let wall = Instant::now();
     let j = PoseAxis::Z.first_jack();
+    // The article setting needs a wider skew tolerance (jacks of one axis may stop 2.54 mm
+    // apart): the firmware's own `Settings::article_deadband` widens it to 3 mm.
+    let mut article = opts.settings;
+    article.deadband = DeadbandSettings::ARTICLE;
+    article.tolerances.skew_m = Settings::article_deadband().tolerances.skew_m;
     let variants = [
-        (
-            "article",
-            Settings {
-                deadband: DeadbandSettings::ARTICLE,
-                ..opts.settings
-            },
-        ),
+        ("article", article),
         (
             "default",
             Settings {

@@ -47,9 +47,10 @@ pub const END_S: f64 = 50.0;
 /// Start of the tracking check at the end [s].
 pub const RESUME_CHECK_FROM_S: f64 = 40.0;
 
-/// Detection limit of a fault the input image shows directly [s]: the fault acts during the
-/// plant step after the scan at [`FAULT_AT_S`], so the next scan (20 ms later) must trip.
-pub const ONE_SCAN_S: f64 = 0.02 + 1e-6;
+/// Detection limit of a fault the input image shows directly [s]: detection times are counted
+/// from the first scan whose inputs were sampled with the fault acting, so such a fault must
+/// trip in that very scan (0 s).
+pub const ONE_SCAN_S: f64 = 1e-6;
 
 /// How the controller must answer a fault.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -132,10 +133,12 @@ pub fn cases() -> Vec<FaultCase> {
             },
         },
         FaultCase {
+            // A seized jack and a frozen reading look alike to the controller (the reading does
+            // not change while driven): it may report either, or the following error.
             name: "fault-jam",
             fault: Fault::Jam { jack: y1 },
             expect: Latch {
-                any_of: bits::FOLLOWING_ERR | bits::SKEW_Y,
+                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
                 within_s: 2.0,
             },
         },
@@ -143,7 +146,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-broken-coupling",
             fault: Fault::BrokenCoupling { jack: y1 },
             expect: Latch {
-                any_of: bits::FOLLOWING_ERR | bits::SKEW_Y,
+                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
                 within_s: 2.0,
             },
         },
@@ -211,6 +214,14 @@ pub fn faults(opts: &Options, progress: Progress<'_>) -> Result<Vec<Outcome>, Sc
     Ok(out)
 }
 
+/// Time from the fault's onset (first scan sampled with it) to the expected interlock [s].
+fn detect_s(hit: Option<f64>, onset: Option<f64>) -> f64 {
+    match (hit, onset) {
+        (Some(h), Some(o)) => (h - o).max(0.0),
+        _ => f64::INFINITY,
+    }
+}
+
 fn elevation(t: f64) -> f64 {
     (30.0 + 0.25 * t).min(88.0)
 }
@@ -262,6 +273,8 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     let mut events: Vec<InterlockEvent> = Vec::new();
     let (mut prev_active, mut prev_latched) = (0u32, 0u32);
     let mut first_hit_s: Option<f64> = None;
+    // Time of the first scan after the plant began applying the fault.
+    let mut onset_s: Option<f64> = None;
     let mut unsafe_latched_scans = 0u64;
     let mut moved_while_tripped_m: f64 = 0.0;
     let mut enabled_while_tripped = 0u64;
@@ -324,6 +337,9 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                 enabled_while_tripped += 1;
             }
         }
+        if onset_s.is_none() && hil.plant.faults().any() {
+            onset_s = Some(hil.time_s());
+        }
         let pos = hil.plant.jack_positions_m();
         if let Some(s) = first_hit_s {
             if matches!(case.expect, Expect::Latch { .. }) && !acked && t_scan >= s + 0.2 {
@@ -379,7 +395,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                     "expected interlock ({}) latched within [s]",
                     interlock_names(any_of)
                 ),
-                first_hit_s.map_or(f64::INFINITY, |s| s - FAULT_AT_S),
+                detect_s(first_hit_s, onset_s),
                 within_s,
             ));
             checks.push(Check::at_most(
@@ -404,7 +420,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                     "expected inhibit ({}) active within [s]",
                     interlock_names(any_of)
                 ),
-                first_hit_s.map_or(f64::INFINITY, |s| s - FAULT_AT_S),
+                detect_s(first_hit_s, onset_s),
                 within_s,
             ));
             checks.push(Check::at_most(
@@ -466,7 +482,11 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     ));
     let mut out = Outcome::new(case.name, checks)
         .timed(hil.time_s(), wall.elapsed().as_secs_f64())
-        .figure("detected_after_s", first_hit_s.map(|s| s - FAULT_AT_S))
+        .figure("fault_onset_s", onset_s)
+        .figure(
+            "detected_after_s",
+            first_hit_s.zip(onset_s).map(|(h, o)| h - o),
+        )
         .figure("final_limit_violations", violations as u64)
         .figure("src_retries", hil.src.stats().retries);
     out.interlocks = events;
@@ -480,7 +500,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
 pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError> {
     let wall = Instant::now();
     let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
-    let mut hil = standing_hil(opts, opts.settings, true, feed2, 2, Mode::Manual)?;
+    let mut hil = standing_hil(opts, opts.settings, false, feed2, 2, Mode::Manual)?;
     hil.plant
         .set_fault(
             Fault::LimitSwitchFailedOpen {

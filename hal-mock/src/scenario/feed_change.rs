@@ -83,7 +83,7 @@ pub fn run_feed_change(
     let min = settings.rotation.min_deg.to_num::<f64>();
     let max = settings.rotation.max_deg.to_num::<f64>();
     let expected = shortest_route_deg(start, goal, min, max).unwrap_or(f64::NAN);
-    let mut hil = standing_hil(opts, settings, true, start, from, Mode::Manual)?;
+    let mut hil = standing_hil(opts, settings, false, start, from, Mode::Manual)?;
     hil.run_until(2.0, |_| {})?;
     let t0 = hil.time_s();
     let mut c = hil.src.command();

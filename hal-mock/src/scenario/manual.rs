@@ -98,17 +98,22 @@ impl MoveRun {
 
 /// A HIL of the antenna standing at 45° elevation: jacks at rest at 0, the ring at
 /// `rotation_deg`, the SRC commanding pose 0 with feed cone `feed` and asking for `mode`; no
-/// table download. `friction` switches the plant's motor static friction.
+/// table download. With `article_drive` the jacks are the article's linear drives (no motor
+/// static friction, no amplifier current limit); otherwise the assembly's parameters apply.
 pub fn standing_hil(
     opts: &Options,
     settings: Settings,
-    friction: bool,
+    article_drive: bool,
     rotation_deg: f64,
     feed: u8,
     mode: Mode,
 ) -> Result<Hil, ScenarioError> {
     let mut o = opts.clone();
-    o.assembly.load.motor_friction = friction;
+    if article_drive {
+        o.assembly.load.motor_friction = false;
+        // Positive and finite as the parameters require, and never reached.
+        o.assembly.load.current_limit_a = 1.0e9;
+    }
     let mut plant = o.plant()?;
     plant
         .set_inputs(AssemblyInputs {
@@ -141,18 +146,18 @@ pub fn standing_hil(
 pub type CommandProfile = Box<dyn Fn(f64) -> f64>;
 
 /// Run one manual move on `axis`: settle 2 s in manual mode, then follow `profile` for
-/// `duration_s`. `settings` replaces the options' controller settings; `friction` switches the
-/// motor static friction of the plant.
+/// `duration_s`. `settings` replaces the options' controller settings; `article_drive` makes
+/// the jacks the article's linear drives (see [`standing_hil`]).
 pub fn run_move(
     opts: &Options,
     settings: Settings,
-    friction: bool,
+    article_drive: bool,
     axis: PoseAxis,
     profile: CommandProfile,
     duration_s: f64,
 ) -> Result<MoveRun, ScenarioError> {
     let feed2 = settings.rotation.feeds_deg[1].to_num::<f64>();
-    let mut hil = standing_hil(opts, settings, friction, feed2, 2, Mode::Manual)?;
+    let mut hil = standing_hil(opts, settings, article_drive, feed2, 2, Mode::Manual)?;
     let command = hil.src.command();
     let settle_s = 2.0;
     hil.run_until(settle_s, |_| {})?;

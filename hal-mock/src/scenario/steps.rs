@@ -3,14 +3,22 @@
 //! The article (§V.C) commands 0.0000254, 0.0001, 0.000254 and 0.00254 m steps. Each is run on
 //! x, y and z twice:
 //!
-//! 1. **the article's chain**: deadband off, motor friction off (the article's linear drive),
-//!    and every sample of the first jack of the axis compared with plant-sim's own simulation of
+//! 1. **the article's chain**: deadband off, the article's linear drive (no motor friction, no
+//!    amplifier current limit), and every sample of the first jack of the axis compared with plant-sim's own simulation of
 //!    the same loop (`plant_sim::position_loop`, Kp = 10 1/s, T = 0.02 s, the speed and
 //!    acceleration limits of Table 1, which the firmware always applies). They must agree
 //!    within 2 % of the step at every sample: this checks the firmware's fixed-point loop, the
 //!    ADC and DAC word formats and the DAC scaling against the float model;
-//! 2. **the product**: default deadband, motor friction on: the final error must be within the
-//!    0.05 mm accuracy of Table 1 and every step must move.
+//! 2. **the product**: default deadband and the assembly's drive (motor static friction, the
+//!    11.76 A amplifier current limit): the final error must be within the 0.05 mm accuracy of
+//!    Table 1 and every step must move.
+//!
+//! Why the chain has no current limit: the firmware's first demand after a step of 0.1 mm or
+//! more is the acceleration-limited 0.5 mm/s (0.025 m/s² × 20 ms); the rate loop answers that
+//! with about 24 A for a few milliseconds (0.45 × 134 rad/s as volts across 2.48 Ω), so with the
+//! 11.76 A limit the jack lags the linear model by 2.2 µm at the first sample (2.2 % of a
+//! 0.1 mm step). That is the plant's non-linearity, not the firmware's arithmetic, which is
+//! what the 2 % comparison is there to check.
 
 use std::time::Instant;
 
@@ -71,7 +79,7 @@ pub fn compare_step(
     let run = run_move(
         opts,
         chain_settings(&opts.settings),
-        false,
+        true,
         axis,
         Box::new(move |_| size_m),
         STEP_DURATION_S,
