@@ -145,9 +145,12 @@ impl Controller {
         settings.validate()?;
         let gains = LoopGains::new(&settings.position_loop, &settings.dac)
             .ok_or(SettingsError::DacScaling)?;
-        let rot_gains =
-            RotationGains::new(&settings.rotation, settings.position_loop.scan_period_us)
-                .ok_or(SettingsError::RotationPreload)?;
+        let rot_gains = RotationGains::new(
+            &settings.rotation,
+            &settings.dac,
+            settings.position_loop.scan_period_us,
+        )
+        .ok_or(SettingsError::RotationPreload)?;
         let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
         let t = &settings.travel;
         Ok(Self {

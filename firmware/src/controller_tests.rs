@@ -95,7 +95,7 @@ impl Bench {
         }
         if out.enables & 0xC0 == 0xC0 {
             let w = (f64::from(out.dac_words[6]) + f64::from(out.dac_words[7])) / 2.0;
-            self.rot_deg += w / 6553.6 * 0.02;
+            self.rot_deg += w / 4854.5 * 0.02;
         }
         self.fill_adc();
         for &b in out.src_tx.iter() {

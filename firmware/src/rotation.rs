@@ -29,7 +29,7 @@
 
 use crate::interlocks::scan_period_q32;
 use crate::position_loop::Inhibit;
-use crate::settings::RotationSettings;
+use crate::settings::{DacScaling, RotationSettings};
 use crate::units::{Degrees, DegreesPerSecond};
 
 /// 360° in `I16F16` bits.
@@ -47,11 +47,12 @@ pub struct RotationGains {
     half_at: DegreesPerSecond,
     half_at_sq: DegreesPerSecond,
     inv_fade_span: DegreesPerSecond,
+    counts_per_deg_per_s: DegreesPerSecond,
 }
 
 impl RotationGains {
-    /// Derive the constants; `None` if the fade span is empty.
-    pub fn new(s: &RotationSettings, scan_period_us: u32) -> Option<Self> {
+    /// Derive the constants; `None` if the fade span is empty or the DAC chain degenerate.
+    pub fn new(s: &RotationSettings, dac: &DacScaling, scan_period_us: u32) -> Option<Self> {
         let period_q32 = scan_period_q32(scan_period_us);
         let accel_step = times_period(s.accel_deg_per_s2, period_q32);
         let half_at = accel_step / 2;
@@ -73,6 +74,7 @@ impl RotationGains {
             half_at,
             half_at_sq: half_at.checked_mul(half_at)?,
             inv_fade_span: DegreesPerSecond::ONE.checked_div(span)?,
+            counts_per_deg_per_s: dac.counts_per_deg_per_s(s.gear_ratio)?,
         })
     }
 
@@ -99,7 +101,7 @@ impl RotationGains {
     }
 
     fn dac_word(&self, v: DegreesPerSecond) -> i32 {
-        v.saturating_mul(self.s.dac_counts_per_deg_per_s)
+        v.saturating_mul(self.counts_per_deg_per_s)
             .saturating_round()
             .saturating_to_num::<i32>()
     }
@@ -289,7 +291,7 @@ mod tests {
 
     fn gains() -> RotationGains {
         let s = Settings::default();
-        RotationGains::new(&s.rotation, s.position_loop.scan_period_us).unwrap()
+        RotationGains::new(&s.rotation, &s.dac, s.position_loop.scan_period_us).unwrap()
     }
 
     fn deg(v: f64) -> Degrees {
@@ -386,7 +388,11 @@ mod tests {
             out = r.step(&g, m, Inhibit::default());
         }
         assert_eq!(out.dac_a, out.dac_b);
-        assert!(out.dac_a > 26_000, "4 deg/s ≈ 8 V: {}", out.dac_a);
+        assert!(
+            (19_400..=19_420).contains(&out.dac_a),
+            "4 deg/s ≈ 5.93 V: {}",
+            out.dac_a
+        );
     }
 
     #[test]

@@ -162,6 +162,25 @@ pub struct DacScaling {
 }
 
 impl DacScaling {
+    /// DAC counts per deg/s of a rotation drive with `gear_ratio` motor rad per ring rad
+    /// (`I16F16`, rounded down): `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)`.
+    /// `None` when a factor is zero or it does not fit.
+    pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<DegreesPerSecond> {
+        let num = u128::from(gear_ratio)
+            .checked_mul(60)?
+            .checked_mul(u128::from(self.resolver_mv))?
+            .checked_mul(32768)?
+            .checked_mul(1 << 16)?;
+        let den = u128::from(self.resolver_rpm)
+            .checked_mul(360)?
+            .checked_mul(u128::from(self.dac_full_scale_mv))?;
+        let bits = num.checked_div(den)?;
+        i32::try_from(bits)
+            .ok()
+            .filter(|&b| b > 0)
+            .map(DegreesPerSecond::from_bits)
+    }
+
     /// DAC counts per m/s of jack speed demand (rounded to the nearest count per m/s):
     /// `Ng·Nj·60·resolver_mV·32768 / (resolver_rpm·dac_mV)`. `None` when a factor is zero or the
     /// result overflows.
@@ -233,9 +252,12 @@ pub struct RotationSettings {
     pub in_position_deg: Degrees,
     /// Position-loop gain around the profile [1/s]. *Illustrative*: 5.
     pub kp_per_s: DegreesPerSecond,
-    /// DAC counts per deg/s of rotation speed demand. *Illustrative* (the article gives no ring
-    /// gear ratio): 2 V per deg/s, so 4 deg/s is 8 V, inside ±10 V.
-    pub dac_counts_per_deg_per_s: DegreesPerSecond,
+    /// Motor radians per ring radian of each rotation drive (gearbox × pinion/ring).
+    /// *Illustrative* (the article gives no figure): 4000 (16:1 × 250:1), the value of the
+    /// plant's `assembly.toml`. With the resolver scale of [`DacScaling`] the DAC chain is
+    /// `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)` = 4854.5 counts per deg/s
+    /// (1.48 V per deg/s): 4 deg/s is 5.93 V, inside ±10 V.
+    pub gear_ratio: u32,
     /// Anti-backlash preload: drive A is biased by +this, drive B by −this [DAC counts] at rest.
     /// *Illustrative*: 1638 counts = 0.5 V.
     pub preload_counts: i16,
@@ -327,7 +349,7 @@ impl Default for Settings {
                 accel_deg_per_s2: ROTATION_ACCEL_DEG_PER_S2,
                 in_position_deg: ROTATION_ACCURACY_DEG,
                 kp_per_s: const { DegreesPerSecond::lit("5") },
-                dac_counts_per_deg_per_s: const { DegreesPerSecond::lit("6553.6") },
+                gear_ratio: 4000,
                 preload_counts: 1638,
                 preload_full_below_deg_per_s: const { DegreesPerSecond::lit("0.5") },
                 preload_zero_above_deg_per_s: const { DegreesPerSecond::lit("1") },
@@ -397,7 +419,7 @@ pub enum SettingsError {
     RotationInPosition = 24,
     /// `rotation.kp_per_s` not in (0, 20] 1/s.
     RotationKp = 25,
-    /// `rotation.dac_counts_per_deg_per_s`: not positive, or the speed limit does not fit the DAC.
+    /// `rotation.gear_ratio`: zero, or the speed limit does not fit the DAC.
     RotationDac = 26,
     /// `rotation.preload_*`: negative, fade thresholds inverted, or preload + full speed
     /// does not fit the DAC.
@@ -558,15 +580,12 @@ impl Settings {
             ),
             E::RotationKp,
         )?;
-        let full_rot = r
-            .speed_limit_deg_per_s
-            .checked_mul(r.dac_counts_per_deg_per_s)
+        let full_rot = self
+            .dac
+            .counts_per_deg_per_s(r.gear_ratio)
+            .and_then(|g| r.speed_limit_deg_per_s.checked_mul(g))
             .map(|c| c.to_num::<i32>());
-        check(
-            r.dac_counts_per_deg_per_s > DegreesPerSecond::ZERO
-                && matches!(full_rot, Some(c) if c <= 32_767),
-            E::RotationDac,
-        )?;
+        check(matches!(full_rot, Some(c) if c <= 32_767), E::RotationDac)?;
         check(
             r.preload_counts >= 0
                 && r.preload_full_below_deg_per_s >= DegreesPerSecond::ZERO
@@ -631,6 +650,15 @@ mod tests {
         let full = speed_to_counts(SPEED_LIMIT_M_PER_S, c).unwrap();
         let volts = full as f64 * 10.0 / 32768.0;
         assert!((volts - 7.226).abs() < 0.01, "{volts}");
+        // Rotation: 4000 motor rad per ring rad, resolver 47.124 rad/s per V.
+        let g: f64 = Settings::default()
+            .dac
+            .counts_per_deg_per_s(4000)
+            .unwrap()
+            .to_num();
+        let reference = 4000.0 * core::f64::consts::PI / 180.0 / rad_per_s_per_v * 3276.8;
+        assert!((g - reference).abs() < 1e-4, "{g} vs {reference}");
+        assert!((4.0 * g * 10.0 / 32768.0 - 5.926).abs() < 0.001);
     }
 
     #[test]
