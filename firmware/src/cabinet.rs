@@ -287,3 +287,248 @@ fn drain<R: serial::Read<u8>>(link: &mut R, buf: &mut heapless::Vec<u8, LINK_BYT
     }
     errors
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::image::ADC_ROTATION;
+    use crate::protocol::{SrdcDecoder, SrdcMessage, DEFAULT_RESYNC_AFTER_US};
+    use crate::settings::Settings;
+    use embedded_hal::digital::{self, ErrorKind as PinError};
+    use embedded_hal::spi::{self, ErrorKind as SpiError};
+    use std::vec::Vec;
+
+    #[derive(Debug, Default)]
+    struct Pin {
+        high: bool,
+        fail: bool,
+    }
+    impl digital::ErrorType for Pin {
+        type Error = PinError;
+    }
+    impl InputPin for Pin {
+        fn is_high(&mut self) -> Result<bool, PinError> {
+            if self.fail {
+                Err(PinError::Other)
+            } else {
+                Ok(self.high)
+            }
+        }
+        fn is_low(&mut self) -> Result<bool, PinError> {
+            self.is_high().map(|h| !h)
+        }
+    }
+    impl OutputPin for Pin {
+        fn set_low(&mut self) -> Result<(), PinError> {
+            self.high = false;
+            if self.fail {
+                Err(PinError::Other)
+            } else {
+                Ok(())
+            }
+        }
+        fn set_high(&mut self) -> Result<(), PinError> {
+            self.high = true;
+            if self.fail {
+                Err(PinError::Other)
+            } else {
+                Ok(())
+            }
+        }
+    }
+
+    #[derive(Debug, Default)]
+    struct Spi {
+        read: Vec<u8>,
+        written: Vec<u8>,
+        fail: bool,
+    }
+    impl spi::ErrorType for Spi {
+        type Error = SpiError;
+    }
+    impl SpiDevice for Spi {
+        fn transaction(&mut self, ops: &mut [Operation<'_, u8>]) -> Result<(), SpiError> {
+            if self.fail {
+                return Err(SpiError::Other);
+            }
+            self.written.clear();
+            for op in ops.iter_mut() {
+                match op {
+                    Operation::Write(w) => self.written.extend_from_slice(w),
+                    Operation::Read(r) => {
+                        for (d, s) in r.iter_mut().zip(self.read.iter()) {
+                            *d = *s;
+                        }
+                    }
+                    _ => return Err(SpiError::Other),
+                }
+            }
+            Ok(())
+        }
+    }
+
+    #[derive(Debug, Default)]
+    struct Link {
+        rx: std::collections::VecDeque<u8>,
+        tx: Vec<u8>,
+    }
+    impl serial::ErrorType for Link {
+        type Error = serial::ErrorKind;
+    }
+    impl serial::Read<u8> for Link {
+        fn read(&mut self) -> nb::Result<u8, serial::ErrorKind> {
+            self.rx.pop_front().ok_or(nb::Error::WouldBlock)
+        }
+    }
+    impl serial::Write<u8> for Link {
+        fn write(&mut self, b: u8) -> nb::Result<(), serial::ErrorKind> {
+            self.tx.push(b);
+            Ok(())
+        }
+        fn flush(&mut self) -> nb::Result<(), serial::ErrorKind> {
+            Ok(())
+        }
+    }
+
+    /// Advances 100 µs per reading.
+    #[derive(Debug, Default)]
+    struct Clock(u32);
+    impl MonotonicClock for Clock {
+        fn now_us(&mut self) -> u32 {
+            self.0 = self.0.wrapping_add(100);
+            self.0
+        }
+    }
+    #[derive(Debug, Default)]
+    struct Dog(u32);
+    impl Watchdog for Dog {
+        fn feed(&mut self) {
+            self.0 += 1;
+        }
+    }
+
+    type TestCabinet = Cabinet<Pin, Pin, Spi, Spi, Link, Link, Clock, Dog>;
+
+    fn healthy() -> TestCabinet {
+        let hi = || Pin {
+            high: true,
+            fail: false,
+        };
+        let pins = CabinetPins {
+            limits: core::array::from_fn(|_| core::array::from_fn(|_| hi())),
+            drive_ready: core::array::from_fn(|_| hi()),
+            estop: hi(),
+            rotation_home: Pin::default(),
+            enables: core::array::from_fn(|_| Pin::default()),
+            brake_releases: core::array::from_fn(|_| Pin::default()),
+        };
+        // Jack words: +1 mm, −2.5 mm, 0, ...; rotation +12.3456 deg.
+        let mut words = [0i32; ADC_CHANNELS];
+        words[0] = 10_000;
+        words[1] = -25_000;
+        words[ADC_ROTATION] = 123_456;
+        let mut read = Vec::new();
+        for w in words {
+            read.extend_from_slice(&w.to_be_bytes()[1..]);
+        }
+        let adc = Spi {
+            read,
+            ..Spi::default()
+        };
+        Cabinet::new(
+            pins,
+            adc,
+            Spi::default(),
+            Link::default(),
+            Link::default(),
+            Clock::default(),
+            Dog::default(),
+        )
+    }
+
+    #[test]
+    fn test_scan_reads_words_and_pins_writes_dac_and_status() {
+        let mut cab = healthy();
+        cab.pins.limits[2][0].high = false; // y2 pre-limit + open: tripped.
+        cab.pins.drive_ready[7].high = false;
+        let mut c = Controller::new(Settings::default()).unwrap();
+        let r1 = cab.scan(&mut c);
+        let img = cab.input_image();
+        assert_eq!(img.adc_raw[0], 10_000);
+        assert_eq!(img.adc_raw[1], -25_000, "24-bit sign extension");
+        assert_eq!(img.adc_raw[ADC_ROTATION], 123_456);
+        assert_eq!(img.limits[2], LIMIT_PRE_POS);
+        assert_eq!(img.limits[0], 0);
+        assert_eq!(img.drive_ready, 0x7F);
+        assert!(img.estop_ok && !img.rotation_home);
+        assert_eq!(cab.adc.written, [ADC_CMD_READ_ALL]);
+        // Off: the DAC frame is the command byte and eight zero words.
+        assert_eq!(cab.dac.written.len(), 17);
+        assert_eq!(cab.dac.written[0], DAC_CMD_WRITE_ALL);
+        assert!(cab.dac.written[1..].iter().all(|b| *b == 0));
+        assert!(cab.pins.enables.iter().all(|p| !p.high));
+        assert!(cab.pins.brake_releases.iter().all(|p| !p.high));
+        assert!(r1.watchdog_fed && cab.watchdog.0 == 1);
+        // The clock advanced 100 µs per reading: start, then end.
+        assert_eq!(r1.exec_us, 100);
+        // A status frame went out and decodes.
+        let mut dec = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
+        let got = cab
+            .src
+            .tx
+            .iter()
+            .filter_map(|b| dec.push(*b, 0))
+            .find_map(|r| match r {
+                Ok(rx) => match rx.message {
+                    SrdcMessage::Status(s) => Some(s),
+                    SrdcMessage::Ack(_) => None,
+                },
+                Err(_) => None,
+            })
+            .expect("status frame");
+        // Positions are I8F24 internally: within one 2⁻²⁴ m (59.6 nm) step of the word.
+        assert!((got.jack_position_nm[0] - 1_000_000).abs() <= 60);
+        assert!((got.jack_position_nm[1] + 2_500_000).abs() <= 60);
+        // Rotation is I16F16: within one 2⁻¹⁶ deg (15.3 µdeg) step.
+        assert!((got.rotation_udeg - 12_345_600).abs() <= 16);
+        // The measured time goes into the next image.
+        cab.scan(&mut c);
+        assert_eq!(cab.input_image().last_exec_us, 100);
+    }
+
+    #[test]
+    fn test_adc_and_pin_errors_become_fault_inputs() {
+        let mut cab = healthy();
+        cab.adc.fail = true;
+        cab.pins.estop.fail = true;
+        let mut c = Controller::new(Settings::default()).unwrap();
+        let r = cab.scan(&mut c);
+        assert!(r.adc_error && r.pin_error);
+        assert!(cab
+            .input_image()
+            .adc_raw
+            .iter()
+            .all(|w| *w == ADC_FAULT_CODE));
+        assert!(!cab.input_image().estop_ok, "unreadable e-stop reads open");
+        let l = c.interlocks().latched();
+        assert_ne!(l & crate::interlocks::bits::XDCR_FAULT, 0);
+        assert_ne!(l & crate::interlocks::bits::ESTOP, 0);
+    }
+
+    #[test]
+    fn test_output_write_error_reported_in_next_image() {
+        let mut cab = healthy();
+        cab.dac.fail = true;
+        let mut c = Controller::new(Settings::default()).unwrap();
+        let r = cab.scan(&mut c);
+        assert!(r.output_error);
+        cab.dac.fail = false;
+        cab.scan(&mut c);
+        assert!(cab.input_image().output_fault);
+        assert_ne!(
+            c.interlocks().latched() & crate::interlocks::bits::DRIVE_FAULT,
+            0
+        );
+    }
+}
