@@ -21,22 +21,34 @@ scripts/cargo-target.sh build -p firmware --bins --release --features panic-repo
     --target-dir "$dir"
 report=budgets/panic-paths.txt
 {
-    echo "# Functions of the release images that reach a panic (scripts/panic-paths.sh)."
-    echo "# Each line: image: caller -> panic entry. Empty list = panic-free."
+    echo "# Call sites in the release images that reach a panic (scripts/panic-paths.sh)."
+    echo "# Each line: image: function -> panic entry | innermost source line <- our crate's"
+    echo "# inlined frames (outward). No lines = panic-free."
+    echo "# Usual causes: core/src/cmp.rs (Ord::clamp asserts min <= max: use .max(lo).min(hi)),"
+    echo "# slice indexing (use .get), integer division by a runtime divisor (checked_div),"
+    echo "# RefCell::borrow_mut (try_borrow_mut), unwrap/expect."
     for bin in srdc selftest; do
-        arm-none-eabi-objdump -d --no-show-raw-insn -C "$dir/thumbv7em-none-eabihf/release/$bin" |
+        elf="$dir/thumbv7em-none-eabihf/release/$bin"
+        arm-none-eabi-objdump -d --no-show-raw-insn -C "$elf" |
             awk -v bin="$bin" '
                 /^[0-9a-f]+ <.*>:$/ { fn = substr($0, index($0, "<") + 1); sub(/>:$/, "", fn); next }
                 /\t(bl|b\.w|b)\t/ && /<.*>/ {
                     callee = substr($0, index($0, "<") + 1); sub(/>.*$/, "", callee)
                     if (fn ~ /^(core::panicking|core::panic|core::result::unwrap_failed|core::option::(unwrap|expect)_failed|core::slice::index|core::cell::panic|rust_begin_unwind|.*panic_fmt|.*panic_bounds_check)/) next
                     if (callee ~ /(core::panicking::|panic_bounds_check|unwrap_failed|expect_failed|slice_(start|end)?_?index_.*fail|slice_index_order_fail|str_index_overflow_fail|rust_begin_unwind|core::cell::panic_already)/) {
-                        print bin ": " fn " -> " callee
+                        addr = $1; sub(/:$/, "", addr)
+                        print addr "\t" fn "\t" callee
                     }
-                }' | sed -E 's/::h[0-9a-f]{16}//g; s/\+0x[0-9a-f]+//g' | sort -u
+                }' |
+            while IFS=$'\t' read -r addr fn callee; do
+                chain="$(arm-none-eabi-addr2line -i -e "$elf" "0x$addr" |
+                    sed -E 's|^.*/(firmware/src/)|\1|; s|^.*/registry/src/[^/]+/||; s|^/rustc/[0-9a-f]+/||' |
+                    awk 'NR == 1 || /^firmware\/src\// { printf "%s%s", (n++ ? " <- " : ""), $0 }')"
+                echo "$bin: $fn -> $callee | $chain"
+            done | sed -E 's/::h[0-9a-f]{16}//g' | sort -u
     done
 } | tee "$report"
-if grep -qv '^#' "$report"; then
+if grep -q '^[a-z]*: ' "$report"; then
     echo "panic-paths: the images above still reach a panic" >&2
     exit 1
 fi

@@ -12,17 +12,25 @@ GUARD = 64  # bytes kept clear below SP at the mark (the mark's own frame and re
 
 gdb.execute("set pagination off")
 gdb.execute("set confirm off")
+gdb.execute("set language c")
 gdb.execute("target remote :" + os.environ.get("SRP_GDB_PORT", "1234"))
 inf = gdb.selected_inferior()
 
 def sym_addr(name):
     return int(gdb.parse_and_eval("(unsigned int)&" + name))
 
+
+def break_at(rust_path):
+    # Rust paths need the Rust language for lookup; expressions above need C.
+    gdb.execute("set language rust")
+    gdb.execute("break " + rust_path)
+    gdb.execute("set language c")
+
 bottom = sym_addr("__sheap")
 top = sym_addr("_stack_start")
 
-gdb.execute("break selftest::target::stack_mark_begin")
-gdb.execute("break selftest::target::stack_mark_end")
+break_at("selftest::target::stack_mark_begin")
+break_at("selftest::target::stack_mark_end")
 gdb.execute("continue")
 sp_begin = int(gdb.parse_and_eval("(unsigned int)$sp"))
 paint_end = sp_begin - GUARD
