@@ -227,6 +227,9 @@ impl Rotation {
             self.profile_deg = self.target_deg;
         }
 
+        let cmd_max = s
+            .speed_limit_deg_per_s
+            .saturating_add(s.speed_limit_deg_per_s / 4);
         let mut cmd = self
             .profile_speed
             .saturating_add(
@@ -234,8 +237,12 @@ impl Rotation {
                     .saturating_sub(measured)
                     .saturating_mul(s.kp_per_s),
             )
-            .max(-s.speed_limit_deg_per_s)
-            .min(s.speed_limit_deg_per_s);
+            // Headroom of a quarter above the speed limit: the rate loop's DC gain is about
+            // 0.9 (plant-sim, the article's -1 dB), so a command clamped at the limit itself
+            // cannot hold a 4 deg/s profile and the lag grows into FOLLOWING_ERR (HIL
+            // feed-change). The profile itself never exceeds the limit.
+            .max(cmd_max.saturating_neg())
+            .min(cmd_max);
         if (cmd > DegreesPerSecond::ZERO && inhibit.positive)
             || (cmd < DegreesPerSecond::ZERO && inhibit.negative)
         {
@@ -388,9 +395,11 @@ mod tests {
             out = r.step(&g, m, Inhibit::default());
         }
         assert_eq!(out.dac_a, out.dac_b);
+        // 4 deg/s profile plus the P term on the profile's advance in this scan (0.08 deg ×
+        // 5 1/s): 4.4 deg/s ≈ 6.52 V, inside the 5 deg/s command clamp.
         assert!(
-            (19_400..=19_420).contains(&out.dac_a),
-            "4 deg/s ≈ 5.93 V: {}",
+            (21_340..=21_380).contains(&out.dac_a),
+            "4.4 deg/s ≈ 6.52 V: {}",
             out.dac_a
         );
     }

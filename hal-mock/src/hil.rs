@@ -14,156 +14,36 @@
 //! download, a slow scan) are flags in the assembly's [`FaultSet`]; the runner turns them into
 //! link states, SRC behaviour and simulated execution time here.
 
+use firmware::cabinet::{Cabinet, CabinetPins, ScanReport};
 use firmware::controller::Controller;
-use firmware::hal::{
-    serial::Read, InputPin, MonotonicClock, Operation, OutputPin, SpiDevice, Watchdog,
-};
-use firmware::image::{
-    InputImage, OutputImage, ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, ADC_ROTATION,
-    DAC_CHANNELS, DAC_CMD_WRITE_ALL,
-};
+use firmware::image::{InputImage, OutputImage, ADC_ROTATION, DAC_CHANNELS};
 use firmware::protocol::{Mode, PositionCommand, RotationCommand};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::{table_crc, TablePoint};
 use plant_sim::assembly::{Assembly, AssemblyInputs, FaultSet, SensorSample};
 
+use crate::adc::MockAdc;
 use crate::asc_sim::AscSim;
+use crate::clock::MockClock;
+use crate::dac::MockDac;
 use crate::harness::{AnalogInput, Harness, SharedHarness};
-use crate::serial::{Link, LinkConfig, SharedLink};
+use crate::pins::{MockInput, MockOutput};
+use crate::serial::{Link, LinkConfig, SerialPort, SharedLink};
 use crate::src_sim::{SrcConfig, SrcSim};
+use crate::watchdog::MockWatchdog;
 use crate::wiring::Devices;
 
-/// Interim scan wrapper until `firmware::cabinet::Cabinet` lands: clock, read every device into
-/// the input image, `Controller::step`, write every device, feed the watchdog, measure the
-/// execution time into the next image.
-pub struct VirtualCabinet {
-    d: Devices,
-    last_exec_us: u32,
-    output_fault: bool,
-    last_input: InputImage,
-}
-
-/// What one scan reports.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ScanReport {
-    /// Execution time of the scan [µs].
-    pub exec_us: u32,
-}
-
-impl VirtualCabinet {
-    fn new(d: Devices) -> Self {
-        Self {
-            d,
-            last_exec_us: 0,
-            output_fault: false,
-            last_input: InputImage::failsafe(0),
-        }
-    }
-
-    fn read_inputs(&mut self, now_us: u32) -> InputImage {
-        let mut img = InputImage::failsafe(now_us);
-        img.last_exec_us = self.last_exec_us;
-        img.output_fault = self.output_fault;
-        let mut buf = [0u8; 3 * ADC_CHANNELS];
-        let ok = self
-            .d
-            .adc
-            .transaction(&mut [
-                Operation::Write(&[ADC_CMD_READ_ALL]),
-                Operation::Read(&mut buf),
-            ])
-            .is_ok();
-        for (w, b) in img.adc_raw.iter_mut().zip(buf.chunks_exact(3)) {
-            *w = if ok {
-                let v = (i32::from(b[0]) << 16) | (i32::from(b[1]) << 8) | i32::from(b[2]);
-                (v << 8) >> 8
-            } else {
-                ADC_FAULT_CODE
-            };
-        }
-        for (l, pins) in img.limits.iter_mut().zip(self.d.limits.iter_mut()) {
-            *l = 0;
-            for (bit, p) in crate::wiring::LIMIT_BITS.iter().zip(pins.iter_mut()) {
-                if !p.is_high().unwrap_or(false) {
-                    *l |= bit;
-                }
-            }
-        }
-        img.drive_ready = 0;
-        for (i, p) in self.d.drive_ready.iter_mut().enumerate() {
-            if p.is_high().unwrap_or(false) {
-                img.drive_ready |= 1 << i;
-            }
-        }
-        img.estop_ok = self.d.estop.is_high().unwrap_or(false);
-        img.rotation_home = self.d.rotation_home.is_high().unwrap_or(false);
-        while let Ok(b) = self.d.src.read() {
-            if img.src_rx.push(b).is_err() {
-                break;
-            }
-        }
-        while let Ok(b) = self.d.asc.read() {
-            if img.asc_rx.push(b).is_err() {
-                break;
-            }
-        }
-        img
-    }
-
-    fn write_outputs(&mut self, out: &OutputImage) {
-        let mut frame = [0u8; 1 + 2 * DAC_CHANNELS];
-        frame[0] = DAC_CMD_WRITE_ALL;
-        for (c, w) in frame[1..].chunks_exact_mut(2).zip(out.dac_words) {
-            c.copy_from_slice(&w.to_be_bytes());
-        }
-        let mut fault = self.d.dac.write(&frame).is_err();
-        for (i, (en, br)) in self
-            .d
-            .enables
-            .iter_mut()
-            .zip(self.d.brakes.iter_mut())
-            .enumerate()
-        {
-            let r1 = if out.enables & (1 << i) != 0 {
-                en.set_high()
-            } else {
-                en.set_low()
-            };
-            let r2 = if out.brakes_released & (1 << i) != 0 {
-                br.set_high()
-            } else {
-                br.set_low()
-            };
-            fault |= r1.is_err() || r2.is_err();
-        }
-        for &b in &out.src_tx {
-            let _ = embedded_hal_nb::serial::Write::write(&mut self.d.src, b);
-        }
-        self.output_fault = fault;
-    }
-
-    /// One scan of `controller`.
-    pub fn scan(&mut self, controller: &mut Controller) -> ScanReport {
-        let start = self.d.clock.now_us();
-        let input = self.read_inputs(start);
-        let out = controller.step(&input).clone();
-        self.write_outputs(&out);
-        if out.feed_watchdog {
-            self.d.watchdog.feed();
-        }
-        let end = self.d.clock.now_us();
-        self.last_exec_us = end.wrapping_sub(start);
-        self.last_input = input;
-        ScanReport {
-            exec_us: self.last_exec_us,
-        }
-    }
-
-    /// The input image of the last scan.
-    pub fn last_input(&self) -> &InputImage {
-        &self.last_input
-    }
-}
+/// The firmware's cabinet bound to the virtual devices.
+pub type VirtualCabinet = Cabinet<
+    MockInput,
+    MockOutput,
+    MockAdc,
+    MockDac,
+    SerialPort,
+    SerialPort,
+    MockClock,
+    MockWatchdog,
+>;
 
 /// The scan period [µs].
 pub const SCAN_PERIOD_US: u64 = 20_000;
@@ -323,7 +203,15 @@ impl Hil {
         let src_link = Link::new(config.src_link, config.seed).shared();
         let asc_link = Link::new(config.asc_link, config.seed ^ 0x5A5A_5A5A).shared();
         let d = Devices::new(&harness, &src_link, &asc_link);
-        let cabinet = VirtualCabinet::new(d);
+        let pins = CabinetPins {
+            limits: d.limits,
+            drive_ready: d.drive_ready,
+            estop: d.estop,
+            rotation_home: d.rotation_home,
+            enables: d.enables,
+            brake_releases: d.brakes,
+        };
+        let cabinet = Cabinet::new(pins, d.adc, d.dac, d.src, d.asc, d.clock, d.watchdog);
         let mut src = SrcSim::new(src_link.clone(), SrcConfig::default(), config.command);
         if let Some(t) = &config.table {
             src.download_table(t, table_crc(t));
@@ -440,7 +328,7 @@ impl Hil {
 
         let report = self.cabinet.scan(&mut self.controller);
         if let Some(obs) = self.observer.as_mut() {
-            obs(self.cabinet.last_input(), self.controller.output());
+            obs(self.cabinet.input_image(), self.controller.output());
         }
         self.last_report = Some(report);
         self.scans += 1;
