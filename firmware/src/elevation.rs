@@ -78,7 +78,6 @@ pub enum ElevationState {
 
 /// The elevation for one scan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ElevationEstimate {
     /// The elevation, clamped to 0-90 deg.
     pub elevation: Degrees,

@@ -70,7 +70,6 @@ pub fn table_crc(points: &[TablePoint]) -> u32 {
 
 /// Range every table offset must lie in (inclusive), normally the axis travel limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct OffsetLimits {
     /// Lowest y offset [m].
     pub y_min: Metres,
@@ -98,7 +97,6 @@ impl OffsetLimits {
 
 /// Interpolated offsets at one elevation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Offsets {
     /// Lateral (y) offset [m].
     pub y: Metres,
@@ -398,11 +396,18 @@ impl TableStore {
                 table_crc,
             } => self.loader.begin(*point_count, *table_crc),
             TableMessage::Chunk(chunk) => self.loader.chunk(chunk),
-            TableMessage::Commit => {
-                self.active = self.loader.commit(limits)?;
-                self.downloaded = true;
-                Ok(())
-            }
+            TableMessage::Commit => match self.loader.commit(limits) {
+                Ok(table) => {
+                    crate::log_info!("offset table committed: {=usize} points", table.len());
+                    self.active = table;
+                    self.downloaded = true;
+                    Ok(())
+                }
+                Err(code) => {
+                    crate::log_warn!("offset table commit refused: {}", code);
+                    Err(code)
+                }
+            },
         }
     }
 }
