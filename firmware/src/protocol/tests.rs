@@ -764,3 +764,75 @@ proptest! {
         prop_assert!(out.last().unwrap().is_ok(), "clean frame after damage decodes: {:?}", out.last());
     }
 }
+
+/// Rows `| n | `NAME` | ...` of the PROTOCOL.md table whose header starts with `header`.
+fn doc_table(header: &str) -> Vec<(u32, String)> {
+    let doc = include_str!("../../PROTOCOL.md");
+    let start = doc
+        .find(header)
+        .unwrap_or_else(|| panic!("no table {header}"));
+    doc[start..]
+        .lines()
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            let n = cells.get(1)?.parse().ok()?;
+            let name = cells.get(2)?.trim_matches('`').to_string();
+            Some((n, name))
+        })
+        .collect()
+}
+
+#[test]
+fn protocol_md_tables_match_the_code() {
+    let mut codes: Vec<(u32, String)> = ErrorCode::ALL
+        .iter()
+        .map(|c| (u32::from(c.code()), format!("{c:?}")))
+        .collect();
+    codes.insert(0, (0, "—".to_string()));
+    assert_eq!(doc_table("| code | name | meaning |"), codes);
+
+    let flag_bits = [
+        (flags::ELEVATION_VALID, "ELEVATION_VALID"),
+        (flags::ELEVATION_EXTRAPOLATED, "ELEVATION_EXTRAPOLATED"),
+        (flags::ELEVATION_STALE, "ELEVATION_STALE"),
+        (flags::TABLE_DOWNLOADED, "TABLE_DOWNLOADED"),
+        (flags::TABLE_LOADING, "TABLE_LOADING"),
+        (flags::SRC_TIMEOUT, "SRC_TIMEOUT"),
+        (flags::DRIVES_ENABLED, "DRIVES_ENABLED"),
+        (flags::BRAKES_RELEASED, "BRAKES_RELEASED"),
+        (flags::IN_POSITION, "IN_POSITION"),
+        (flags::ROTATION_IN_POSITION, "ROTATION_IN_POSITION"),
+    ];
+    let expect: Vec<(u32, String)> = flag_bits
+        .iter()
+        .map(|(v, n)| (v.trailing_zeros(), n.to_string()))
+        .collect();
+    assert_eq!(doc_table("| bit | name | set when |"), expect);
+    assert_eq!(flag_bits.iter().fold(0, |a, (v, _)| a | v), flags::DEFINED);
+
+    use crate::interlocks::bits;
+    let interlocks = [
+        (bits::ESTOP, "ESTOP"),
+        (bits::DRIVE_FAULT, "DRIVE_FAULT"),
+        (bits::XDCR_FAULT, "XDCR_FAULT"),
+        (bits::FINAL_LIMIT, "FINAL_LIMIT"),
+        (bits::FOLLOWING_ERR, "FOLLOWING_ERR"),
+        (bits::SKEW_Y, "SKEW_Y"),
+        (bits::SKEW_Z, "SKEW_Z"),
+        (bits::WATCHDOG, "WATCHDOG"),
+        (bits::SCAN_OVERRUN, "SCAN_OVERRUN"),
+        (bits::PRE_LIMIT, "PRE_LIMIT"),
+        (bits::SOFT_LIMIT, "SOFT_LIMIT"),
+        (bits::SRC_TIMEOUT, "SRC_TIMEOUT"),
+        (bits::ELEV_STALE, "ELEV_STALE"),
+        (bits::OVERRUN, "OVERRUN"),
+        (bits::TARGET_CLAMPED, "TARGET_CLAMPED"),
+    ];
+    let expect: Vec<(u32, String)> = interlocks
+        .iter()
+        .map(|(v, n)| (v.trailing_zeros(), n.to_string()))
+        .collect();
+    assert_eq!(doc_table("| bit | name | trips when | action |"), expect);
+}
