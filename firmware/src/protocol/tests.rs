@@ -770,7 +770,7 @@ fn doc_table(header: &str) -> Vec<(u32, String)> {
     let doc = include_str!("../../PROTOCOL.md");
     let start = doc
         .find(header)
-        .unwrap_or_else(|| panic!("no table {header}"));
+        .unwrap_or_else(|| std::panic!("no table {header}"));
     doc[start..]
         .lines()
         .skip(2)
