@@ -449,7 +449,7 @@ impl Controller {
                 None => {}
             }
         }
-        if let Some(est) = self.tracker.estimate(now) {
+        if let Some(est) = self.tracker.update(now) {
             if est.is_stale() {
                 // Offsets stay as they were (frozen), flagged.
                 self.interlocks.raise(bits::ELEV_STALE, 0);

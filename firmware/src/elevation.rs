@@ -20,7 +20,10 @@
 //!   offsets never jump when the link drops; the first good sample afterwards restarts the
 //!   rate measurement from scratch (samples older than the stale time give no rate).
 //!
-//! All time differences use `wrapping_sub` on the wrapping µs clock.
+//! All time differences use `wrapping_sub` on the wrapping µs clock. Because a difference of
+//! wrapping time stamps repeats every 2³² µs (71.6 min), staleness is latched: once
+//! [`ElevationTracker::update`] has seen the link stale, the estimate stays stale until a new
+//! good sample arrives, however long the silence.
 
 use crate::protocol::{udeg_to_degrees, ErrorCode, ELEVATION_MAX_UDEG};
 use crate::units::Degrees;
@@ -116,6 +119,9 @@ pub struct ElevationTracker {
     /// Newest last; at most [`RING`].
     samples: heapless::Deque<Sample, RING>,
     rate_udeg_per_s: i32,
+    /// Set by [`Self::update`] once the newest sample is older than the stale time; cleared by
+    /// the next good sample.
+    stale_latched: bool,
 }
 
 impl ElevationTracker {
@@ -125,6 +131,7 @@ impl ElevationTracker {
             cfg,
             samples: heapless::Deque::new(),
             rate_udeg_per_s: 0,
+            stale_latched: false,
         }
     }
 
@@ -141,7 +148,7 @@ impl ElevationTracker {
         };
         if let Some(newest) = self.samples.back() {
             let age = now_us.wrapping_sub(newest.at_us);
-            if age > self.cfg.stale_after_us {
+            if self.stale_latched || age > self.cfg.stale_after_us {
                 self.samples.clear();
             } else if age < MIN_SEPARATION_US {
                 self.samples.pop_back();
@@ -153,6 +160,7 @@ impl ElevationTracker {
         // Room was made above: this push cannot fail.
         let _ = self.samples.push_back(sample);
         self.rate_udeg_per_s = self.measure_rate();
+        self.stale_latched = false;
         Ok(())
     }
 
@@ -170,18 +178,35 @@ impl ElevationTracker {
         i32::try_from(rate.clamp(-max, max)).unwrap_or(0)
     }
 
-    /// The elevation to use in the scan at `now_us`; `None` before the first good sample.
+    /// The scan's estimate at `now_us`, latching staleness (call once per scan; see the
+    /// module docs). `None` before the first good sample.
+    pub fn update(&mut self, now_us: u32) -> Option<ElevationEstimate> {
+        let est = self.estimate(now_us)?;
+        if est.state == ElevationState::Stale {
+            self.stale_latched = true;
+        }
+        Some(est)
+    }
+
+    /// The elevation to use at `now_us`, without changing anything; `None` before the first
+    /// good sample. Stale if [`Self::update`] has latched staleness.
     pub fn estimate(&self, now_us: u32) -> Option<ElevationEstimate> {
         let newest = self.samples.back()?;
         let age_us = now_us.wrapping_sub(newest.at_us);
-        let state = if age_us <= self.cfg.horizon_us {
+        let state = if self.stale_latched {
+            ElevationState::Stale
+        } else if age_us <= self.cfg.horizon_us {
             ElevationState::Tracking
         } else if age_us <= self.cfg.stale_after_us {
             ElevationState::Held
         } else {
             ElevationState::Stale
         };
-        let dt_us = age_us.min(self.cfg.horizon_us);
+        let dt_us = if self.stale_latched {
+            self.cfg.horizon_us
+        } else {
+            age_us.min(self.cfg.horizon_us)
+        };
         let step = i64::from(self.rate_udeg_per_s).saturating_mul(i64::from(dt_us)) / 1_000_000;
         let udeg = i64::from(newest.udeg)
             .saturating_add(step)
@@ -235,7 +260,7 @@ mod tests {
                 }
                 next_sample_us += u64::from(SAMPLE_US);
             }
-            if let Some(e) = tr.estimate(now) {
+            if let Some(e) = tr.update(now) {
                 let t = t_us as f64 * 1e-6;
                 out.push((t, truth(t), e));
             }
@@ -362,6 +387,33 @@ mod tests {
         assert!(plain
             .iter()
             .any(|r| r.0 > 0.3 && r.2.state == ElevationState::Tracking));
+    }
+
+    #[test]
+    fn staleness_survives_a_full_clock_period_of_silence() {
+        let mut tr = ElevationTracker::new(ElevationConfig::DEFAULT);
+        tr.accept(40_000_000, 0).unwrap();
+        tr.accept(40_010_000, 50_000).unwrap();
+        let held = tr.update(150_000).unwrap();
+        let mut now: u32 = 150_000;
+        // Scan every 20 ms for 2³² µs and a bit: the age wraps through "fresh" values.
+        let scans = (1u64 << 32) / u64::from(SCAN_US) + 20;
+        for _ in 0..scans {
+            now = now.wrapping_add(SCAN_US);
+            let e = tr.update(now).unwrap();
+            if now.wrapping_sub(50_000) > ElevationConfig::DEFAULT.stale_after_us {
+                assert_eq!(e.state, ElevationState::Stale);
+            }
+            assert_eq!(e.elevation_udeg, held.elevation_udeg);
+        }
+        // Without the latch the wrapped age would look fresh at this instant.
+        assert!(tr
+            .estimate(50_000u32.wrapping_add(30_000))
+            .unwrap()
+            .is_stale());
+        // A good sample clears it.
+        tr.accept(41_000_000, now).unwrap();
+        assert_eq!(tr.update(now).unwrap().state, ElevationState::Tracking);
     }
 
     #[test]
