@@ -303,6 +303,9 @@ mod tests {
             let newest = truth(((t * 1e6) as u64 / 50_000 * 50_000) as f64 * 1e-6);
             worst_hold = worst_hold.max((newest - truth_udeg).abs());
         }
+        std::eprintln!(
+            "0.2 deg/s ramp: worst error {worst} µdeg extrapolated, {worst_hold} µdeg newest sample"
+        );
         assert!(worst <= 4_100.0, "extrapolated error {worst} µdeg");
         assert!(worst_hold >= 9_000.0, "hold-last error {worst_hold} µdeg");
         // The measured rate is within the stamping jitter of the truth.

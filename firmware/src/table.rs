@@ -14,8 +14,10 @@
 //! degree-bit in an `i64` (rounded; relative error < 2⁻³² per segment), so a lookup costs one
 //! binary search (≤ 7 steps for 91 points), one 64×64-bit multiply per offset and no division.
 //! The result is rounded to nearest and clamped to the segment's end values; against an f64
-//! interpolation of the same stored points it is within 1 LSB (2⁻²⁴ m ≈ 0.06 µm), far below
-//! the 50 µm accuracy of Table 1 (checked by a unit test).
+//! interpolation of the same stored points it is within 0.51 LSB (half an LSB of rounding plus
+//! the slope's 2⁻³² quantisation; 1 LSB = 2⁻²⁴ m ≈ 0.06 µm), and against the downloaded
+//! nm/µdeg values themselves within 0.1 µm — far below the 50 µm accuracy of Table 1 (unit
+//! tests; measured worst cases 0.5003 LSB and 0.058 µm).
 
 use crc::{Crc, CRC_32_ISO_HDLC};
 
@@ -471,6 +473,8 @@ mod tests {
     }
 
     const LSB_M: f64 = 1.0 / (1u64 << 24) as f64;
+    /// The stated bound: half an LSB of rounding plus slope quantisation.
+    const BOUND_M: f64 = 0.51 * LSB_M;
 
     fn max_error(t: &OffsetTable, step_bits: usize) -> f64 {
         let mut worst: f64 = 0.0;
@@ -489,7 +493,11 @@ mod tests {
     fn interpolation_within_one_lsb_of_f64() {
         let t = OffsetTable::new(&focus_curve(), &LIMITS).unwrap();
         let worst = max_error(&t, 13);
-        assert!(worst <= LSB_M, "worst {worst:e} m > {LSB_M:e} m");
+        std::eprintln!(
+            "focus curve: worst |fixed - f64| = {worst:e} m ({} LSB)",
+            worst / LSB_M
+        );
+        assert!(worst <= BOUND_M, "worst {worst:e} m > {BOUND_M:e} m");
         // Steep, uneven segments: full travel within 0.001 deg, then a long flat one.
         let steep = [
             p(0, -177_800_000, 106_680_000),
@@ -500,7 +508,11 @@ mod tests {
         ];
         let t = OffsetTable::new(&steep, &LIMITS).unwrap();
         let worst = max_error(&t, 1).max(max_error(&t, 7));
-        assert!(worst <= LSB_M, "steep: worst {worst:e} m");
+        std::eprintln!(
+            "steep table: worst |fixed - f64| = {worst:e} m ({} LSB)",
+            worst / LSB_M
+        );
+        assert!(worst <= BOUND_M, "steep: worst {worst:e} m");
     }
 
     #[test]
@@ -525,6 +537,7 @@ mod tests {
                 .max((o.y.to_num::<f64>() - y).abs())
                 .max((o.z.to_num::<f64>() - z).abs());
         }
+        std::eprintln!("vs the downloaded nm/µdeg values: worst {worst:e} m");
         assert!(worst < 1e-7, "worst {worst:e} m");
     }
 
