@@ -845,6 +845,100 @@ mod tests {
             prop_assert_eq!(rx.setpoint, None);
         }
 
+        /// Arbitrary sequences of well-formed download messages — random counts, indices,
+        /// CRCs and points, or (when `honest`) a consistent download — applied to a store: a
+        /// refused message never changes the active table, the active table always satisfies
+        /// the table invariants, and an honest download that completes becomes the table.
+        #[test]
+        fn arbitrary_download_messages_keep_the_table_valid(
+            ops in proptest::collection::vec(
+                (0u8..4, 0u16..100, any::<bool>(),
+                 proptest::collection::vec((0i32..=91_000_000, -200_000_000i32..200_000_000,
+                                            -200_000_000i32..200_000_000), 1..=8)),
+                1..40),
+        ) {
+            // Build the messages: kind 0 begin, 1-2 chunk, 3 commit. An honest chunk continues
+            // the elevations of the download it belongs to within travel; an honest begin
+            // announces exactly the honest chunks that follow it.
+            let mut msgs: Vec<(TableMessage, bool)> = Vec::new();
+            let mut next_el = 0i32;
+            let mut index = 0u16;
+            for (kind, n, honest, raw) in &ops {
+                let msg = match kind {
+                    0 => {
+                        next_el = 0;
+                        index = 0;
+                        TableMessage::Begin { point_count: *n, table_crc: u32::from(*n) }
+                    }
+                    1 | 2 => {
+                        let pts: Vec<TablePoint> = raw
+                            .iter()
+                            .map(|&(e, y, z)| {
+                                if *honest {
+                                    next_el = next_el.saturating_add(e % 1_100_000 + 16);
+                                    p(next_el, y.clamp(-177_800_000, 127_000_000),
+                                      z.clamp(-114_300_000, 106_680_000))
+                                } else {
+                                    p(e, y, z)
+                                }
+                            })
+                            .collect();
+                        let first_index = if *honest { index } else { *n };
+                        if *honest {
+                            index = index.saturating_add(pts.len() as u16);
+                        }
+                        TableMessage::Chunk(TableChunk {
+                            first_index,
+                            points: heapless::Vec::from_slice(&pts).unwrap(),
+                        })
+                    }
+                    _ => TableMessage::Commit,
+                };
+                msgs.push((msg, *honest));
+            }
+            for k in 0..msgs.len() {
+                if !(matches!(msgs[k].0, TableMessage::Begin { .. }) && msgs[k].1) {
+                    continue;
+                }
+                let mut pts = Vec::new();
+                for (m, honest) in &msgs[k + 1..] {
+                    match m {
+                        TableMessage::Begin { .. } => break,
+                        TableMessage::Chunk(c) if *honest => pts.extend_from_slice(&c.points),
+                        _ => {}
+                    }
+                }
+                if (1..=TABLE_MAX_POINTS).contains(&pts.len()) {
+                    msgs[k].0 = TableMessage::Begin {
+                        point_count: pts.len() as u16,
+                        table_crc: table_crc(&pts),
+                    };
+                }
+            }
+
+            let mut store = TableStore::new(OffsetTable::flat());
+            let mut received: Vec<TablePoint> = Vec::new();
+            for (msg, _) in &msgs {
+                let before = store.active().clone();
+                let result = store.apply(msg, &LIMITS);
+                match (msg, &result) {
+                    (TableMessage::Begin { .. }, Ok(())) => received.clear(),
+                    (TableMessage::Chunk(c), Ok(())) => received.extend_from_slice(&c.points),
+                    (TableMessage::Commit, Ok(())) => {
+                        prop_assert_eq!(store.active(), &OffsetTable::new(&received, &LIMITS).unwrap());
+                    }
+                    (_, Err(_)) => prop_assert_eq!(store.active(), &before),
+                }
+                let pts: Vec<(Degrees, Offsets)> = store.active().points().collect();
+                prop_assert!(!pts.is_empty() && pts.len() <= TABLE_MAX_POINTS);
+                prop_assert!(pts.windows(2).all(|w| w[0].0 < w[1].0));
+                for (e, o) in pts {
+                    prop_assert!(e >= Degrees::ZERO && e <= ELEVATION_MAX);
+                    prop_assert!(LIMITS.contains(o.y, o.z));
+                }
+            }
+        }
+
         /// A download damaged anywhere by byte errors or noise ends with either the old table or
         /// exactly the sent one (never a mix), and the setpoint is one that was sent.
         #[test]
