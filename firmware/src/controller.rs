@@ -17,7 +17,7 @@
 //! 8. safe state if required, enables and brakes; status and acknowledgements to the SRC.
 
 use crate::deadband::Deadband;
-use crate::elevation::{ElevationConfig, ElevationTracker};
+use crate::elevation::{ElevationConfig, ElevationEstimate, ElevationTracker};
 use crate::image::{InputImage, OutputImage, DAC_CHANNELS, DRIVES, JACKS, LIMIT_AXES};
 use crate::interlocks::{
     bits, either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m,
@@ -111,6 +111,7 @@ pub struct Controller {
     asc: AscDecoder,
     tx_seq: TxSequence,
     tracker: ElevationTracker,
+    elevation: Option<ElevationEstimate>,
     table: TableStore,
 
     first_scan: bool,
@@ -172,6 +173,7 @@ impl Controller {
             asc: AscDecoder::new(DEFAULT_RESYNC_AFTER_US),
             tx_seq: TxSequence::starting_at(0),
             tracker: ElevationTracker::new(ElevationConfig::DEFAULT),
+            elevation: None,
             table: TableStore::new(OffsetTable::flat()),
             first_scan: true,
             prev_now_us: 0,
@@ -449,7 +451,10 @@ impl Controller {
                 None => {}
             }
         }
-        if let Some(est) = self.tracker.update(now) {
+        // Once per scan (it latches staleness; the estimate costs a 64-bit division on the
+        // target, so the status and mode checks reuse it).
+        self.elevation = self.tracker.update(now);
+        if let Some(est) = &self.elevation {
             if est.is_stale() {
                 // Offsets stay as they were (frozen), flagged.
                 self.interlocks.raise(bits::ELEV_STALE, 0);
@@ -473,7 +478,7 @@ impl Controller {
         let a = self.interlocks.active();
         Readiness {
             drives_ready: a & (bits::DRIVE_FAULT | bits::ESTOP) == 0 && self.drives_all_ready,
-            elevation_valid: self.tracker.estimate(self.prev_now_us).is_some(),
+            elevation_valid: self.elevation.is_some(),
         }
     }
 
@@ -762,7 +767,7 @@ impl Controller {
     fn status_flags(&self) -> u16 {
         let mut f = 0u16;
         let a = self.interlocks.active();
-        if let Some(est) = self.tracker.estimate(self.prev_now_us) {
+        if let Some(est) = &self.elevation {
             f |= flags::ELEVATION_VALID;
             if est.extrapolated() {
                 f |= flags::ELEVATION_EXTRAPOLATED;

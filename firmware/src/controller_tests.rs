@@ -515,3 +515,111 @@ fn test_step_is_deterministic() {
     };
     assert_eq!(run(), run());
 }
+
+#[test]
+fn test_elevation_stale_freezes_offsets() {
+    let mut b = Bench::new(Settings::default());
+    let pts = [
+        TablePoint {
+            elevation_udeg: 0,
+            y_nm: 0,
+            z_nm: 0,
+        },
+        TablePoint {
+            elevation_udeg: 90_000_000,
+            y_nm: 9_000_000,
+            z_nm: 0,
+        },
+    ];
+    b.download(&pts);
+    b.track(3, 20.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.track(100, 20.0, 0.0, 0.0, 0.0, 2);
+    let y_at_20 = b.c.offsets().y;
+    assert!((y_at_20.to_num::<f64>() - 0.002).abs() < 1e-6);
+    // Elevation link lost: commands continue, the offsets stay and the flag is raised.
+    for _ in 0..30 {
+        b.position(0.0, 0.0, 0.0, 2);
+        b.scan();
+    }
+    assert_ne!(b.c.interlocks().active() & bits::ELEV_STALE, 0);
+    assert_ne!(b.last_status.unwrap().flags & flags::ELEVATION_STALE, 0);
+    assert_eq!(b.c.offsets().y, y_at_20);
+    assert_eq!(
+        b.c.mode(),
+        Mode::Auto,
+        "tracking continues on frozen offsets"
+    );
+    // A fresh sample at 40°: the offsets follow again.
+    b.track(20, 40.0, 0.0, 0.0, 0.0, 2);
+    assert_eq!(b.c.interlocks().active() & bits::ELEV_STALE, 0);
+    assert!((b.c.offsets().y.to_num::<f64>() - 0.004).abs() < 1e-6);
+}
+
+#[test]
+fn test_manual_jog_moves_one_jack_within_skew_tolerance() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 20.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Manual);
+    // Jog z1 up at 50 % speed for 3 s: it stops 1 mm (the skew tolerance) above z2/z3.
+    for _ in 0..150 {
+        b.send(SrcMessage::Jog(Jog {
+            axis: JogAxis::Jack(crate::image::Jack::Z1),
+            speed_permille: 500,
+        }));
+        b.scan();
+        assert_eq!(b.last_ack().result, Ok(()));
+    }
+    let t = b.c.jacks()[3].target_m.to_num::<f64>();
+    assert!((t - 0.001).abs() < 3e-5, "z1 target {t}");
+    assert_eq!(b.c.jacks()[4].target_m, Metres::ZERO);
+    b.scans(100);
+    assert!((b.pos_m[3] - t).abs() < 5e-6);
+    assert_eq!(
+        b.c.interlocks().latched(),
+        0,
+        "a commanded skew is no fault"
+    );
+    // The rotation jogs too, and stops when the SRC goes quiet.
+    for _ in 0..50 {
+        b.send(SrcMessage::Jog(Jog {
+            axis: JogAxis::Rotation,
+            speed_permille: -250,
+        }));
+        b.scan();
+    }
+    let target = b.c.rotation().target_deg().to_num::<f64>();
+    assert!((target + 1.0).abs() < 0.05, "1 deg/s for 1 s: {target}");
+    // The jog goes on until the SRC timeout (100 ms = 0.1 deg at 1 deg/s), then holds.
+    b.scans(10);
+    let held = b.c.rotation().target_deg().to_num::<f64>();
+    assert!(held < target && held > target - 0.1 - 0.021, "{held}");
+    assert_ne!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+    b.scans(10);
+    assert_eq!(b.c.rotation().target_deg().to_num::<f64>(), held);
+}
+
+#[test]
+fn test_auto_command_plus_offset_beyond_travel_is_refused() {
+    let mut b = Bench::new(Settings::default());
+    let pts = [TablePoint {
+        elevation_udeg: 45_000_000,
+        y_nm: 100_000_000,
+        z_nm: 0,
+    }];
+    b.download(&pts);
+    b.track(3, 45.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    b.track(3, 45.0, 0.0, 0.02, 0.0, 2);
+    assert_eq!(b.last_ack().result, Ok(()), "0.12 m is inside +0.127 m");
+    b.position(0.0, 0.03, 0.0, 2);
+    b.scan();
+    assert_eq!(b.last_ack().result, Err(ErrorCode::CommandOutsideTravel));
+    assert_eq!(
+        b.c.jacks()[1].target_m.to_num::<f64>(),
+        (0.12f64 * 16_777_216.0).round() / 16_777_216.0
+    );
+}
