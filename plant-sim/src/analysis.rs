@@ -209,8 +209,18 @@ pub fn position_loop_figures(params: &Params, pl: &PositionLoop) -> PositionLoop
     let t = |f: f64| pl.closed_loop_response(&plant, f);
     let dc_gain_db = db(t(1e-7));
     let bw = first_fall_through(&grid, -3.0, |f| db(t(f)));
-    let m = margins(&grid, |f| pl.loop_response(&plant, f));
+    let mut m = margins(&grid, |f| pl.loop_response(&plant, f));
     let nyq = 0.5 / plant.dt_s;
+    // At Nyquist z = −1 and L is real: a negative value there is a phase crossover that a
+    // sign-change search inside (0, Nyquist) cannot see (for a sampled integrator it is the
+    // classic 2/(K·T) gain margin).
+    let l_nyq = pl.loop_response(&plant, nyq);
+    if l_nyq.re < 0.0 && l_nyq.im.abs() <= 1e-9 * l_nyq.norm() {
+        m.phase_crossovers.push(crate::freq::Crossing {
+            f_hz: nyq,
+            margin: -db(l_nyq),
+        });
+    }
     let peak = local_maxima(&grid, 1.0, nyq, |f| db(t(f)))
         .into_iter()
         .next();
@@ -569,10 +579,11 @@ pub fn comparison(params: &Params, r: &PaperReport) -> Vec<Row> {
                 s.size_m / 0.00127
             )
         } else {
+            let t = params.loops.position_sample_s;
+            let s = -(1.0 - kp * g * t).ln() / t;
             format!(
-                "near first order at {:.2} 1/s: 4/(Kp*g) = {:.2} s",
-                kp * g,
-                4.0 / (kp * g)
+                "sampled first order: pole ln(1-Kp*g*T)/T = -{s:.2}/s, 4/{s:.2} = {:.2} s",
+                4.0 / s
             )
         };
         row(
@@ -641,5 +652,72 @@ mod tests {
         let bw = f.bandwidth_hz.unwrap();
         assert!(bw > res, "{f:?}");
         assert!(f.phase_at_bandwidth_deg.unwrap() < -90.0, "{f:?}");
+    }
+
+    /// The discrete position loop: a sampled integrator with gain K = Kp·g has its phase
+    /// crossover at Nyquist with GM = 2/(K·T) and PM ≈ 90° − ωc·T/2 at ωc ≈ K; the aliased
+    /// 208 Hz torsional mode shows at 8.04 Hz and adds no crossing.
+    #[test]
+    fn position_loop_figures_of_the_article_model() {
+        let p = Params::article();
+        let pl = PositionLoop::article(&p);
+        let f = position_loop_figures(&p, &pl);
+        let k = 10.0 * dc_gain_rad_per_s_per_v(&p);
+        assert!(f.dc_gain_db.abs() < 1e-6, "{}", f.dc_gain_db);
+        let gm = f.gain_margin_db.unwrap();
+        // The rate loop's roll-off lowers |L| at Nyquist below the pure integrator's K·T/2,
+        // so the sampled-integrator margin 2/(K·T) = 20.9 dB is a lower bound.
+        let ideal = 20.0 * (2.0 / (k * 0.02)).log10();
+        assert!(gm > ideal && gm < ideal + 6.0, "{gm} vs {ideal}");
+        assert!((f.phase_crossover_hz.unwrap() - 25.0).abs() < 1e-9);
+        let wc = 2.0 * PI * f.gain_crossover_hz.unwrap();
+        assert!((wc - k).abs() < 0.05 * k, "{wc} vs {k}");
+        let pm = f.phase_margin_deg.unwrap();
+        assert!((pm - (90.0 - (wc * 0.01).to_degrees())).abs() < 2.0, "{pm}");
+        assert_eq!(f.crossings.gain_crossovers.len(), 1);
+        let bw = f.bandwidth_hz.unwrap();
+        assert!((1.3..1.9).contains(&bw), "{bw}");
+        assert!(
+            f.aliased_modes_hz.iter().any(|a| (a - 8.03).abs() < 0.05),
+            "{:?}",
+            f.aliased_modes_hz
+        );
+        assert!(f.spectral_radius < 1.0);
+        assert_eq!(f.steps.len(), 8);
+    }
+
+    #[test]
+    fn fitted_gain_hits_the_target_bandwidth() {
+        let p = Params::article();
+        let kp = fit_position_gain(&p, 0.5).unwrap();
+        let mut q = p.clone();
+        q.loops.position_gain_per_s = kp;
+        let f = position_loop_figures(&q, &PositionLoop::article(&q));
+        assert!((f.bandwidth_hz.unwrap() - 0.5).abs() < 1e-3, "{f:?}");
+        assert!(kp < 10.0);
+    }
+
+    #[test]
+    fn comparison_table_has_every_article_quantity() {
+        let p = Params::article();
+        let (r, series) = paper(&p);
+        let rows = comparison(&p, &r);
+        for q in [
+            "rate loop DC gain",
+            "rate loop -3 dB bandwidth",
+            "position loop gain margin",
+            "step 0.00254 m, limited",
+        ] {
+            assert!(rows.iter().any(|row| row.quantity.starts_with(q)), "{q}");
+        }
+        assert_eq!(series.steps.len(), 8);
+        assert_eq!(series.rate_bode.len(), 5);
+        // La -> 0 removes the electro-mechanical resonance
+        let la0 = r
+            .rate_loop_variants
+            .iter()
+            .find(|v| v.name == "La -> 0")
+            .unwrap();
+        assert!(la0.figures.resonance_hz.is_none(), "{la0:?}");
     }
 }

@@ -10,10 +10,13 @@
 //! - [`analysis`]: the article's analysis, figure by figure, as data.
 
 pub mod assembly;
+pub mod analysis;
 pub mod drive;
+pub mod freq;
 pub mod lti;
 pub mod model;
 pub mod params;
+pub mod position_loop;
 pub mod rate_loop;
 
 pub use drive::{Drive, DriveOptions};

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod cli_error;
 mod paper;
+mod plot;
 mod scenarios;
 mod step;
 

@@ -1,14 +1,101 @@
-//! `srp step` (placeholder until its implementation lands).
+//! `srp step`: the position-loop step response of the article's model (Fig. 6, 11).
+//!
+//! `srp step --size 0.0001 [--limited] --csv` prints `t_s,x_m`, one row per loop sample
+//! (0.02 s) from 0 to 4 s; without `--csv` it prints the step metrics.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use plant_sim::position_loop::{DemandLimits, PositionLoop, PositionLoopOptions};
+use plant_sim::Params;
 
 use crate::CliError;
 
 /// Options of `srp step`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Step size [m] (the article uses 0.0000254, 0.0001, 0.000254 and 0.00254).
+    #[arg(long, allow_negative_numbers = true)]
+    pub size: f64,
+    /// Apply the speed (0.00127 m/s) and acceleration (0.025 m/s²) limits to the demand.
+    #[arg(long)]
+    pub limited: bool,
+    /// Apply each command one sample late (computation delay; the article has none).
+    #[arg(long)]
+    pub delay: bool,
+    /// Print the response as CSV `t_s,x_m` instead of the metrics.
+    #[arg(long)]
+    pub csv: bool,
+    /// Length of the response [s].
+    #[arg(long, default_value_t = 4.0)]
+    pub duration: f64,
+    /// Output grid [s]; must divide the 0.02 s loop sample (default: one row per sample).
+    #[arg(long)]
+    pub grid: Option<f64>,
+    /// Parameter file (default: the built-in article.toml).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+}
+
+/// Load the parameter set named on the command line, or the article's.
+pub fn load_params(path: Option<&PathBuf>) -> Result<Params, CliError> {
+    match path {
+        Some(p) => Params::from_file(p).map_err(|e| CliError::usage(e.to_string())),
+        None => Ok(Params::article()),
+    }
+}
 
 /// Run `srp step`.
-pub fn run(_args: Args) -> Result<ExitCode, CliError> {
-    Err(CliError::failure("srp step is not built yet"))
+pub fn run(args: Args) -> Result<ExitCode, CliError> {
+    let params = load_params(args.params.as_ref())?;
+    let opts = PositionLoopOptions {
+        limits: args.limited.then(|| DemandLimits::article(&params)),
+        one_sample_delay: args.delay,
+        ..Default::default()
+    };
+    let pl = PositionLoop::new(&params, params.hil.analysis_axis, opts);
+    let grid = args.grid.unwrap_or(params.loops.position_sample_s);
+    let r = pl
+        .step_response(args.size, args.duration, grid)
+        .map_err(|e| CliError::usage(e.to_string()))?;
+    let mut out = String::with_capacity(r.t_s.len() * 32);
+    if args.csv {
+        out.push_str("t_s,x_m\n");
+        for (t, x) in r.t_s.iter().zip(&r.x_m) {
+            out.push_str(&format!("{t:.6},{x:.12e}\n"));
+        }
+    } else {
+        let m = r.metrics(args.limited);
+        let opt = |v: Option<f64>| {
+            v.map(|x| format!("{x:.4} s"))
+                .unwrap_or_else(|| "none".into())
+        };
+        out.push_str(&format!(
+            "step {} m, {} axis, Kp {} 1/s, T {} s{}{}\n",
+            args.size,
+            params.hil.analysis_axis.name(),
+            params.loops.position_gain_per_s,
+            params.loops.position_sample_s,
+            if args.limited {
+                ", speed/accel limited"
+            } else {
+                ""
+            },
+            if args.delay { ", one-sample delay" } else { "" },
+        ));
+        out.push_str(&format!("settling (2 %)    {}\n", opt(m.settling_s)));
+        out.push_str(&format!("rise (10-90 %)    {}\n", opt(m.rise_time_s)));
+        out.push_str(&format!("overshoot         {:.3} %\n", m.overshoot_pct));
+        out.push_str(&format!(
+            "peak motor speed  {:.1} r/min\n",
+            m.peak_motor_speed_rpm
+        ));
+        out.push_str(&format!(
+            "peak armature     {:.2} V, {:.3} A\n",
+            m.peak_armature_v, m.peak_current_a
+        ));
+        out.push_str(&format!("final error       {:.3e} m\n", m.final_error_m));
+    }
+    print!("{out}");
+    Ok(ExitCode::SUCCESS)
 }
