@@ -199,15 +199,19 @@ impl Rotation {
     ) -> RotationOutput {
         let s = &g.s;
         let d = self.target_deg.saturating_sub(self.profile_deg);
-        let reach = d
-            .saturating_abs()
-            .saturating_mul(g.two_a)
-            .saturating_add(g.half_at_sq)
-            .checked_sqrt()
-            .unwrap_or(DegreesPerSecond::ZERO)
-            .saturating_sub(g.half_at)
-            .max(DegreesPerSecond::ZERO)
-            .min(s.speed_limit_deg_per_s);
+        // At rest on target (most scans) the square root is skipped: it would give zero.
+        let reach = if d == Degrees::ZERO {
+            DegreesPerSecond::ZERO
+        } else {
+            d.saturating_abs()
+                .saturating_mul(g.two_a)
+                .saturating_add(g.half_at_sq)
+                .checked_sqrt()
+                .unwrap_or(DegreesPerSecond::ZERO)
+                .saturating_sub(g.half_at)
+                .max(DegreesPerSecond::ZERO)
+                .min(s.speed_limit_deg_per_s)
+        };
         let wanted = if d < Degrees::ZERO { -reach } else { reach };
         let v = wanted
             .max(self.profile_speed.saturating_sub(g.accel_step))
