@@ -603,8 +603,12 @@ impl Controller {
                 j.target_m = j.measured_m;
             }
         }
-        if next == Mode::Auto {
-            self.rot_pending = self.command.map(|c| self.rotation_goal(&c.rotation));
+        match next {
+            Mode::Auto => {
+                self.rot_pending = self.command.map(|c| self.rotation_goal(&c.rotation));
+            }
+            Mode::Manual => self.rot_pending = None,
+            _ => {}
         }
         for j in self.jacks.iter_mut() {
             j.jog_m_per_s = MetresPerSecond::ZERO;
@@ -723,7 +727,9 @@ impl Controller {
             self.rotation.hold_at(self.rot_measured_deg);
             return (0, 0);
         }
-        if let Some((goal, feed)) = self.rot_pending.take() {
+        // Standby holds: a new rotation command waits for auto (manual ignores the stored one).
+        let tracking = matches!(self.mode, Mode::Auto | Mode::Manual);
+        if let Some((goal, feed)) = self.rot_pending.take_if(|_| tracking) {
             // Routed from where the profile is now (checked when the command was accepted).
             let _ = self.rotation.command(&self.rot_gains, goal, feed);
         }

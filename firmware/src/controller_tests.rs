@@ -623,3 +623,18 @@ fn test_auto_command_plus_offset_beyond_travel_is_refused() {
         (0.12f64 * 16_777_216.0).round() / 16_777_216.0
     );
 }
+
+#[test]
+fn test_standby_holds_rotation_until_auto() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 20.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    // Feed 3 commanded while in standby: nothing moves.
+    b.track(50, 20.0, 0.002, 0.0, 0.0, 3);
+    assert_eq!(b.rot_deg, 0.0);
+    assert!(b.pos_m[0].abs() < 1e-9);
+    // In auto the stored command is taken up.
+    b.request_mode(Mode::Auto);
+    b.track(50, 20.0, 0.002, 0.0, 0.0, 3);
+    assert!(b.rot_deg > 0.5 && b.pos_m[0] > 0.001);
+}
