@@ -129,6 +129,7 @@ pub struct Controller {
     rot_pending: Option<(Degrees, u8)>,
 
     command: Option<PositionCommand>,
+    command_pose: Pose,
     last_command_us: u32,
     offsets: Offsets,
     elevation_udeg: i32,
@@ -189,6 +190,7 @@ impl Controller {
             rot_jog: DegreesPerSecond::ZERO,
             rot_pending: None,
             command: None,
+            command_pose: Pose::default(),
             last_command_us: 0,
             offsets: Offsets {
                 y: Metres::ZERO,
@@ -524,11 +526,22 @@ impl Controller {
 
     fn accept_position(&mut self, cmd: &PositionCommand, now: u32) -> Result<(), ErrorCode> {
         let t = self.settings.travel;
-        let (x, y, z) = (
-            nm_to_metres(cmd.x_nm),
-            nm_to_metres(cmd.y_nm),
-            nm_to_metres(cmd.z_nm),
-        );
+        // The SRC repeats its command at 50 Hz: reuse the conversions of an unchanged one
+        // (nm → m costs a 64-bit division each on the target).
+        let same = self.command.as_ref() == Some(cmd);
+        let (x, y, z) = if same {
+            (
+                self.command_pose.x_m,
+                self.command_pose.y_m,
+                self.command_pose.z_m,
+            )
+        } else {
+            (
+                nm_to_metres(cmd.x_nm),
+                nm_to_metres(cmd.y_nm),
+                nm_to_metres(cmd.z_nm),
+            )
+        };
         if !(t.x.contains(x) && t.y.contains(y) && t.z.contains(z)) {
             return Err(ErrorCode::CommandOutsideTravel);
         }
@@ -538,28 +551,33 @@ impl Controller {
         {
             return Err(ErrorCode::CommandOutsideTravel);
         }
-        let (goal, feed) = self.rotation_goal(&cmd.rotation);
-        let r = &self.settings.rotation;
-        if crate::rotation::route(self.rotation.profile_deg(), goal, r.min_deg, r.max_deg).is_none()
-        {
-            return Err(ErrorCode::CommandOutsideTravel);
-        }
-        let changed = self.command.as_ref() != Some(cmd);
         let rot_changed = self.command.map(|c| c.rotation) != Some(cmd.rotation);
-        self.command = Some(*cmd);
-        self.last_command_us = now;
+        let mut pending = None;
         if rot_changed {
-            self.rot_pending = Some((goal, feed));
+            let (goal, feed) = self.rotation_goal(&cmd.rotation);
+            let r = &self.settings.rotation;
+            if crate::rotation::route(self.rotation.profile_deg(), goal, r.min_deg, r.max_deg)
+                .is_none()
+            {
+                return Err(ErrorCode::CommandOutsideTravel);
+            }
+            pending = Some((goal, feed));
         }
-        if self.mode == Mode::Manual && changed {
+        self.command = Some(*cmd);
+        self.command_pose = Pose {
+            x_m: x,
+            y_m: y,
+            z_m: z,
+            ..Pose::default()
+        };
+        self.last_command_us = now;
+        if pending.is_some() {
+            self.rot_pending = pending;
+        }
+        if self.mode == Mode::Manual && !same {
             // Manual: an absolute command is applied when it changes (jogs move the targets
             // in between; the SRC repeating the same command does not undo them).
-            self.set_pose_targets(Pose {
-                x_m: x,
-                y_m: y,
-                z_m: z,
-                ..Pose::default()
-            });
+            self.set_pose_targets(self.command_pose);
         }
         Ok(())
     }
@@ -652,12 +670,12 @@ impl Controller {
                 self.jog_targets();
             }
             Mode::Auto => {
-                if let (Some(c), false) = (self.command, timed_out) {
+                if self.command.is_some() && !timed_out {
+                    let c = self.command_pose;
                     self.set_pose_targets(Pose {
-                        x_m: nm_to_metres(c.x_nm),
-                        y_m: nm_to_metres(c.y_nm).saturating_add(self.offsets.y),
-                        z_m: nm_to_metres(c.z_nm).saturating_add(self.offsets.z),
-                        ..Pose::default()
+                        y_m: c.y_m.saturating_add(self.offsets.y),
+                        z_m: c.z_m.saturating_add(self.offsets.z),
+                        ..c
                     });
                 }
                 // Timed out: targets held where they are.
