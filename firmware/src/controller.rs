@@ -38,9 +38,11 @@ use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
 use crate::transducer::{jack_position_m, rotation_angle_deg};
 use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
 
-/// Acknowledgements kept for one scan (more SRC frames than this in one scan are still
-/// processed; their acknowledgements beyond this count are dropped and counted).
-pub const MAX_ACKS_PER_SCAN: usize = 12;
+/// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
+/// (119 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). More SRC frames than this
+/// in one scan are still processed; their acknowledgements are dropped and counted
+/// ([`Controller::acks_dropped`]).
+pub const MAX_ACKS_PER_SCAN: usize = 11;
 /// Axis bit for cabinet-wide trips in [`InterlockState::tripped_axes`].
 pub const AXIS_CABINET: u8 = 1 << 7;
 /// Axis bit of the rotation axis.

@@ -638,3 +638,16 @@ fn test_standby_holds_rotation_until_auto() {
     b.track(50, 20.0, 0.002, 0.0, 0.0, 3);
     assert!(b.rot_deg > 0.5 && b.pos_m[0] > 0.001);
 }
+
+#[test]
+fn test_status_and_eleven_acks_fit_one_scan() {
+    let mut b = Bench::new(Settings::default());
+    for _ in 0..13 {
+        b.send(SrcMessage::FaultAck(FaultAck { interlock_mask: 0 }));
+    }
+    let out = b.scan();
+    assert!(out.src_tx.len() <= crate::image::LINK_BYTES);
+    assert_eq!(b.acks.len(), MAX_ACKS_PER_SCAN);
+    assert_eq!(b.c.acks_dropped(), 2);
+    assert!(b.last_status.is_some());
+}
