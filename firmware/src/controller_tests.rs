@@ -651,3 +651,13 @@ fn test_status_and_eleven_acks_fit_one_scan() {
     assert_eq!(b.c.acks_dropped(), 2);
     assert!(b.last_status.is_some());
 }
+
+/// The whole run state must leave room in the 8 KiB static-RAM budget of the target for the
+/// cabinet's input image (576 B) and the stack: at most 6 KiB on the host (usize is wider
+/// here than on the Cortex-M4, so the target's figure is no larger). Of today's 5664 B the
+/// offset-table store (active table + download buffer) takes 4056 B.
+#[test]
+fn test_controller_fits_ram_budget() {
+    assert!(core::mem::size_of::<Controller>() <= 6 * 1024);
+    assert!(core::mem::size_of::<TableStore>() < core::mem::size_of::<Controller>());
+}
