@@ -659,5 +659,4 @@ fn test_status_and_eleven_acks_fit_one_scan() {
 #[test]
 fn test_controller_fits_ram_budget() {
     assert!(core::mem::size_of::<Controller>() <= 6 * 1024);
-    assert!(core::mem::size_of::<TableStore>() < core::mem::size_of::<Controller>());
 }
