@@ -169,6 +169,10 @@ mod tests {
             }
         }
         assert!(worst <= 1.0, "DAC quantisation error {worst} counts > 1");
+        extern crate std;
+        std::println!(
+            "P loop vs f64: worst DAC difference {worst} counts over 4001 errors × 6 scans"
+        );
     }
 
     #[test]
