@@ -1,12 +1,19 @@
 #!/usr/bin/env bash
-# The firmware budgets in one command: builds the release target images, measures
-#   flash and static RAM   GNU `size -A` of the production image `srdc`
-#                          (flash = .vector_table + .text + .rodata + .data; RAM = .data + .bss + .uninit)
-#   instructions per scan  the replay self-test under QEMU -icount (INSTRUCTIONS, not cycles)
-#   stack per scan         painting with gdb around the replay of every vector (see
-#                          scripts/stack-highwater.gdb.py): deepest stack below the replay
-#                          loop's frame, i.e. what Controller::step needs on top of its caller
-# and compares them with the targets and with the figures checked in at budgets/budgets.txt.
+# The firmware budgets in one command: builds the release target images and measures
+#   flash_bytes            GNU `size -A` of the production image `srdc`:
+#                          .vector_table + .text + .rodata + .data
+#   static_ram_bytes       .data + .bss + .uninit of `srdc` PLUS main's frame, which holds the
+#                          controller and cabinet state for ever (main never returns; the state
+#                          is not in a `static` because that would need `unsafe`)
+#   stack_scan_bytes       `srdc` under QEMU: deepest stack below the scan loop over 100 scans
+#                          of Cabinet::scan, SysTick exception frames included (gdb paint)
+#   stack_step_bytes       `selftest` under QEMU: deepest stack of Controller::step below the
+#                          replay loop over every recorded scan of firmware/vectors/
+#   stack_startup_bytes    `srdc`: peak from reset to the scan loop (for information)
+#   instructions_per_scan  `selftest` under QEMU -icount: max and mean over the recorded
+#                          scans (executed INSTRUCTIONS, not Cortex-M4 cycles)
+# (scripts/stack-highwater.gdb.py does the painting) and compares them with the targets and
+# with the figures checked in at budgets/budgets.txt.
 # Fails when a figure exceeds its target or differs from the checked-in one by more than the
 # tolerance (so growth shows in review: re-run with --update and commit budgets/budgets.txt).
 #
@@ -23,6 +30,7 @@ declare -A target=(
     [flash_bytes]=49152
     [static_ram_bytes]=8192
     [stack_scan_bytes]=2048
+    [stack_step_bytes]=2048
     [instructions_per_scan_max]=4000
 )
 # Percent. Sizes and counts move with the compiler version (rustup's 1.95 vs Debian's 1.96 on
@@ -53,21 +61,35 @@ if ! timeout 120 "${qemu[@]}" -kernel "$selftest" >"$log" 2>&1; then
 fi
 cat "$log"
 grep -q '^selftest: PASS' "$log" || { cat "$log"; echo "budgets: no PASS line" >&2; exit 1; }
-line="$(grep 'instructions per scan' "$log")"
+line="$(grep '^selftest: instructions per scan' "$log")"
 got[instructions_per_scan_max]="$(sed -E 's/.* max ([0-9]+) .*/\1/' <<<"$line")"
 got[instructions_per_scan_mean]="$(sed -E 's/.* mean ([0-9]+) .*/\1/' <<<"$line")"
 scans="$(sed -E 's/.* over ([0-9]+) scans.*/\1/' <<<"$line")"
 
-port=$((20000 + RANDOM % 20000))
-timeout 120 "${qemu[@]}" -gdb "tcp::$port" -S -kernel "$selftest" >/dev/null 2>&1 &
-qemu_pid=$!
-sleep 0.5
-stack_line="$(SRP_GDB_PORT=$port timeout 120 gdb-multiarch -q -batch -nx \
-    -x scripts/stack-highwater.gdb.py "$selftest" 2>&1 | grep '^STACK' || true)"
-wait "$qemu_pid" || true
-[[ -n "$stack_line" ]] || { echo "budgets: stack measurement failed" >&2; exit 1; }
-got[stack_scan_bytes]="$(sed -E 's/.* scan_bytes=([0-9]+).*/\1/' <<<"$stack_line")"
-stack_total="$(sed -E 's/.* total_bytes=([0-9]+).*/\1/' <<<"$stack_line")"
+# Stack: one QEMU + gdb run per image (QEMU waits for gdb with -S).
+measure_stack() {
+    local image="$1" elf="$2" port=$((20000 + RANDOM % 20000)) out
+    timeout 120 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
+        -icount shift=5,sleep=off -semihosting-config enable=on,target=native \
+        -gdb "tcp::$port" -S -kernel "$elf" >/dev/null 2>&1 &
+    local qemu_pid=$!
+    sleep 0.5
+    out="$(SRP_STACK_IMAGE="$image" SRP_STACK_SCANS=100 SRP_GDB_PORT="$port" timeout 120 \
+        gdb-multiarch -q -batch -nx -x scripts/stack-highwater.gdb.py "$elf" 2>&1 || true)"
+    wait "$qemu_pid" || true
+    grep '^STACK' <<<"$out" || { echo "$out" >&2; echo "budgets: stack measurement of $image failed" >&2; return 1; }
+}
+field() { sed -E "s/.* $1=([0-9]+).*/\1/" <<<"$2"; }
+step_line="$(measure_stack selftest "$selftest")"
+echo "$step_line"
+srdc_line="$(measure_stack srdc "$srdc")"
+echo "$srdc_line"
+got[stack_step_bytes]="$(field scan_bytes "$step_line")"
+got[stack_scan_bytes]="$(field scan_bytes "$srdc_line")"
+got[stack_startup_bytes]="$(field init_peak_bytes "$srdc_line")"
+main_frame="$(field main_frame_bytes "$srdc_line")"
+sections_ram="${got[static_ram_bytes]}"
+got[static_ram_bytes]=$(( sections_ram + main_frame ))
 
 rustc_version="$(${RUSTC:-rustc} --version | awk '{print $1, $2}')"
 table() {
@@ -76,11 +98,13 @@ table() {
     echo "# differs from this file by more than ${tolerance_pct} %."
     echo "# instructions: QEMU -icount count of executed instructions per Controller::step"
     echo "# (not Cortex-M4 cycles), over the $scans replayed scans of firmware/vectors/."
-    echo "# stack: deepest stack of a scan below the replay loop's frame (gdb paint);"
-    echo "# whole image incl. start-up and main's frame: $stack_total bytes."
+    echo "# static RAM: .data/.bss/.uninit $sections_ram + main's frame (controller and cabinet"
+    echo "# state) $main_frame. Stacks by gdb paint under QEMU: scan = srdc below its scan loop"
+    echo "# (SysTick frames included), step = Controller::step over the recorded scans,"
+    echo "# startup = srdc from reset to the scan loop. Method: scripts/budgets.sh header."
     printf '%-28s %10s %10s\n' "# figure" measured target
-    for key in flash_bytes static_ram_bytes stack_scan_bytes instructions_per_scan_max \
-        instructions_per_scan_mean; do
+    for key in flash_bytes static_ram_bytes stack_scan_bytes stack_step_bytes \
+        stack_startup_bytes instructions_per_scan_max instructions_per_scan_mean; do
         printf '%-28s %10s %10s\n' "$key" "${got[$key]}" "${target[$key]:--}"
     done
 }

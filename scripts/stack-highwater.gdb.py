@@ -1,49 +1,84 @@
-# Stack high-water of the replayed scans, measured by painting (gdb's Python API, no code in
-# the firmware). Used by scripts/budgets.sh:
-#   gdb-multiarch -batch -x scripts/stack-highwater.gdb.py ELF   (QEMU waiting with -s -S)
-# At selftest's stack_mark_begin it paints the free stack below the current SP with 0xA5,
-# lets every vector replay, and at stack_mark_end finds the lowest overwritten byte.
+# Stack high-water marks by painting, from gdb's Python API (no code in the firmware):
+#   SRP_STACK_IMAGE=selftest|srdc gdb-multiarch -batch -x scripts/stack-highwater.gdb.py ELF
+# with QEMU waiting for gdb (-gdb tcp::PORT -S; SRP_GDB_PORT, default 1234). Used by
+# scripts/budgets.sh. Free stack is painted with 0xA5; the lowest byte no longer 0xA5 after a
+# run is the deepest the stack went (a push of the paint value itself could hide one word).
+#
+# selftest: paint below the frame of `stack_mark_begin`, replay every vector, read at
+#           `stack_mark_end`: the deepest stack of Controller::step below the replay loop.
+# srdc:     paint at `main`'s entry, read at `scan_loop_begin` (start-up peak, and main's
+#           frame = the controller and cabinet state); paint again below the scan loop, run
+#           SRP_STACK_SCANS scans (default 200) with the SysTick exception, read at `scan_done`.
 import os
 
 import gdb
 
 PAINT = 0xA5
-GUARD = 64  # bytes kept clear below SP at the mark (the mark's own frame and red zone)
+GUARD = 64  # bytes kept clear below SP at a mark (the mark's own frame)
 
 gdb.execute("set pagination off")
 gdb.execute("set confirm off")
 gdb.execute("set language c")
 gdb.execute("target remote :" + os.environ.get("SRP_GDB_PORT", "1234"))
 inf = gdb.selected_inferior()
+image = os.environ.get("SRP_STACK_IMAGE", "selftest")
+
 
 def sym_addr(name):
     return int(gdb.parse_and_eval("(unsigned int)&" + name))
 
 
+def sp():
+    return int(gdb.parse_and_eval("(unsigned int)$sp"))
+
+
 def break_at(rust_path):
-    # Rust paths need the Rust language for lookup; expressions above need C.
+    # Rust paths resolve in the Rust language; the expressions here use C.
     gdb.execute("set language rust")
     gdb.execute("break " + rust_path)
     gdb.execute("set language c")
+    return gdb.breakpoints()[-1]
 
-bottom = sym_addr("__sheap")
-top = sym_addr("_stack_start")
 
-break_at("selftest::target::stack_mark_begin")
-break_at("selftest::target::stack_mark_end")
-gdb.execute("continue")
-sp_begin = int(gdb.parse_and_eval("(unsigned int)$sp"))
-paint_end = sp_begin - GUARD
-inf.write_memory(bottom, bytes([PAINT]) * (paint_end - bottom))
-gdb.execute("continue")
-mem = bytes(inf.read_memory(bottom, paint_end - bottom))
-lowest = paint_end
-for i, b in enumerate(mem):
-    if b != PAINT:
-        lowest = bottom + i
-        break
-scan_bytes = sp_begin - lowest
-total_bytes = top - lowest
-print("STACK sp_begin=0x%08x lowest=0x%08x scan_bytes=%d total_bytes=%d free_below=%d"
-      % (sp_begin, lowest, scan_bytes, total_bytes, lowest - bottom))
+def paint(end):
+    inf.write_memory(BOTTOM, bytes([PAINT]) * (end - BOTTOM))
+
+
+def lowest_touched(end):
+    mem = bytes(inf.read_memory(BOTTOM, end - BOTTOM))
+    for i, b in enumerate(mem):
+        if b != PAINT:
+            return BOTTOM + i
+    return end
+
+
+BOTTOM = sym_addr("__sheap")
+TOP = sym_addr("_stack_start")
+
+if image == "selftest":
+    break_at("selftest::target::stack_mark_begin")
+    break_at("selftest::target::stack_mark_end")
+    gdb.execute("continue")
+    sp_begin = sp()
+    paint(sp_begin - GUARD)
+    gdb.execute("continue")
+    low = lowest_touched(sp_begin - GUARD)
+    print("STACK image=selftest scan_bytes=%d total_bytes=%d" % (sp_begin - low, TOP - low))
+else:
+    entry = break_at("srdc::target::__cortex_m_rt_main")
+    loop_mark = break_at("srdc::target::scan_loop_begin")
+    done = break_at("srdc::target::scan_done")
+    done.enabled = False
+    gdb.execute("continue")
+    paint(sp() - GUARD)
+    gdb.execute("continue")
+    sp_loop = sp()
+    init_low = lowest_touched(sp_loop - GUARD)
+    paint(sp_loop - GUARD)
+    done.enabled = True
+    done.ignore_count = int(os.environ.get("SRP_STACK_SCANS", "200")) - 1
+    gdb.execute("continue")
+    low = lowest_touched(sp_loop - GUARD)
+    print("STACK image=srdc main_frame_bytes=%d init_peak_bytes=%d scan_bytes=%d total_bytes=%d"
+          % (TOP - sp_loop, TOP - init_low, sp_loop - low, TOP - min(low, init_low)))
 gdb.execute("kill")
