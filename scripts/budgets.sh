@@ -33,8 +33,9 @@ declare -A target=(
     [stack_step_bytes]=2048
     [instructions_per_scan_max]=4000
 )
-# Percent. Sizes and counts move with the compiler version (rustup's 1.95 vs Debian's 1.96 on
-# the fallback route); anything beyond this is a real change that should be reviewed.
+# Percent, for figures measured with the same compiler as the file (with another one, e.g.
+# Debian's rustc on the fallback route, only the targets are checked); anything beyond it is
+# a real change that should be reviewed.
 tolerance_pct=5
 
 out_dir="${CARGO_TARGET_DIR:-$root/target}/thumbv7em-none-eabihf/release"
@@ -91,7 +92,7 @@ main_frame="$(field main_frame_bytes "$srdc_line")"
 sections_ram="${got[static_ram_bytes]}"
 got[static_ram_bytes]=$(( sections_ram + main_frame ))
 
-rustc_version="$(${RUSTC:-rustc} --version | awk '{print $1, $2}')"
+rustc_version="$(scripts/cargo-target.sh rustc-version | awk '{print $1, $2}')"
 table() {
     echo "# SRDC firmware budgets: thumbv7em-none-eabihf, release, $rustc_version."
     echo "# Written by scripts/budgets.sh --update; CI fails when a figure exceeds its target or"
@@ -122,6 +123,11 @@ file=budgets/budgets.txt
 if (( update )); then
     table >"$file"
     echo "budgets: wrote $file"
+elif [[ -f "$file" ]] && ! grep -q "release, $rustc_version\.\$" "$file"; then
+    # Sizes and counts depend on the compiler (rustup's rustc vs Debian's on the fallback
+    # route differ by up to ~35 % in the largest scan): compare like with like only.
+    echo "budgets: $file was measured with another compiler ($(sed -nE '1s/.*release, (.*)\.$/\1/p' "$file"));" \
+        "this build uses $rustc_version: targets checked, comparison with the file skipped"
 elif [[ -f "$file" ]]; then
     while read -r key value _; do
         [[ -z "$key" || "$key" == \#* ]] && continue

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs a cargo command for the thumbv7em-none-eabihf target, e.g.
 #   scripts/cargo-target.sh build -p firmware --bins --release
+#   scripts/cargo-target.sh rustc-version     (which compiler that is)
 # With rustup's target installed it is plain `cargo … --target thumbv7em-none-eabihf`; without
 # it, it uses the Debian fallback toolchain written by scripts/target-fallback-debian.sh
 # (SRP_FALLBACK_ENV, default target/debian-toolchain/env.sh) and builds `core` from source.
@@ -21,5 +22,9 @@ if [[ "${SRP_FORCE_FALLBACK:-0}" == 1 ]] \
     # shellcheck source=/dev/null
     source "$env_file"
     extra=("$SRP_TARGET_BUILD_STD")
+fi
+if [[ "$sub" == rustc-version ]]; then
+    # The compiler the target build uses (for the budget table's header).
+    exec "${RUSTC:-rustc}" --version
 fi
 exec cargo "$sub" "${extra[@]}" --target thumbv7em-none-eabihf "$@"
