@@ -207,7 +207,16 @@ impl ElevationTracker {
         } else {
             age_us.min(self.cfg.horizon_us)
         };
-        let step = i64::from(self.rate_udeg_per_s).saturating_mul(i64::from(dt_us)) / 1_000_000;
+        // rate · dt / 10⁶, truncated toward zero; |rate| · dt < 2⁶³, division-free.
+        let magnitude = crate::protocol::div_million_floor(
+            u64::from(self.rate_udeg_per_s.unsigned_abs()).saturating_mul(u64::from(dt_us)),
+        );
+        let magnitude = i64::try_from(magnitude).unwrap_or(i64::MAX);
+        let step = if self.rate_udeg_per_s < 0 {
+            -magnitude
+        } else {
+            magnitude
+        };
         let udeg = i64::from(newest.udeg)
             .saturating_add(step)
             .clamp(0, i64::from(ELEVATION_MAX_UDEG));

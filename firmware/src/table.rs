@@ -9,15 +9,23 @@
 //! refused with [`ErrorCode::ElevationOutOfRange`].
 //!
 //! # Fixed point
-//! Points are stored as [`Degrees`] (`I16F16`, 15.3 µdeg) and [`Metres`] (`I8F24`, 0.0596 µm).
-//! Each segment's slopes are computed once when a table is built, as Q32.32 metre-bits per
-//! degree-bit in an `i64` (rounded; relative error < 2⁻³² per segment), so a lookup costs one
-//! binary search (≤ 7 steps for 91 points), one 64×64-bit multiply per offset and no division.
-//! The result is rounded to nearest and clamped to the segment's end values; against an f64
-//! interpolation of the same stored points it is within 0.51 LSB (half an LSB of rounding plus
-//! the slope's 2⁻³² quantisation; 1 LSB = 2⁻²⁴ m ≈ 0.06 µm), and against the downloaded
-//! nm/µdeg values themselves within 0.1 µm — far below the 50 µm accuracy of Table 1 (unit
-//! tests; measured worst cases 0.5003 LSB and 0.058 µm).
+//! Points are stored as [`Degrees`] (`I16F16`, 15.3 µdeg) and [`Metres`] (`I8F24`, 0.0596 µm),
+//! 12 bytes each. A lookup is a branch-free binary search (≤ 7 steps for 91 points), the
+//! segment fraction `f = ⌊d · 2³² / Δel⌋` by four 8-bit steps of the core's 32-bit hardware
+//! divide (exact; `Δel ≤ 90° = 2²²·⁵ bits`, so every partial remainder shifted by 8 fits 32
+//! bits), and one 64 × 32-bit multiply per offset, rounded to nearest and clamped to the
+//! segment's end values. No 64-bit division, no precomputed slopes. Against an f64
+//! interpolation of the same stored points the result is within 0.51 LSB (half an LSB of
+//! rounding plus the fraction's 2⁻³² truncation; 1 LSB = 2⁻²⁴ m ≈ 0.06 µm), and against the
+//! downloaded nm/µdeg values themselves within 0.1 µm — far below the 50 µm accuracy of Table 1
+//! (unit tests print the measured worst cases).
+//!
+//! # Download cost and memory
+//! A download is processed as it arrives: each chunk's points are converted, checked and added
+//! to the running table CRC in the scan that receives the chunk (at most 8 points), straight
+//! into the spare half of a double buffer; the commit only compares and flips an index. So no
+//! scan does more than one chunk's work, nothing table-sized is ever copied or put on the
+//! stack, and [`TableStore`] holds two 1.1 KB tables.
 
 use crc::{Crc, CRC_32_ISO_HDLC};
 
@@ -106,44 +114,89 @@ pub struct Offsets {
     pub z: Metres,
 }
 
-/// A stored point with the slopes of the segment that starts at it.
+/// A stored point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Node {
     elevation: Degrees,
     y: Metres,
     z: Metres,
-    /// Q32.32 metre-bits per degree-bit to the next node (0 for the last node).
-    slope_y_q32: i64,
-    slope_z_q32: i64,
 }
 
-/// A validated offset table (never empty).
+/// A validated offset table (never empty once built by [`OffsetTable::new`] or
+/// [`OffsetTable::flat`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct OffsetTable {
     nodes: heapless::Vec<Node, TABLE_MAX_POINTS>,
     crc: u32,
 }
 
-fn slope_q32(from: i32, to: i32, de_bits: i32) -> i64 {
-    // (Δ · 2³²) / Δel, rounded half away from zero; i128 because Δ · 2³² can reach 2⁶⁴.
-    let num = (i128::from(to) - i128::from(from)) << 32;
-    let den = i128::from(de_bits.max(1));
-    let half = if num < 0 { -(den / 2) } else { den / 2 };
-    let q = num.saturating_add(half) / den;
-    i64::try_from(q).unwrap_or(if q < 0 { i64::MIN } else { i64::MAX })
+/// `⌊d · 2³² / de⌋` for `d < de ≤ 2²³`, by long division in 8-bit digits on the 32-bit
+/// hardware divider (each partial remainder is below `de`, so shifted by 8 it fits 31 bits).
+fn fraction_q32(d: u32, de: u32) -> u32 {
+    let mut q: u32 = 0;
+    let mut r = d;
+    for _ in 0..4 {
+        let n = r << 8;
+        q = (q << 8) | n.checked_div(de).unwrap_or(0);
+        r = n.checked_rem(de).unwrap_or(0);
+    }
+    q
 }
 
-fn lerp(start: Metres, end: Metres, slope_q32: i64, d_bits: i32) -> Metres {
-    // start + slope · d, rounded, then clamped into [start, end] (rounding cannot overshoot).
-    let step = (i128::from(slope_q32) * i128::from(d_bits) + (1i128 << 31)) >> 32;
-    let raw = i128::from(start.to_bits()).saturating_add(step);
-    let (lo, hi) = if start <= end {
-        (start, end)
-    } else {
-        (end, start)
-    };
-    let clamped = raw.clamp(i128::from(lo.to_bits()), i128::from(hi.to_bits()));
+/// `start + (end − start) · f / 2³²`, rounded to nearest, within `[start, end]`.
+fn lerp(start: Metres, end: Metres, f_q32: u32) -> Metres {
+    let (a, b) = (i64::from(start.to_bits()), i64::from(end.to_bits()));
+    // |b − a| < 2³², f < 2³²: the product needs 65 bits, hence i128 (inlined umull/umlal).
+    let step = (i128::from(b - a) * i128::from(f_q32) + (1i128 << 31)) >> 32;
+    let raw = i128::from(a).saturating_add(step);
+    let (lo, hi) = (a.min(b), a.max(b));
+    let clamped = raw.max(i128::from(lo)).min(i128::from(hi));
     Metres::from_bits(i32::try_from(clamped).unwrap_or(start.to_bits()))
+}
+
+/// Converts and checks one point against the previous node, appending it to `nodes` (which the
+/// caller guarantees has room). The first violation in point order is kept in `first_error`:
+/// elevation outside 0-90 deg, then not strictly increasing, then an offset outside `limits`.
+fn push_point(
+    nodes: &mut heapless::Vec<Node, TABLE_MAX_POINTS>,
+    first_error: &mut Option<ErrorCode>,
+    p: &TablePoint,
+    limits: &OffsetLimits,
+) {
+    let node = Node {
+        elevation: udeg_to_degrees(p.elevation_udeg),
+        y: nm_to_metres(p.y_nm),
+        z: nm_to_metres(p.z_nm),
+    };
+    let error = if !(0..=crate::protocol::ELEVATION_MAX_UDEG).contains(&p.elevation_udeg) {
+        Some(ErrorCode::TableElevationOutOfRange)
+    } else if nodes
+        .last()
+        .is_some_and(|prev| prev.elevation >= node.elevation)
+    {
+        Some(ErrorCode::TableNotIncreasing)
+    } else if !limits.contains(node.y, node.z) {
+        Some(ErrorCode::TableOffsetOutsideTravel)
+    } else {
+        None
+    };
+    if first_error.is_none() {
+        *first_error = error;
+    }
+    if nodes.push(node).is_err() && first_error.is_none() {
+        *first_error = Some(ErrorCode::FieldOutOfRange);
+    }
+}
+
+/// CRC-32 of `points` appended to a table CRC `so_far` (0 for the empty table).
+fn crc_continue(so_far: u32, points: &[TablePoint]) -> u32 {
+    // ISO-HDLC is reflected with final XOR 0xFFFFFFFF: the register behind a finished value v
+    // is v ^ 0xFFFFFFFF, and `digest_with_initial` reflects the value it is given.
+    let mut digest = TABLE_CRC.digest_with_initial((so_far ^ 0xFFFF_FFFF).reverse_bits());
+    for p in points {
+        digest.update(&p.to_wire());
+    }
+    digest.finalize()
 }
 
 impl OffsetTable {
@@ -157,67 +210,45 @@ impl OffsetTable {
         if points.is_empty() || points.len() > TABLE_MAX_POINTS {
             return Err(ErrorCode::FieldOutOfRange);
         }
-        let mut nodes: heapless::Vec<Node, TABLE_MAX_POINTS> = heapless::Vec::new();
+        let mut nodes = heapless::Vec::new();
+        let mut first_error = None;
         for p in points {
-            if !(0..=crate::protocol::ELEVATION_MAX_UDEG).contains(&p.elevation_udeg) {
-                return Err(ErrorCode::TableElevationOutOfRange);
-            }
-            let node = Node {
-                elevation: udeg_to_degrees(p.elevation_udeg),
-                y: nm_to_metres(p.y_nm),
-                z: nm_to_metres(p.z_nm),
-                slope_y_q32: 0,
-                slope_z_q32: 0,
-            };
-            if nodes
-                .last()
-                .is_some_and(|prev| prev.elevation >= node.elevation)
-            {
-                return Err(ErrorCode::TableNotIncreasing);
-            }
-            if !limits.contains(node.y, node.z) {
-                return Err(ErrorCode::TableOffsetOutsideTravel);
-            }
-            nodes.push(node).map_err(|_| ErrorCode::FieldOutOfRange)?;
+            push_point(&mut nodes, &mut first_error, p, limits);
         }
-        // Slopes of each segment, stored at its start node.
-        let mut next: Option<Node> = None;
-        for node in nodes.iter_mut().rev() {
-            if let Some(n) = next {
-                let de = n
-                    .elevation
-                    .to_bits()
-                    .saturating_sub(node.elevation.to_bits());
-                node.slope_y_q32 = slope_q32(node.y.to_bits(), n.y.to_bits(), de);
-                node.slope_z_q32 = slope_q32(node.z.to_bits(), n.z.to_bits(), de);
-            }
-            next = Some(*node);
+        match first_error {
+            Some(e) => Err(e),
+            None => Ok(Self {
+                nodes,
+                crc: table_crc(points),
+            }),
         }
-        Ok(Self {
-            nodes,
-            crc: table_crc(points),
-        })
     }
 
     /// The one-point table (0 deg, y 0, z 0): zero offsets at every elevation.
     pub fn flat() -> Self {
-        let mut nodes = heapless::Vec::new();
         let zero = TablePoint {
             elevation_udeg: 0,
             y_nm: 0,
             z_nm: 0,
         };
+        let mut nodes = heapless::Vec::new();
         // Capacity 91 > 1: the push cannot fail.
         let _ = nodes.push(Node {
             elevation: Degrees::ZERO,
             y: Metres::ZERO,
             z: Metres::ZERO,
-            slope_y_q32: 0,
-            slope_z_q32: 0,
         });
         Self {
             nodes,
             crc: table_crc(&[zero]),
+        }
+    }
+
+    /// A table with no points: only ever the spare half of a [`TableStore`].
+    const fn empty() -> Self {
+        Self {
+            nodes: heapless::Vec::new(),
+            crc: 0,
         }
     }
 
@@ -248,7 +279,7 @@ impl OffsetTable {
         // Nodes at or below the elevation: the segment starts at the last of them.
         let below = self.nodes.partition_point(|n| n.elevation <= elevation);
         let Some(start) = below.checked_sub(1).and_then(|i| self.nodes.get(i)) else {
-            // Below the first point (or, impossibly, an empty table): hold the first values.
+            // Below the first point (or, never for an active table, an empty one).
             let first = self.nodes.first().ok_or(ErrorCode::TableIncomplete)?;
             return Ok(Offsets {
                 y: first.y,
@@ -262,105 +293,47 @@ impl OffsetTable {
                 z: start.z,
             });
         };
-        let d = elevation
-            .to_bits()
-            .saturating_sub(start.elevation.to_bits());
+        // 0 ≤ d < de ≤ 90 · 2¹⁶ (both elevations in 0-90 deg, strictly increasing).
+        let d = elevation.to_bits().abs_diff(start.elevation.to_bits());
+        let de = end.elevation.to_bits().abs_diff(start.elevation.to_bits());
+        let f = fraction_q32(d, de);
         Ok(Offsets {
-            y: lerp(start.y, end.y, start.slope_y_q32, d),
-            z: lerp(start.z, end.z, start.slope_z_q32, d),
+            y: lerp(start.y, end.y, f),
+            z: lerp(start.z, end.z, f),
         })
     }
 }
 
-/// Receives a table download chunk by chunk; [`Self::commit`] validates it whole.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct TableLoader {
-    /// Announced point count and CRC while a download is open.
-    open: Option<(u16, u32)>,
-    points: heapless::Vec<TablePoint, TABLE_MAX_POINTS>,
+/// A download in progress: what the begin announced and what the chunks brought so far.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Download {
+    count: u16,
+    crc_expected: u32,
+    /// CRC-32 of the points received so far.
+    crc_so_far: u32,
+    /// First content violation among the points received so far (reported at commit).
+    first_error: Option<ErrorCode>,
 }
 
-impl Default for TableLoader {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl TableLoader {
-    /// A loader with no download open.
-    pub const fn new() -> Self {
-        Self {
-            open: None,
-            points: heapless::Vec::new(),
-        }
-    }
-
-    /// Opens a download of `point_count` (1..=91) points whose CRC-32 will be `table_crc`;
-    /// discards any download in progress.
-    pub fn begin(&mut self, point_count: u16, table_crc: u32) -> Result<(), ErrorCode> {
-        if point_count == 0 || usize::from(point_count) > TABLE_MAX_POINTS {
-            return Err(ErrorCode::FieldOutOfRange);
-        }
-        self.points.clear();
-        self.open = Some((point_count, table_crc));
-        Ok(())
-    }
-
-    /// Appends a chunk. It must start at the next expected index
-    /// ([`ErrorCode::ChunkOutOfOrder`], e.g. a repeated chunk) and stay within the announced
-    /// count ([`ErrorCode::FieldOutOfRange`]); a refused chunk changes nothing, so the sender
-    /// can resend the right one.
-    pub fn chunk(&mut self, chunk: &TableChunk) -> Result<(), ErrorCode> {
-        let (count, _) = self.open.ok_or(ErrorCode::TableNotBegun)?;
-        if usize::from(chunk.first_index) != self.points.len() {
-            return Err(ErrorCode::ChunkOutOfOrder);
-        }
-        let end = self.points.len().saturating_add(chunk.points.len());
-        if end > usize::from(count) {
-            return Err(ErrorCode::FieldOutOfRange);
-        }
-        self.points
-            .extend_from_slice(&chunk.points)
-            .map_err(|_| ErrorCode::FieldOutOfRange)
-    }
-
-    /// Closes the download and returns the validated table. Errors: no download open
-    /// ([`ErrorCode::TableNotBegun`]); points missing ([`ErrorCode::TableIncomplete`], the
-    /// download stays open); CRC mismatch ([`ErrorCode::TableCrcMismatch`]) or any error of
-    /// [`OffsetTable::new`] (the download is discarded).
-    pub fn commit(&mut self, limits: &OffsetLimits) -> Result<OffsetTable, ErrorCode> {
-        let (count, crc) = self.open.ok_or(ErrorCode::TableNotBegun)?;
-        if self.points.len() < usize::from(count) {
-            return Err(ErrorCode::TableIncomplete);
-        }
-        let result = if table_crc(&self.points) != crc {
-            Err(ErrorCode::TableCrcMismatch)
-        } else {
-            OffsetTable::new(&self.points, limits)
-        };
-        self.abort();
-        result
-    }
-
-    /// Discards any download in progress.
-    pub fn abort(&mut self) {
-        self.open = None;
-        self.points.clear();
-    }
-
-    /// `(received, announced)` points while a download is open.
-    pub fn progress(&self) -> Option<(usize, usize)> {
-        self.open
-            .map(|(count, _)| (self.points.len(), usize::from(count)))
-    }
-}
-
-/// The active table and the download that may replace it.
+/// The active table and the download that may replace it (double-buffered).
+///
+/// Download protocol (see PROTOCOL.md §3): [`TableMessage::Begin`] opens a download of
+/// 1..=91 points with their CRC-32, discarding any other; each [`TableMessage::Chunk`] must
+/// start at the next expected index ([`ErrorCode::ChunkOutOfOrder`], e.g. a repeated chunk) and
+/// stay within the announced count ([`ErrorCode::FieldOutOfRange`]) — a refused chunk changes
+/// nothing, so the sender resends the right one; [`TableMessage::Commit`] checks, in order, that
+/// a download is open ([`ErrorCode::TableNotBegun`]), complete ([`ErrorCode::TableIncomplete`]:
+/// the download stays open), matches its CRC ([`ErrorCode::TableCrcMismatch`]) and is a valid
+/// table (the errors of [`OffsetTable::new`], first bad point in index order); on any error but
+/// `TableIncomplete` the download is discarded. Only a successful commit changes the active
+/// table, by flipping which buffer is active.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TableStore {
-    active: OffsetTable,
+    tables: [OffsetTable; 2],
+    /// Which of `tables` is active (the other one receives downloads).
+    second_active: bool,
     downloaded: bool,
-    loader: TableLoader,
+    download: Option<Download>,
 }
 
 impl TableStore {
@@ -368,15 +341,30 @@ impl TableStore {
     /// settings).
     pub fn new(initial: OffsetTable) -> Self {
         Self {
-            active: initial,
+            tables: [initial, OffsetTable::empty()],
+            second_active: false,
             downloaded: false,
-            loader: TableLoader::new(),
+            download: None,
         }
     }
 
     /// The table in use.
     pub fn active(&self) -> &OffsetTable {
-        &self.active
+        let [first, second] = &self.tables;
+        if self.second_active {
+            second
+        } else {
+            first
+        }
+    }
+
+    fn spare(&mut self) -> &mut OffsetTable {
+        let [first, second] = &mut self.tables;
+        if self.second_active {
+            first
+        } else {
+            second
+        }
     }
 
     /// Whether the table in use came from a download (not the initial one).
@@ -386,31 +374,86 @@ impl TableStore {
 
     /// `(received, announced)` points of a download in progress.
     pub fn loading(&self) -> Option<(usize, usize)> {
-        self.loader.progress()
+        let [first, second] = &self.tables;
+        let spare = if self.second_active { first } else { second };
+        self.download.map(|d| (spare.len(), usize::from(d.count)))
     }
 
-    /// Applies one download message. The active table changes only on a successful commit,
-    /// and then in one assignment (between two scans nothing can see a half table).
+    /// Applies one download message (see the type's docs). `Err` leaves the active table as it
+    /// was.
     pub fn apply(&mut self, msg: &TableMessage, limits: &OffsetLimits) -> Result<(), ErrorCode> {
         match msg {
             TableMessage::Begin {
                 point_count,
                 table_crc,
-            } => self.loader.begin(*point_count, *table_crc),
-            TableMessage::Chunk(chunk) => self.loader.chunk(chunk),
-            TableMessage::Commit => match self.loader.commit(limits) {
-                Ok(table) => {
-                    crate::log_info!("offset table committed: {=usize} points", table.len());
-                    self.active = table;
-                    self.downloaded = true;
-                    Ok(())
+            } => self.begin(*point_count, *table_crc),
+            TableMessage::Chunk(chunk) => self.chunk(chunk, limits),
+            TableMessage::Commit => {
+                let result = self.commit();
+                match result {
+                    Ok(()) => {
+                        crate::log_info!(
+                            "offset table committed: {=usize} points",
+                            self.active().len()
+                        )
+                    }
+                    Err(code) => crate::log_warn!("offset table commit refused: {}", code),
                 }
-                Err(code) => {
-                    crate::log_warn!("offset table commit refused: {}", code);
-                    Err(code)
-                }
-            },
+                result
+            }
         }
+    }
+
+    fn begin(&mut self, point_count: u16, table_crc: u32) -> Result<(), ErrorCode> {
+        if point_count == 0 || usize::from(point_count) > TABLE_MAX_POINTS {
+            return Err(ErrorCode::FieldOutOfRange);
+        }
+        self.spare().nodes.clear();
+        self.download = Some(Download {
+            count: point_count,
+            crc_expected: table_crc,
+            crc_so_far: 0,
+            first_error: None,
+        });
+        Ok(())
+    }
+
+    fn chunk(&mut self, chunk: &TableChunk, limits: &OffsetLimits) -> Result<(), ErrorCode> {
+        let mut download = self.download.ok_or(ErrorCode::TableNotBegun)?;
+        let spare = self.spare();
+        if usize::from(chunk.first_index) != spare.nodes.len() {
+            return Err(ErrorCode::ChunkOutOfOrder);
+        }
+        let end = spare.nodes.len().saturating_add(chunk.points.len());
+        if end > usize::from(download.count) {
+            return Err(ErrorCode::FieldOutOfRange);
+        }
+        for p in &chunk.points {
+            push_point(&mut spare.nodes, &mut download.first_error, p, limits);
+        }
+        download.crc_so_far = crc_continue(download.crc_so_far, &chunk.points);
+        self.download = Some(download);
+        Ok(())
+    }
+
+    fn commit(&mut self) -> Result<(), ErrorCode> {
+        let download = self.download.ok_or(ErrorCode::TableNotBegun)?;
+        if self.spare().nodes.len() < usize::from(download.count) {
+            return Err(ErrorCode::TableIncomplete);
+        }
+        self.download = None;
+        if download.crc_so_far != download.crc_expected {
+            self.spare().nodes.clear();
+            return Err(ErrorCode::TableCrcMismatch);
+        }
+        if let Some(e) = download.first_error {
+            self.spare().nodes.clear();
+            return Err(e);
+        }
+        self.spare().crc = download.crc_so_far;
+        self.second_active = !self.second_active;
+        self.downloaded = true;
+        Ok(())
     }
 }
 
@@ -473,7 +516,7 @@ mod tests {
     }
 
     const LSB_M: f64 = 1.0 / (1u64 << 24) as f64;
-    /// The stated bound: half an LSB of rounding plus slope quantisation.
+    /// The stated bound: half an LSB of rounding plus the fraction's truncation.
     const BOUND_M: f64 = 0.51 * LSB_M;
 
     fn max_error(t: &OffsetTable, step_bits: usize) -> f64 {
@@ -572,6 +615,75 @@ mod tests {
         let mid = at(45);
         assert!((mid.y.to_num::<f64>() - 0.25e-3).abs() <= LSB_M);
         assert!((mid.z.to_num::<f64>() - 0.5e-3).abs() <= LSB_M);
+    }
+
+    #[test]
+    fn fraction_is_exact() {
+        let de_max = ELEVATION_MAX.to_bits() as u32;
+        for (d, de) in [
+            (0, 1),
+            (0, de_max),
+            (de_max - 1, de_max),
+            (1, 3),
+            (2, 3),
+            (12_345, 65_536),
+        ] {
+            let exact = ((u64::from(d) << 32) / u64::from(de)) as u32;
+            assert_eq!(fraction_q32(d, de), exact, "{d}/{de}");
+        }
+    }
+
+    #[test]
+    fn running_crc_equals_whole_crc() {
+        let pts = focus_curve();
+        let mut so_far = 0;
+        for c in pts.chunks(7) {
+            so_far = crc_continue(so_far, c);
+        }
+        assert_eq!(so_far, table_crc(&pts));
+        assert_eq!(crc_continue(0, &[]), table_crc(&[]));
+    }
+
+    #[test]
+    fn consecutive_downloads_alternate_buffers() {
+        let a = focus_curve();
+        let b: Vec<TablePoint> = a
+            .iter()
+            .map(|q| p(q.elevation_udeg, q.z_nm, q.y_nm))
+            .collect();
+        let mut store = TableStore::new(OffsetTable::flat());
+        for (i, pts) in [&a, &b, &a].iter().enumerate() {
+            store.apply(&begin(pts), &LIMITS).unwrap();
+            for c in chunks(pts) {
+                store.apply(&c, &LIMITS).unwrap();
+            }
+            store.apply(&TableMessage::Commit, &LIMITS).unwrap();
+            assert_eq!(
+                store.active(),
+                &OffsetTable::new(pts, &LIMITS).unwrap(),
+                "download {i}"
+            );
+        }
+        // A failed download now leaves the third table, though its buffer held the second.
+        store.apply(&begin(&b), &LIMITS).unwrap();
+        store.apply(&chunks(&b)[0], &LIMITS).unwrap();
+        assert_eq!(
+            store.apply(&TableMessage::Commit, &LIMITS),
+            Err(ErrorCode::TableIncomplete)
+        );
+        assert_eq!(store.active(), &OffsetTable::new(&a, &LIMITS).unwrap());
+        let size = core::mem::size_of::<TableStore>();
+        std::eprintln!("TableStore: {size} bytes");
+        assert!(size <= 2 * (TABLE_MAX_POINTS * 12 + 32) + 64, "{size}");
+    }
+
+    proptest! {
+        #[test]
+        fn fraction_is_exact_everywhere(de in 1u32..=5_898_240, num in any::<u32>()) {
+            let d = num % de;
+            let exact = ((u64::from(d) << 32) / u64::from(de)) as u32;
+            prop_assert_eq!(fraction_q32(d, de), exact);
+        }
     }
 
     #[test]

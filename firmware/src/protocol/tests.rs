@@ -836,3 +836,62 @@ fn protocol_md_tables_match_the_code() {
         .collect();
     assert_eq!(doc_table("| bit | name | trips when | action |"), expect);
 }
+
+/// The exact conversion the division-free ones must match: round half away from zero.
+fn reference_scale(v: i32, num: i128, den: i128) -> i32 {
+    let x = i128::from(v) * num;
+    let q = (x.abs() * 2 + den) / (2 * den);
+    let q = if x < 0 { -q } else { q };
+    i32::try_from(q).unwrap()
+}
+
+#[test]
+fn division_free_conversions_are_exact_at_the_edges() {
+    for v in [
+        i32::MIN,
+        i32::MIN + 1,
+        -1_000_000_001,
+        -29,
+        -1,
+        0,
+        1,
+        29,
+        30,
+        31,
+        89,
+        90,
+        1_000_000_000,
+        i32::MAX,
+    ] {
+        assert_eq!(
+            nm_to_metres(v).to_bits(),
+            reference_scale(v, 1 << 24, 1_000_000_000),
+            "nm {v}"
+        );
+        assert_eq!(
+            udeg_to_degrees(v).to_bits(),
+            reference_scale(v, 1 << 16, 1_000_000),
+            "udeg {v}"
+        );
+    }
+    for n in [
+        0u64,
+        1,
+        999_999,
+        1_000_000,
+        1_000_001,
+        u64::MAX / 2,
+        u64::MAX,
+    ] {
+        assert_eq!(div_million_floor(n), n / 1_000_000, "{n}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn division_free_conversions_are_exact(v in any::<i32>(), n in any::<u64>()) {
+        prop_assert_eq!(nm_to_metres(v).to_bits(), reference_scale(v, 1 << 24, 1_000_000_000));
+        prop_assert_eq!(udeg_to_degrees(v).to_bits(), reference_scale(v, 1 << 16, 1_000_000));
+        prop_assert_eq!(div_million_floor(n), n / 1_000_000);
+    }
+}
