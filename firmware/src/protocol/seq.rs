@@ -10,7 +10,9 @@
 //! A sender that restarts begins again at an arbitrary number, which would look old. The guard
 //! therefore forgets its last number once no frame was accepted for `resync_after_us`
 //! ([`DEFAULT_RESYNC_AFTER_US`] = 1 s, 50 periods of the SRC link): a restarted sender is refused
-//! for at most that long, while a frame replayed within it is still caught.
+//! for at most that long, while a frame replayed within it is still caught. (Ages are
+//! differences of the wrapping µs clock; after a silence of a multiple of 71.6 min the guard may
+//! take the old number as recent and refuse a restarted sender for up to one more second.)
 
 use super::ErrorCode;
 
