@@ -224,6 +224,26 @@ impl Drive {
         }
     }
 
+    /// Advance one sub-step like [`Drive::step`] with, in addition, a torque `motor_torque_n_m`
+    /// [N m] on the motor shaft held constant over the sub-step (e.g. friction computed by the
+    /// caller, as the six-jack assembly does). Meant for a drive built without
+    /// `static_friction`, whose own friction model it bypasses.
+    #[inline]
+    pub fn step_with_motor_torque(
+        &mut self,
+        command_v: f64,
+        load_force_n: f64,
+        motor_torque_n_m: f64,
+    ) {
+        self.last_command_v = command_v;
+        let u0 = match self.mode {
+            Mode::Exact => command_v,
+            Mode::Sampled => self.sampled_amplifier(command_v),
+        };
+        let u = SVector::<f64, 3>::new(u0, load_force_n, motor_torque_n_m);
+        self.x = self.phi * self.x + self.gamma * u;
+    }
+
     /// Advance one sub-step with a cabinet DAC voltage: `dac_v · dac_rad_per_s_per_v` is the
     /// rate command (the HIL convention in `article.toml`).
     #[inline]

@@ -35,6 +35,10 @@ pub struct Args {
     /// Parameter file (default: the built-in article.toml).
     #[arg(long)]
     pub params: Option<PathBuf>,
+    /// Also compute the response N times and print the mean time per computation
+    /// (discretization + simulation) on stderr as `computed in <µs> us`.
+    #[arg(long, value_name = "N")]
+    pub time: Option<u32>,
 }
 
 /// Load the parameter set named on the command line, or the article's.
@@ -58,6 +62,20 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let r = pl
         .step_response(args.size, args.duration, grid)
         .map_err(|e| CliError::usage(e.to_string()))?;
+    if let Some(n) = args.time.filter(|n| *n > 0) {
+        let t0 = std::time::Instant::now();
+        let mut sink = 0.0;
+        for _ in 0..n {
+            if let Ok(again) = pl.step_response(args.size, args.duration, grid) {
+                sink += again.x_m.last().copied().unwrap_or(0.0);
+            }
+        }
+        let us = t0.elapsed().as_secs_f64() * 1e6 / f64::from(n);
+        eprintln!(
+            "computed in {us:.2} us (mean of {n}; {} samples; checksum {sink:.3e})",
+            r.t_s.len()
+        );
+    }
     let mut out = String::with_capacity(r.t_s.len() * 32);
     if args.csv {
         out.push_str("t_s,x_m\n");

@@ -65,10 +65,18 @@ pub enum StepKind {
     Broken,
 }
 
-/// Below this motor speed [rad/s] a whole exact step is not trusted to keep the sign of the
-/// speed (and so of the Coulomb friction) constant, and the step is refined. A slow creep under
-/// load (0.07-0.19 rad/s for a z jack held only by its rate loop) stays above it.
+/// Below this mean motor speed over a step [rad/s] a whole exact step is not trusted to keep
+/// the direction of the Coulomb friction, and the step is refined. A slow creep under load
+/// (0.07-0.19 rad/s for a z jack held only by its rate loop) stays above it.
 const MIN_EXACT_SPEED_RAD_PER_S: f64 = 1e-3;
+
+/// Largest end-of-step speed against the friction's direction accepted as ringing of the
+/// undamped torsional modes rather than a stop [rad/s]. Accepting a real stop under it misplaces
+/// the jack by at most 0.2 rad/s × 20 ms / (Ng·Nj) = 15 nm.
+const RINGING_RAD_PER_S: f64 = 0.2;
+
+/// Motor speed [rad/s] above which the shaft counts as turning for the friction direction.
+const TURNING_RAD_PER_S: f64 = 0.01;
 
 #[derive(Clone, Debug)]
 struct StepCache {
@@ -92,7 +100,8 @@ pub struct Jack {
     motor: MotorConsts,
     limits: AxisLimits,
     x: [f64; 7],
-    cache: Option<StepCache>,
+    /// Boxed so that taking it out for a step moves a pointer, not two drives.
+    cache: Option<Box<StepCache>>,
     last_command_v: f64,
     jam_xo_m: Option<f64>,
     broken: Option<MotorState>,
@@ -235,7 +244,7 @@ impl Jack {
         // The discretized drives for this dt are built once and kept (taken out while in use).
         let mut c = match self.cache.take() {
             Some(c) if c.dt_s == dt_s => c,
-            _ => self.build_cache(dt_s)?,
+            _ => Box::new(self.build_cache(dt_s)?),
         };
         let kind = self.step_with(&mut c, input);
         self.cache = Some(c);
@@ -281,12 +290,16 @@ impl Jack {
             self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
             self.hold_train(input.load_n);
             StepKind::Held
-        } else if input.powered && self.jam_xo_m.is_none() && self.coarse_allowed(dv) {
+        } else if input.powered && self.jam_xo_m.is_none() && self.coarse_allowed(input.load_n, dv)
+        {
             let saved = self.x;
+            let dir = self.friction_direction(input.load_n).unwrap_or(0.0);
+            let friction_n_m = if self.friction { -self.tf * dir } else { 0.0 };
             c.coarse.set_state(self.x);
-            c.coarse.step(rate_cmd, input.load_n);
+            c.coarse
+                .step_with_motor_torque(rate_cmd, input.load_n, friction_n_m);
             let next = c.coarse.state();
-            if self.coarse_accepted(&saved, &next) {
+            if self.coarse_accepted(c.dt_s, dir, &saved, &next) {
                 self.x = next;
                 StepKind::Exact
             } else {
@@ -303,24 +316,46 @@ impl Jack {
         self.tf * h_s / self.je
     }
 
-    fn coarse_allowed(&self, dv: f64) -> bool {
+    /// The direction of motion a whole step's Coulomb friction opposes: the speed's sign when
+    /// the shaft turns (faster than [`TURNING_RAD_PER_S`], below which the torsional ripple
+    /// could fake it), else the sign of the quasi-static torque `Kt·Ia + F/(Ng·Nj)` when that
+    /// exceeds `T_f`. `None`: static friction may hold the shaft.
+    fn friction_direction(&self, load_n: f64) -> Option<f64> {
         let w0 = self.x[state::OMEGA_M];
+        let torque = self.kt * self.x[state::I_A] + load_n / (self.ng * self.nj);
+        if w0.abs() > TURNING_RAD_PER_S {
+            Some(w0.signum())
+        } else if torque.abs() > self.tf {
+            Some(torque.signum())
+        } else {
+            None
+        }
+    }
+
+    fn coarse_allowed(&self, load_n: f64, dv: f64) -> bool {
         let i_margin = 0.6 * self.current_limit_a;
         // a command change whose asymptotic current change is under a quarter of the limit
         let dv_max = 0.25 * self.current_limit_a * self.ra / (self.ka * self.dac_k);
         let xo = self.x[state::X_O];
         let near_stop = xo > self.limits.stop_max - 1e-3 || xo < self.limits.stop_min + 1e-3;
-        (!self.friction || w0.abs() > MIN_EXACT_SPEED_RAD_PER_S)
+        (!self.friction || self.friction_direction(load_n).is_some())
             && self.x[state::I_A].abs() < i_margin
             && dv < dv_max
             && !near_stop
     }
 
-    fn coarse_accepted(&self, before: &[f64; 7], after: &[f64; 7]) -> bool {
-        let (w0, w1) = (before[state::OMEGA_M], after[state::OMEGA_M]);
+    /// Whether a whole exact step is consistent with its constant friction torque: the mean
+    /// shaft speed over the step runs the way the friction assumed, and the end speed does not
+    /// run the other way by more than the torsional modes' ringing ([`RINGING_RAD_PER_S`]; the
+    /// article's 208 and 660 Hz modes are undamped, so a slow creep carries their ripple).
+    fn coarse_accepted(&self, dt_s: f64, dir: f64, before: &[f64; 7], after: &[f64; 7]) -> bool {
         let xo = after[state::X_O];
-        let friction_ok =
-            !self.friction || (w0.signum() == w1.signum() && w1.abs() > MIN_EXACT_SPEED_RAD_PER_S);
+        let friction_ok = !self.friction || {
+            let mean = (after[state::THETA_M] - before[state::THETA_M]) / dt_s;
+            let w1 = after[state::OMEGA_M];
+            mean * dir > MIN_EXACT_SPEED_RAD_PER_S
+                && (w1 * dir > 0.0 || w1.abs() < RINGING_RAD_PER_S)
+        };
         friction_ok
             && after[state::I_A].abs() < 0.6 * self.current_limit_a
             && xo < self.limits.stop_max

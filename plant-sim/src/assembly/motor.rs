@@ -45,6 +45,8 @@ pub struct MotorConsts {
     pub friction_n_m: f64,
     /// Amplifier current limit [A].
     pub current_limit_a: f64,
+    /// 1 / Je [1/(kg m²)].
+    pub inv_inertia: f64,
 }
 
 impl MotorConsts {
@@ -67,6 +69,7 @@ impl MotorConsts {
                 0.0
             },
             current_limit_a: assembly.load.current_limit_a,
+            inv_inertia: 1.0 / article.je_kg_m2(),
         }
     }
 
@@ -129,25 +132,25 @@ impl MotorState {
         }
         let drive_n_m =
             c.kt_n_m_per_a * self.current_a - c.damping_n_m_s_per_rad * omega + drive.external_n_m;
-        self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inertia_kg_m2, h_s);
+        self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inv_inertia, h_s);
         self.angle_rad += h_s * self.speed_rad_per_s;
     }
 }
 
-/// New speed after `h_s` of a body of inertia `inertia` at speed `omega` under `torque`, with
-/// Coulomb friction `friction` that opposes motion, holds a body at rest while
+/// New speed after `h_s` of a body of inverse inertia `inv_inertia` at speed `omega` under
+/// `torque`, with Coulomb friction `friction` that opposes motion, holds a body at rest while
 /// `|torque| ≤ friction`, and never reverses the motion within a step.
-pub fn coulomb_step(omega: f64, torque: f64, friction: f64, inertia: f64, h_s: f64) -> f64 {
+pub fn coulomb_step(omega: f64, torque: f64, friction: f64, inv_inertia: f64, h_s: f64) -> f64 {
     if friction <= 0.0 {
-        return omega + h_s * torque / inertia;
+        return omega + h_s * torque * inv_inertia;
     }
     if omega == 0.0 {
         if torque.abs() <= friction {
             return 0.0;
         }
-        return h_s * (torque - friction.copysign(torque)) / inertia;
+        return h_s * (torque - friction.copysign(torque)) * inv_inertia;
     }
-    let next = omega + h_s * (torque - friction.copysign(omega)) / inertia;
+    let next = omega + h_s * (torque - friction.copysign(omega)) * inv_inertia;
     if next.signum() != omega.signum() {
         0.0
     } else {

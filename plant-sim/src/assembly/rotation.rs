@@ -51,6 +51,10 @@ pub struct RotationAxis {
     mesh_k: f64,
     mesh_c: f64,
     ring_inertia: f64,
+    inv_ring_inertia: f64,
+    inv_ratio: f64,
+    stop_lo_rad: f64,
+    stop_hi_rad: f64,
     coulomb_n_m: f64,
     viscous: f64,
     dist_const: f64,
@@ -89,6 +93,10 @@ impl RotationAxis {
             mesh_k: p.mesh_stiffness_n_m_per_rad,
             mesh_c,
             ring_inertia: ring_inertia_kg_m2,
+            inv_ring_inertia: 1.0 / ring_inertia_kg_m2,
+            inv_ratio: 1.0 / p.gear_ratio,
+            stop_lo_rad: limits.stop_min.to_radians(),
+            stop_hi_rad: limits.stop_max.to_radians(),
             coulomb_n_m: p.coulomb_friction_n_m,
             viscous: p.viscous_friction_n_m_s_per_rad,
             dist_const: p.disturbance_constant_n_m,
@@ -124,8 +132,8 @@ impl RotationAxis {
 
     /// Contact torque of one pinion on the ring [N m] from the current state.
     fn contact_n_m(&self, d: &MotorState) -> f64 {
-        let delta = d.angle_rad / self.ratio - self.ring_rad;
-        let rate = d.speed_rad_per_s / self.ratio - self.ring_rad_per_s;
+        let delta = d.angle_rad * self.inv_ratio - self.ring_rad;
+        let rate = d.speed_rad_per_s * self.inv_ratio - self.ring_rad_per_s;
         let pen = if delta > self.half_play_rad {
             delta - self.half_play_rad
         } else if delta < -self.half_play_rad {
@@ -142,8 +150,8 @@ impl RotationAxis {
         }
     }
 
-    /// Advances one sub-step at simulation time `t_s` (start of the sub-step).
-    fn substep(&mut self, t_s: f64, inputs: &[RotationDriveInput; 2]) {
+    /// Advances one sub-step under the disturbance torque `dist` [N m].
+    fn substep(&mut self, dist: f64, inputs: &[RotationDriveInput; 2]) {
         let mesh = [
             self.contact_n_m(&self.drives[0]),
             self.contact_n_m(&self.drives[1]),
@@ -153,40 +161,39 @@ impl RotationAxis {
                 command_v: input.command_v,
                 powered: input.powered,
                 brake_set: input.brake_set,
-                external_n_m: -m / self.ratio,
+                external_n_m: -m * self.inv_ratio,
             };
             d.step(&self.motor, &drive, self.h_s, self.decay);
         }
-        let dist = self.dist_const + self.dist_amp * (self.dist_omega * t_s).sin();
         let torque = mesh[0] + mesh[1] + dist - self.viscous * self.ring_rad_per_s;
         self.ring_rad_per_s = coulomb_step(
             self.ring_rad_per_s,
             torque,
             self.coulomb_n_m,
-            self.ring_inertia,
+            self.inv_ring_inertia,
             self.h_s,
         );
         self.ring_rad += self.h_s * self.ring_rad_per_s;
         // hard end stops: inelastic
-        let stop_lo = self.limits.stop_min.to_radians();
-        let stop_hi = self.limits.stop_max.to_radians();
-        if self.ring_rad > stop_hi {
-            self.ring_rad = stop_hi;
+        if self.ring_rad > self.stop_hi_rad {
+            self.ring_rad = self.stop_hi_rad;
             self.ring_rad_per_s = self.ring_rad_per_s.min(0.0);
-        } else if self.ring_rad < stop_lo {
-            self.ring_rad = stop_lo;
+        } else if self.ring_rad < self.stop_lo_rad {
+            self.ring_rad = self.stop_lo_rad;
             self.ring_rad_per_s = self.ring_rad_per_s.max(0.0);
         }
         self.mesh_n_m = mesh;
         self.disturbance_n_m = dist;
     }
 
-    /// Advances `dt_s` from simulation time `t_s` in whole sub-steps (the last one shortened
-    /// never: `dt_s` is rounded to a whole number of sub-steps, at least one).
+    /// Advances `dt_s` from simulation time `t_s` in whole sub-steps (`dt_s` is rounded to a
+    /// whole number of sub-steps, at least one). The disturbance is evaluated at mid-step and
+    /// held: its period is hundreds of steps.
     pub fn step(&mut self, t_s: f64, dt_s: f64, inputs: &[RotationDriveInput; 2]) {
         let n = (dt_s / self.h_s).round().max(1.0) as usize;
-        for k in 0..n {
-            self.substep(t_s + k as f64 * self.h_s, inputs);
+        let dist = self.dist_const + self.dist_amp * (self.dist_omega * (t_s + 0.5 * dt_s)).sin();
+        for _ in 0..n {
+            self.substep(dist, inputs);
         }
     }
 
@@ -291,8 +298,11 @@ mod tests {
     /// difference between the two drives; returns the peak-to-peak ring angle [deg] over the
     /// last disturbance period.
     fn holding_pp_deg(preload_v: f64) -> f64 {
-        let p = AssemblyParams::builtin();
-        let mut r = axis(&p);
+        holding_pp_deg_with(preload_v, &AssemblyParams::builtin())
+    }
+
+    fn holding_pp_deg_with(preload_v: f64, p: &AssemblyParams) -> f64 {
+        let mut r = axis(p);
         let kp = 10.0; // 1/s
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut t = 0.0;
@@ -322,6 +332,23 @@ mod tests {
         println!("holding error p-p: preload off {off:.5} deg, on {on:.5} deg");
         assert!(off > 0.8 * backlash, "preload off: {off} deg p-p");
         assert!(on < 0.3 * backlash, "preload on: {on} deg p-p");
+    }
+
+    #[test]
+    fn sub_step_is_converged() {
+        let p = AssemblyParams::builtin();
+        let mut fine = p.clone();
+        fine.simulation.rotation_substep_s /= 4.0;
+        for preload in [0.0, 0.1] {
+            let (a, b) = (
+                holding_pp_deg_with(preload, &p),
+                holding_pp_deg_with(preload, &fine),
+            );
+            assert!(
+                (a - b).abs() < 0.01 * b,
+                "preload {preload}: {a} vs {b} deg"
+            );
+        }
     }
 
     #[test]
