@@ -233,3 +233,69 @@ fn write_plots(dir: &Path, series: &PaperSeries) -> Result<Vec<PathBuf>, CliErro
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_has_the_keys_of_the_issue() {
+        let p = plant_sim::Params::article();
+        let (report, _) = paper(&p);
+        let v: serde_json::Value = serde_json::from_str(&json(&report).unwrap()).unwrap();
+        for k in [
+            "dc_gain_db",
+            "bandwidth_hz",
+            "phase_at_bandwidth_deg",
+            "resonance_hz",
+            "resonance_rel_dc_db",
+        ] {
+            assert!(v["rate_loop"][k].is_number(), "rate_loop.{k}");
+        }
+        for k in [
+            "dc_gain_db",
+            "bandwidth_hz",
+            "gain_margin_db",
+            "phase_margin_deg",
+        ] {
+            assert!(v["position_loop"][k].is_number(), "position_loop.{k}");
+        }
+        let steps = v["position_loop"]["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), 8);
+        for s in steps {
+            for k in [
+                "size_m",
+                "settling_s",
+                "overshoot_pct",
+                "rise_time_s",
+                "peak_motor_speed_rpm",
+            ] {
+                assert!(s[k].is_number(), "steps[].{k}");
+            }
+            assert!(s["limited"].is_boolean());
+        }
+    }
+
+    #[test]
+    fn table_and_files() {
+        let p = plant_sim::Params::article();
+        let (report, series) = paper(&p);
+        let rows = comparison(&p, &report);
+        let t = table(&rows);
+        assert!(t.starts_with("quantity"));
+        assert!(t.lines().next().unwrap().contains("| article") && t.contains("| this model"));
+        let dir = std::env::temp_dir().join(format!("srp-paper-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = write_csv(&dir, &series, &rows).unwrap();
+        assert_eq!(files.len(), 4);
+        let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
+        assert_eq!(steps.lines().count(), 1 + 8 * 4001);
+        let png = write_plots(&dir, &series).unwrap();
+        for f in &png {
+            let bytes = std::fs::read(f).unwrap();
+            assert_eq!(&bytes[1..4], b"PNG", "{}", f.display());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+    }
+}

@@ -51,6 +51,12 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<Params, CliError> {
 
 /// Run `srp step`.
 pub fn run(args: Args) -> Result<ExitCode, CliError> {
+    print!("{}", render(&args)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The text `srp step` prints for `args`.
+pub fn render(args: &Args) -> Result<String, CliError> {
     let params = load_params(args.params.as_ref())?;
     let opts = PositionLoopOptions {
         limits: args.limited.then(|| DemandLimits::article(&params)),
@@ -114,6 +120,68 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
         ));
         out.push_str(&format!("final error       {:.3e} m\n", m.final_error_m));
     }
-    print!("{out}");
-    Ok(ExitCode::SUCCESS)
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(size: f64, limited: bool, csv: bool) -> Args {
+        Args {
+            size,
+            limited,
+            delay: false,
+            csv,
+            duration: 4.0,
+            grid: None,
+            params: None,
+            time: None,
+        }
+    }
+
+    #[test]
+    fn csv_has_one_row_per_sample_from_0_to_4_s() {
+        let text = render(&args(0.0001, false, true)).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "t_s,x_m");
+        assert_eq!(lines.len(), 1 + 201);
+        assert!(lines[1].starts_with("0.000000,0.0"));
+        let last: Vec<f64> = lines[201].split(',').map(|v| v.parse().unwrap()).collect();
+        assert!((last[0] - 4.0).abs() < 1e-9);
+        assert!((last[1] - 0.0001).abs() < 1e-7, "{}", last[1]);
+        // one sample in: the first ZOH interval moves the jack, far from the step
+        let second: Vec<f64> = lines[2].split(',').map(|v| v.parse().unwrap()).collect();
+        assert!(second[1] > 0.0 && second[1] < 0.00005, "{}", second[1]);
+    }
+
+    #[test]
+    fn limited_large_step_is_slower() {
+        let free = render(&args(0.00254, false, true)).unwrap();
+        let lim = render(&args(0.00254, true, true)).unwrap();
+        let x_at_1s = |t: &str| -> f64 {
+            t.lines()
+                .nth(1 + 50)
+                .unwrap()
+                .split(',')
+                .nth(1)
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        assert!(x_at_1s(&lim) < 0.0014, "{}", x_at_1s(&lim));
+        assert!(x_at_1s(&free) > 0.0025);
+    }
+
+    #[test]
+    fn bad_input_is_a_usage_error() {
+        let e = render(&args(0.0, false, true)).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let mut a = args(0.0001, false, true);
+        a.grid = Some(0.003);
+        assert_eq!(render(&a).unwrap_err().exit_code(), 2);
+        a.grid = None;
+        a.params = Some("/nonexistent.toml".into());
+        assert_eq!(render(&a).unwrap_err().exit_code(), 2);
+    }
 }
