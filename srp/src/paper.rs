@@ -209,7 +209,7 @@ fn write_plots(dir: &Path, series: &PaperSeries) -> Result<Vec<PathBuf>, CliErro
                     .zip(&r.x_m)
                     .map(|(t, x)| (*t, x / r.size_m))
                     .collect();
-                (format!("{} mm", r.size_m * 1000.0), pts)
+                (format!("{} m", r.size_m), pts)
             })
             .collect();
         let refs: Vec<plot::Series> = norm
