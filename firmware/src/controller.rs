@@ -17,7 +17,7 @@
 //! 8. safe state if required, enables and brakes; status and acknowledgements to the SRC.
 
 use crate::deadband::Deadband;
-use crate::elevation::{ElevationConfig, ElevationEstimate, ElevationTracker};
+use crate::elevation::{ElevationEstimate, ElevationTracker};
 use crate::image::{InputImage, OutputImage, DAC_CHANNELS, DRIVES, JACKS, LIMIT_AXES};
 use crate::interlocks::{
     bits, either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m,
@@ -175,7 +175,7 @@ impl Controller {
             src: SrcDecoder::new(DEFAULT_RESYNC_AFTER_US),
             asc: AscDecoder::new(DEFAULT_RESYNC_AFTER_US),
             tx_seq: TxSequence::starting_at(0),
-            tracker: ElevationTracker::new(ElevationConfig::DEFAULT),
+            tracker: ElevationTracker::new(settings.elevation),
             elevation: None,
             table: TableStore::new(OffsetTable::flat()),
             first_scan: true,

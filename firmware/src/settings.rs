@@ -15,6 +15,7 @@
 //! integer arithmetic: 18 643 681 counts per m/s, i.e. full speed 0.00127 m/s ≈ 23 678 counts
 //! ≈ 7.23 V.
 
+use crate::elevation::ElevationConfig;
 use crate::units::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
     MetresPerSecondSquared, PerSecond, Ratio,
@@ -296,6 +297,9 @@ pub struct Settings {
     pub timeouts: Timeouts,
     /// Rotation axis.
     pub rotation: RotationSettings,
+    /// Bounds of the elevation tracker: extrapolation rate and horizon, staleness
+    /// ([`crate::elevation`]; default [`ElevationConfig::DEFAULT`]: stale after 250 ms).
+    pub elevation: ElevationConfig,
 }
 
 impl Default for Settings {
@@ -358,6 +362,7 @@ impl Default for Settings {
                 home_deg: Degrees::ZERO,
                 home_window_deg: const { Degrees::lit("1") },
             },
+            elevation: ElevationConfig::DEFAULT,
         }
     }
 }
@@ -428,6 +433,9 @@ pub enum SettingsError {
     RotationTolerance = 28,
     /// `rotation.home_window_deg` negative, or `home_deg` outside the limits.
     RotationHome = 29,
+    /// `elevation`: negative rate bound, horizon zero or beyond the stale time, stale time
+    /// shorter than a scan, or rate baselines inverted.
+    Elevation = 30,
 }
 
 fn in_range<T: PartialOrd>(v: T, lo_exclusive: T, hi_inclusive: T) -> bool {
@@ -603,6 +611,15 @@ impl Settings {
                 && r.home_deg <= r.max_deg,
             E::RotationHome,
         )?;
+        let e = &self.elevation;
+        check(
+            e.max_rate_udeg_per_s >= 0
+                && e.horizon_us > 0
+                && e.horizon_us <= e.stale_after_us
+                && e.stale_after_us >= p.scan_period_us
+                && e.rate_baseline_min_us <= e.rate_baseline_max_us,
+            E::Elevation,
+        )?;
         Ok(())
     }
 }
@@ -706,6 +723,10 @@ mod tests {
         let mut s = Settings::default();
         s.rotation.preload_zero_above_deg_per_s = DegreesPerSecond::lit("0.1");
         assert_eq!(s.validate(), Err(SettingsError::RotationPreload));
+
+        let mut s = Settings::default();
+        s.elevation.horizon_us = 300_000;
+        assert_eq!(s.validate(), Err(SettingsError::Elevation));
 
         let mut s = Settings::default();
         s.dac.resolver_rpm = 0;
