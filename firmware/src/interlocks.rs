@@ -20,7 +20,7 @@
 //! | 8 | `SCAN_OVERRUN` | that many consecutive scans overran the period | safe, latched |
 //! | 16 | `PRE_LIMIT` | a pre-limit switch is tripped | no motion further in |
 //! | 17 | `SOFT_LIMIT` | a reading is at or beyond its soft travel limit | no motion further out |
-//! | 18 | `SRC_TIMEOUT` | no valid SRC command for the SRC timeout | hold position |
+//! | 18 | `SRC_TIMEOUT` | no valid SRC position command (or jog) for the SRC timeout | hold position: jack targets frozen, jogs stopped; a rotation move already commanded completes |
 //! | 19 | `ELEV_STALE` | elevation estimate stale | offsets frozen |
 //! | 20 | `OVERRUN` | this scan's predecessor overran the period | counted |
 //! | 21 | `TARGET_CLAMPED` | command + offset beyond travel | target clamped to travel |
