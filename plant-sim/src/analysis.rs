@@ -557,7 +557,10 @@ pub fn comparison(params: &Params, r: &PaperReport) -> Vec<Row> {
             opt(pl.resonance_hz, 2, "Hz"),
             opt(pl.resonance_rel_dc_db, 1, "dB")
         ),
-        "no 11.5 Hz mode in the model (see rate loop)".into(),
+        format!(
+            "no 11.5 Hz mode; this bump is the 208 Hz torsional mode aliased to {:.2} Hz by the 50 Hz sampler",
+            pl.aliased_modes_hz.first().copied().unwrap_or(f64::NAN)
+        ),
     );
     for s in &pl.steps {
         let label = format!(
@@ -572,11 +575,22 @@ pub fn comparison(params: &Params, r: &PaperReport) -> Vec<Row> {
         } else {
             "settling slightly under 2 s (measured, Sec. V.C)"
         };
-        let note = if s.limited && s.size_m >= 0.001 {
+        let vmax = params.positioner.linear_speed_m_per_s;
+        let note = if s.limited && s.size_m / vmax > 1.0 {
             format!(
-                "{} m at 0.00127 m/s alone takes {:.2} s",
+                "{} m at {vmax} m/s alone takes {:.2} s",
                 s.size_m,
-                s.size_m / 0.00127
+                s.size_m / vmax
+            )
+        } else if s.limited && kp * s.size_m > vmax {
+            format!(
+                "speed limit binds while Kp*e > {vmax} m/s, i.e. e > {:.3} mm",
+                1000.0 * vmax / kp
+            )
+        } else if s.peak_motor_speed_rpm > params.motor.max_operating_speed_rpm {
+            format!(
+                "linear model, no limits: {:.0} r/min and {:.0} V exceed the motor's {} r/min",
+                s.peak_motor_speed_rpm, s.peak_armature_v, params.motor.max_operating_speed_rpm
             )
         } else {
             let t = params.loops.position_sample_s;
