@@ -8,6 +8,7 @@
 pub mod adc;
 pub mod asc_sim;
 pub mod clock;
+pub mod cputime;
 pub mod dac;
 pub mod harness;
 pub mod hil;

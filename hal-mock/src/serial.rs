@@ -74,12 +74,14 @@ pub struct Link {
     rng: Pcg64Mcg,
     /// Link down: every frame in both directions is lost.
     pub down: bool,
+    /// Bytes towards the board with their arrival times [ns].
     to_board: VecDeque<(u64, u8)>,
+    /// Bytes from the board with their arrival times at the peer [ns].
     from_board: VecDeque<(u64, u8)>,
-    /// The wire towards the board is busy until this time [µs].
-    to_board_free_us: u64,
-    /// The wire from the board is busy until this time [µs].
-    from_board_free_us: u64,
+    /// The wire towards the board is busy until this time [ns].
+    to_board_free_ns: u64,
+    /// The wire from the board is busy until this time [ns].
+    from_board_free_ns: u64,
     stats: LinkStats,
 }
 
@@ -92,8 +94,8 @@ impl Link {
             down: false,
             to_board: VecDeque::new(),
             from_board: VecDeque::new(),
-            to_board_free_us: 0,
-            from_board_free_us: 0,
+            to_board_free_ns: 0,
+            from_board_free_ns: 0,
             stats: LinkStats::default(),
         }
     }
@@ -118,11 +120,12 @@ impl Link {
         self.stats
     }
 
-    fn byte_time_us(&self) -> f64 {
+    /// Wire time of one byte (10 bits) [ns]; 0 without a line rate.
+    fn byte_time_ns(&self) -> u64 {
         if self.config.baud == 0 {
-            0.0
+            0
         } else {
-            10.0e6 / f64::from(self.config.baud)
+            10_000_000_000 / u64::from(self.config.baud)
         }
     }
 
@@ -148,21 +151,24 @@ impl Link {
             self.stats.frames_lost += 1;
             return;
         }
-        let start_us = now_us.max(self.to_board_free_us);
-        let byte_us = self.byte_time_us();
-        let mut t_us = start_us;
-        for (i, &b) in frame.iter().enumerate() {
+        // Times on the wire in ns, so that byte times do not round up one by one and no
+        // division is needed per byte.
+        let byte_ns = self.byte_time_ns();
+        let latency_ns = self.config.latency_us * 1000;
+        let mut t_ns = self.to_board_free_ns.max(now_us * 1000);
+        for &b in frame {
             let b = self.corrupt(b);
-            t_us = start_us + ((i as f64 + 1.0) * byte_us).ceil() as u64;
-            self.to_board.push_back((t_us + self.config.latency_us, b));
+            t_ns += byte_ns;
+            self.to_board.push_back((t_ns + latency_ns, b));
         }
-        self.to_board_free_us = t_us;
+        self.to_board_free_ns = t_ns;
     }
 
     /// Bytes from the board that have reached the peer by `now_us`, appended to `out`.
     pub fn receive_from_board(&mut self, now_us: u64, out: &mut Vec<u8>) {
+        let now_ns = now_us * 1000;
         while let Some(&(t, b)) = self.from_board.front() {
-            if t > now_us {
+            if t > now_ns {
                 break;
             }
             out.push(b);
@@ -172,7 +178,7 @@ impl Link {
 
     pub(crate) fn board_read(&mut self, now_us: u64) -> Option<u8> {
         match self.to_board.front() {
-            Some(&(t, b)) if t <= now_us => {
+            Some(&(t, b)) if t <= now_us * 1000 => {
                 self.to_board.pop_front();
                 self.stats.bytes_to_board += 1;
                 Some(b)
@@ -187,9 +193,10 @@ impl Link {
             return;
         }
         let b = self.corrupt(b);
-        let t = now_us.max(self.from_board_free_us) + self.byte_time_us().ceil() as u64;
-        self.from_board_free_us = t;
-        self.from_board.push_back((t + self.config.latency_us, b));
+        let t_ns = self.from_board_free_ns.max(now_us * 1000) + self.byte_time_ns();
+        self.from_board_free_ns = t_ns;
+        self.from_board
+            .push_back((t_ns + self.config.latency_us * 1000, b));
     }
 }
 

@@ -33,6 +33,10 @@ pub struct SrcConfig {
     pub first_seq: u16,
     /// Least time between two mode requests [µs].
     pub mode_retry_us: u64,
+    /// While nothing waits for an acknowledgement, decode the SRDC's frames only every this
+    /// many ticks (the status display of an SRC refreshes at a few hertz; the skipped frames
+    /// are dropped whole at their delimiters). 1 decodes every frame.
+    pub status_every_ticks: u32,
 }
 
 impl Default for SrcConfig {
@@ -43,6 +47,7 @@ impl Default for SrcConfig {
             max_attempts: 10,
             first_seq: 1,
             mode_retry_us: 500_000,
+            status_every_ticks: 10,
         }
     }
 }
@@ -87,6 +92,7 @@ pub struct SrcSim {
     decoder: SrdcDecoder,
     rx: Vec<u8>,
     next_tick_us: u64,
+    ticks: u64,
     command: PositionCommand,
     sending_commands: bool,
     queue: VecDeque<SrcMessage>,
@@ -111,6 +117,7 @@ impl SrcSim {
             decoder: SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US),
             rx: Vec::with_capacity(512),
             next_tick_us: 0,
+            ticks: 0,
             command,
             sending_commands: true,
             queue: VecDeque::new(),
@@ -270,9 +277,20 @@ impl SrcSim {
     pub fn poll(&mut self, now_us: u64) {
         let mut rx = std::mem::take(&mut self.rx);
         self.link.borrow_mut().receive_from_board(now_us, &mut rx);
+        let busy = self.outstanding.is_some() || !self.queue.is_empty();
+        let every = u64::from(self.config.status_every_ticks.max(1));
+        let mut from = 0;
+        if !busy && !self.ticks.is_multiple_of(every) {
+            // Drop the complete frames of this batch: keep only what follows the last
+            // delimiter (the start of a frame still arriving), after ending the partial one.
+            if let Some(last) = rx.iter().rposition(|&b| b == 0) {
+                let _ = self.decoder.push(0, now_us as u32);
+                from = last + 1;
+            }
+        }
         // The decoder's sequence guard uses a wrapping µs clock.
         let now32 = now_us as u32;
-        for &b in &rx {
+        for &b in rx.get(from..).unwrap_or(&[]) {
             match self.decoder.push(b, now32) {
                 Some(Ok(r)) => match r.message {
                     SrdcMessage::Status(s) => {
@@ -295,6 +313,7 @@ impl SrcSim {
         if self.next_tick_us <= now_us {
             self.next_tick_us = now_us + self.config.period_us;
         }
+        self.ticks += 1;
         if self.sending_commands {
             let cmd = SrcMessage::Position(self.command);
             self.send(now_us, &cmd);

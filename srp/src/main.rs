@@ -31,6 +31,14 @@ enum Command {
     Step(step::Args),
     /// Hardware-in-the-loop: a realistic antenna pass with the firmware in the loop (main job).
     Track(scenarios::TrackArgs),
+    /// HIL: the article's four steps per axis, and the single-jack check against plant-sim.
+    Steps(scenarios::ScenarioArgs),
+    /// HIL: the article's 1.27 mm deadband against the default on small steps and a ramp.
+    Deadband(scenarios::ScenarioArgs),
+    /// HIL: every feed cone from every other, anti-backlash on and off.
+    FeedChange(scenarios::ScenarioArgs),
+    /// HIL: one scenario per injected fault (interlocks, safe outputs, acknowledge, resume).
+    Faults(scenarios::ScenarioArgs),
     /// Run every HIL scenario and print a pass/fail table.
     Scenarios(scenarios::AllArgs),
 }
@@ -41,6 +49,10 @@ fn main() -> ExitCode {
         Command::Paper(args) => paper::run(args),
         Command::Step(args) => step::run(args),
         Command::Track(args) => scenarios::run_track(args),
+        Command::Steps(args) => scenarios::run_named("steps", args),
+        Command::Deadband(args) => scenarios::run_named("deadband", args),
+        Command::FeedChange(args) => scenarios::run_named("feed-change", args),
+        Command::Faults(args) => scenarios::run_named("faults", args),
         Command::Scenarios(args) => scenarios::run_all(args),
     };
     match result {

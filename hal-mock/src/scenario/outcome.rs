@@ -36,6 +36,8 @@ pub struct Outcome {
     pub wall_s: f64,
     /// Simulated time per wall-clock time.
     pub realtime_factor: f64,
+    /// CPU time of the run's thread [s] (`None` where the platform does not say).
+    pub cpu_s: Option<f64>,
     /// Scenario-specific figures (merged into the JSON summary).
     pub figures: serde_json::Map<String, Value>,
     /// Time series to write as CSV (file stem, data).
@@ -56,6 +58,7 @@ impl Outcome {
             sim_duration_s: 0.0,
             wall_s: 0.0,
             realtime_factor: 0.0,
+            cpu_s: None,
             figures: serde_json::Map::new(),
             series: Vec::new(),
             plots: Vec::new(),
@@ -74,6 +77,18 @@ impl Outcome {
         self
     }
 
+    /// Record the CPU time of the run's thread (simulated time per CPU second is then the
+    /// real-time factor on one otherwise idle core).
+    pub fn cpu(mut self, cpu_s: Option<f64>) -> Self {
+        self.cpu_s = cpu_s;
+        self
+    }
+
+    /// Simulated time per CPU second of the run's thread.
+    pub fn realtime_factor_cpu(&self) -> Option<f64> {
+        self.cpu_s.filter(|&c| c > 0.0).map(|c| self.sim_duration_s / c)
+    }
+
     /// Add a figure to the summary.
     pub fn figure(mut self, key: &str, value: impl Into<Value>) -> Self {
         self.figures.insert(key.to_string(), value.into());
@@ -88,6 +103,11 @@ impl Outcome {
         m.insert("sim_duration_s".into(), self.sim_duration_s.into());
         m.insert("wall_s".into(), self.wall_s.into());
         m.insert("realtime_factor".into(), self.realtime_factor.into());
+        m.insert("cpu_s".into(), self.cpu_s.into());
+        m.insert(
+            "realtime_factor_cpu".into(),
+            self.realtime_factor_cpu().into(),
+        );
         for (k, v) in &self.figures {
             m.insert(k.clone(), v.clone());
         }

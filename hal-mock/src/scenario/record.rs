@@ -2,7 +2,6 @@
 //! currents, interlock events and a decimated time series.
 
 use firmware::image::DAC_CHANNELS;
-use firmware::protocol::Status;
 use plant_sim::assembly::{DRIVES, JACKS};
 
 use crate::hil::Hil;
@@ -91,7 +90,7 @@ pub struct Recorder {
     pub motor_starts: [u64; DRIVES],
     /// Peak |armature current| per drive [A].
     pub peak_current_a: [f64; DRIVES],
-    /// Interlock events from the status frames the SRC received.
+    /// Interlock events, from the controller's interlock state after every scan.
     pub interlocks: Vec<InterlockEvent>,
     /// Decimated time series.
     pub series: TimeSeries,
@@ -100,7 +99,6 @@ pub struct Recorder {
     last_dac: [i16; DAC_CHANNELS],
     last_active: u32,
     last_latched: u32,
-    seen_status: u64,
 }
 
 /// Columns of the recorded time series.
@@ -143,49 +141,27 @@ impl Recorder {
             last_dac: [0; DAC_CHANNELS],
             last_active: 0,
             last_latched: 0,
-            seen_status: 0,
         }
     }
 
-    fn status_events(&mut self, t_s: f64, s: &Status) {
-        let diff = |old: u32,
-                    new: u32,
-                    up: &'static str,
-                    down: &'static str,
-                    out: &mut Vec<InterlockEvent>| {
+    fn interlock_events(&mut self, t_s: f64, active: u32, latched: u32) {
+        let mut diff = |old: u32, new: u32, up: &'static str, down: &'static str| {
             for bit in 0..32 {
                 let m = 1u32 << bit;
-                if new & m != 0 && old & m == 0 {
-                    out.push(InterlockEvent {
+                if new & m != old & m {
+                    let event = if new & m != 0 { up } else { down };
+                    self.interlocks.push(InterlockEvent {
                         t_s,
                         name: interlock_name(bit),
-                        event: up,
-                    });
-                } else if new & m == 0 && old & m != 0 {
-                    out.push(InterlockEvent {
-                        t_s,
-                        name: interlock_name(bit),
-                        event: down,
+                        event,
                     });
                 }
             }
         };
-        diff(
-            self.last_active,
-            s.active_interlocks,
-            "active",
-            "cleared",
-            &mut self.interlocks,
-        );
-        diff(
-            self.last_latched,
-            s.latched_interlocks,
-            "latched",
-            "acknowledged",
-            &mut self.interlocks,
-        );
-        self.last_active = s.active_interlocks;
-        self.last_latched = s.latched_interlocks;
+        diff(self.last_active, active, "active", "cleared");
+        diff(self.last_latched, latched, "latched", "acknowledged");
+        self.last_active = active;
+        self.last_latched = latched;
     }
 
     /// Record the scan just run; focus error counts only when `in_window`.
@@ -211,21 +187,17 @@ impl Recorder {
         for (p, i) in self.peak_current_a.iter_mut().zip(plant.motor_currents_a()) {
             *p = p.max(i.abs());
         }
-        let stats = hil.src.stats();
-        if stats.status_received != self.seen_status {
-            self.seen_status = stats.status_received;
-            if let Some(s) = hil.src.last_status().copied() {
-                self.status_events(t_s, &s);
-            }
+        let il = hil.controller.interlocks();
+        let (active, latched) = (il.active(), il.latched());
+        if active != self.last_active || latched != self.last_latched {
+            self.interlock_events(t_s, active, latched);
         }
         if hil.scans().is_multiple_of(self.decimate) {
             let (by, bz) = plant.best_focus_m();
             let pose = plant.pose();
             let j = plant.jack_positions_m();
             let i = plant.motor_currents_a();
-            let (mode, active) = hil.src.last_status().map_or((-1.0, 0.0), |s| {
-                (f64::from(s.mode as u8), f64::from(s.active_interlocks))
-            });
+            let mode = f64::from(hil.controller.mode() as u8);
             let mut row = vec![
                 t_s,
                 plant.inputs().elevation_deg,
@@ -238,7 +210,7 @@ impl Recorder {
             ];
             row.extend_from_slice(&j[..JACKS]);
             row.push(pose.rotation_deg);
-            row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, active]);
+            row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, f64::from(active)]);
             self.series.push(row);
         }
     }

@@ -80,6 +80,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     let mut hil = Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t)))?;
 
     let wall = Instant::now();
+    let cpu0 = crate::cputime::thread_cpu_s();
     let mut rec = Recorder::new(5);
     let mut feed_changed = false;
     let mut auto_at_s: Option<f64> = None;
@@ -95,7 +96,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
             c.rotation = Hil::feed_command(FEED_TOP);
             hil.src.set_command(c);
         }
-        let mode = hil.src.last_status().map(|s| s.mode);
+        let mode = Some(hil.controller.mode());
         if mode == Some(Mode::Auto) && auto_at_s.is_none() {
             auto_at_s = Some(t);
         }
@@ -115,6 +116,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     }
     progress(1.0);
     let wall_s = wall.elapsed().as_secs_f64();
+    let cpu_s = crate::cputime::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
 
     let violations = hil
         .plant
@@ -163,6 +165,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     let rms_m = rec.focus_y.rms().max(rec.focus_z.rms());
     let mut out = Outcome::new("track", checks)
         .timed(hil.time_s(), wall_s)
+        .cpu(cpu_s)
         .figure("focus_error_max_m", max_m)
         .figure("focus_error_rms_m", rms_m)
         .figure("focus_error_y_max_m", rec.focus_y.max_abs)

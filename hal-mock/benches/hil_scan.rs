@@ -1,0 +1,62 @@
+//! One HIL scan (the firmware's `Cabinet::scan` over the virtual devices, the SRC and ASC
+//! simulators) plus 20 ms of plant, in the middle of a tracking pass.
+//!
+//! `cargo bench -p hal-mock --bench hil_scan`. Criterion (the standard Rust statistics-driven
+//! benchmark harness) reports the time per iteration; 20 ms divided by it is the real-time
+//! factor of the HIL on one core.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use firmware::protocol::{Mode, PositionCommand};
+use hal_mock::hil::{table_from_plant, Hil, HilConfig};
+use hal_mock::profile::PassProfile;
+use hal_mock::scenario::Options;
+use plant_sim::assembly::AssemblyInputs;
+
+fn tracking_hil() -> Hil {
+    let opts = Options::default();
+    let profile = PassProfile::TRACK;
+    let mut plant = opts.plant().expect("plant");
+    plant
+        .set_inputs(AssemblyInputs {
+            elevation_deg: profile.elevation_deg(0.0),
+            ..Default::default()
+        })
+        .expect("inputs");
+    plant.place_at_best_focus();
+    plant.place_rotation_deg(-120.0);
+    let config = HilConfig {
+        settings: opts.settings,
+        src_link: opts.src_link,
+        asc_link: opts.asc_link,
+        seed: 1,
+        table: Some(table_from_plant(&plant)),
+        command: PositionCommand {
+            x_nm: 0,
+            y_nm: 0,
+            z_nm: 0,
+            rotation: Hil::feed_command(1),
+        },
+        mode: Mode::Auto,
+    };
+    let mut hil =
+        Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t))).expect("hil");
+    // Into the rise: table loaded, auto mode, jacks tracking.
+    hil.run_until(60.0, |_| {}).expect("runs");
+    hil
+}
+
+fn bench(c: &mut Criterion) {
+    let mut hil = tracking_hil();
+    c.bench_function("hil scan + 20 ms plant (tracking)", |b| {
+        b.iter(|| hil.step().expect("step"));
+    });
+}
+
+// The macro generates an undocumented public function.
+#[allow(missing_docs)]
+mod group {
+    use super::*;
+    criterion_group!(benches, bench);
+}
+use group::benches;
+criterion_main!(benches);
