@@ -187,6 +187,21 @@ pub struct Assembly {
     weight_n: f64,
     loads_n: [f64; JACKS],
     beyond_final: [bool; LIMIT_AXES],
+    kind_counts: StepKindCounts,
+}
+
+/// How many jack steps took each treatment ([`StepKind`]) since the assembly was built: the
+/// share of fine steps is what the plant's speed depends on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepKindCounts {
+    /// Shaft held (brake or static friction).
+    pub held: u64,
+    /// One exact ZOH step.
+    pub exact: u64,
+    /// Refined in fine sub-steps.
+    pub fine: u64,
+    /// Motor alone (broken coupling).
+    pub broken: u64,
 }
 
 impl Assembly {
@@ -259,6 +274,7 @@ impl Assembly {
             weight_n,
             loads_n: gravity::jack_loads_n(weight_n, inputs.elevation_deg),
             beyond_final: [false; LIMIT_AXES],
+            kind_counts: StepKindCounts::default(),
         };
         a.place_jacks_m([0.0; JACKS]);
         Ok(a)
@@ -366,7 +382,13 @@ impl Assembly {
                 broken_coupling: self.faults.broken_coupling.get(i).copied().unwrap_or(false),
             };
             if let Some(j) = self.jacks.get_mut(i) {
-                j.step(dt_s, &input)?;
+                let c = &mut self.kind_counts;
+                match j.step(dt_s, &input)? {
+                    StepKind::Held => c.held += 1,
+                    StepKind::Exact => c.exact += 1,
+                    StepKind::Fine => c.fine += 1,
+                    StepKind::Broken => c.broken += 1,
+                }
             }
         }
         let rot = |a: &Self, d: usize| RotationDriveInput {
@@ -559,6 +581,11 @@ impl Assembly {
         } else {
             self.jacks.get(axis).map(|j| j.limits())
         }
+    }
+
+    /// How many jack steps took each treatment so far.
+    pub fn step_kind_counts(&self) -> StepKindCounts {
+        self.kind_counts
     }
 
     /// Per limit axis: has it ever been past a final limit (checked after every step)?

@@ -169,6 +169,11 @@ fn tracking_the_focus_holds_the_accuracy() {
         el += 0.25 * DT;
     }
     assert!(worst < 0.05e-3, "focus error {worst} m");
+    // steady tracking is whole exact steps: the plant's speed rests on it
+    let k = a.step_kind_counts();
+    let total = k.held + k.exact + k.fine + k.broken;
+    assert!(k.fine * 100 < total, "{k:?}");
+    assert!(k.exact * 2 > total, "{k:?}");
 }
 
 fn sample_after(a: &mut Assembly, seconds: f64, targets: &[f64; JACKS]) -> SensorSample {
