@@ -40,7 +40,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("jacks_moving_rotation_preloaded", |b| {
         b.iter(|| {
             k += 1;
-            if k % 2000 == 0 {
+            if k.is_multiple_of(2000) {
                 let mut inputs = *a.inputs();
                 for v in inputs.command_v.iter_mut().take(6) {
                     *v = -*v;
