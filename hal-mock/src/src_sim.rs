@@ -397,6 +397,7 @@ mod tests {
             exec_mean_us: 0,
             overrun_count: 0,
             last_src_seq: 0,
+            last_position_seq: 0,
             src_rx_errors: 0,
             asc_rx_errors: 0,
         }
