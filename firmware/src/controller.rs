@@ -8,8 +8,9 @@
 //! Order within a scan (DESIGN.md):
 //! 1. timing (watchdog gap, overrun, cycle statistics);
 //! 2. transducers and switches → positions, transducer/following/limit/drive/e-stop checks;
-//! 3. the elevation link, then the SRC link: every frame validated, answered with an
-//!    acknowledgement; a refused frame changes nothing;
+//! 3. the elevation link, then the SRC link: every frame validated and answered (an accepted
+//!    position command by the status, every other frame by an acknowledgement); a refused
+//!    frame changes nothing;
 //! 4. mode: any latched safety interlock forces `Fault` now;
 //! 5. setpoints by mode (auto: command + offset table(elevation) → kinematics → jack targets);
 //! 6. per jack: deadband → P loop (speed and acceleration limits, directional inhibits) → DAC;
@@ -29,7 +30,7 @@ use crate::position_loop::{Inhibit, LoopGains, PositionLoop};
 use crate::protocol::{
     degrees_to_udeg, flags, metres_to_nm, nm_to_metres, udeg_to_degrees, Ack, AscDecoder,
     AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, RotationCommand, SrcDecoder,
-    SrcMessage, SrdcMessage, Status, TxSequence, DEFAULT_RESYNC_AFTER_US,
+    SrcMessage, SrdcMessage, Status, TxSequence, DEFAULT_RESYNC_AFTER_US, TYPE_POSITION,
 };
 use crate::rotation::{Rotation, RotationGains};
 use crate::settings::{AxisLimits, Settings, SettingsError};
@@ -39,8 +40,9 @@ use crate::transducer::{jack_position_m, rotation_angle_deg};
 use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
-/// (119 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). More SRC frames than this
-/// in one scan are still processed; their acknowledgements are dropped and counted
+/// (121 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). An accepted position
+/// command has none (the status acknowledges it); more acknowledged SRC frames than this in one
+/// scan are still processed; their acknowledgements are dropped and counted
 /// ([`Controller::acks_dropped`]).
 pub const MAX_ACKS_PER_SCAN: usize = 11;
 /// Axis bit for cabinet-wide trips in [`InterlockState::tripped_axes`].
@@ -139,6 +141,7 @@ pub struct Controller {
     src_rx_errors: u16,
     asc_rx_errors: u16,
     acks_dropped: u32,
+    last_position_seq: Option<u16>,
     acks: heapless::Vec<Ack, MAX_ACKS_PER_SCAN>,
     out: OutputImage,
 }
@@ -203,6 +206,7 @@ impl Controller {
             src_rx_errors: 0,
             asc_rx_errors: 0,
             acks_dropped: 0,
+            last_position_seq: None,
             acks: heapless::Vec::new(),
             out: OutputImage::safe(),
             settings,
@@ -228,10 +232,17 @@ impl Controller {
                 let ack = match r {
                     Ok(rx) => {
                         let t = rx.message.msg_type();
+                        let result = self.handle(&rx.message, now);
+                        if result.is_ok() && t == TYPE_POSITION {
+                            // Acknowledged implicitly by this scan's status
+                            // (`last_position_seq`, PROTOCOL.md §3): no ack frame.
+                            self.last_position_seq = Some(rx.seq);
+                            continue;
+                        }
                         Ack {
                             acked_seq: rx.seq,
                             acked_type: t,
-                            result: self.handle(&rx.message, now),
+                            result,
                         }
                     }
                     Err(rej) => {
@@ -831,6 +842,9 @@ impl Controller {
         {
             f |= flags::ROTATION_IN_POSITION;
         }
+        if self.last_position_seq.is_some() {
+            f |= flags::POSITION_ACCEPTED;
+        }
         f
     }
 
@@ -867,6 +881,7 @@ impl Controller {
             exec_mean_us: self.stats.mean_us(),
             overrun_count: self.stats.overruns(),
             last_src_seq: self.src.sequence().last().unwrap_or(0),
+            last_position_seq: self.last_position_seq.unwrap_or(0),
             src_rx_errors: self.src_rx_errors,
             asc_rx_errors: self.asc_rx_errors,
         }

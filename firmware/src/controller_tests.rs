@@ -613,11 +613,28 @@ fn test_auto_command_plus_offset_beyond_travel_is_refused() {
     b.track(3, 45.0, 0.0, 0.0, 0.0, 2);
     b.request_mode(Mode::Standby);
     b.request_mode(Mode::Auto);
+    let acks = b.acks.len();
     b.track(3, 45.0, 0.0, 0.02, 0.0, 2);
-    assert_eq!(b.last_ack().result, Ok(()), "0.12 m is inside +0.127 m");
+    // Accepted position commands are acknowledged by the status alone (PROTOCOL.md §3).
+    assert_eq!(b.acks.len(), acks, "no ack frame for an accepted command");
+    let st = b.last_status.unwrap();
+    assert_ne!(st.flags & flags::POSITION_ACCEPTED, 0);
+    assert_eq!(
+        st.last_position_seq,
+        b.src_seq - 1,
+        "0.12 m is inside +0.127 m"
+    );
+    let refused_seq = b.src_seq;
     b.position(0.0, 0.03, 0.0, 2);
     b.scan();
     assert_eq!(b.last_ack().result, Err(ErrorCode::CommandOutsideTravel));
+    assert_eq!(b.last_ack().acked_seq, refused_seq);
+    assert_eq!(b.last_ack().acked_type, crate::protocol::TYPE_POSITION);
+    assert_eq!(
+        b.last_status.unwrap().last_position_seq,
+        refused_seq - 1,
+        "refused: unchanged"
+    );
     assert_eq!(
         b.c.jacks()[1].target_m.to_num::<f64>(),
         (0.12f64 * 16_777_216.0).round() / 16_777_216.0

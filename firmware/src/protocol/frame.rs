@@ -9,7 +9,7 @@
 
 use crc::{Crc, CRC_16_IBM_3740};
 
-use super::wire::Writer;
+use super::wire::{crc16, Writer};
 use super::ErrorCode;
 
 /// Largest decoded payload (type, sequence, body and CRC) any link carries [bytes].
@@ -23,33 +23,38 @@ pub const MAX_FRAME: usize = cobs::max_encoding_length(MAX_PAYLOAD) + 2;
 
 /// The frame CRC: CRC-16/IBM-3740 (a.k.a. CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, not
 /// reflected, xorout 0; check value 0x29B1 over `"123456789"`), computed over type, sequence
-/// and body. Hamming distance 4 for every frame length used here.
+/// and body. Hamming distance 4 for every frame length used here. The codec itself uses the
+/// byte-wise table of [`super::wire`] (same CRC, checked against this one in the tests).
 pub static FRAME_CRC: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);
 
-/// Builds a payload (header, body, CRC) with `write_body` and frames it into `out`.
-/// Returns the frame length; on [`ErrorCode::BufferFull`] `out` holds garbage but the caller
-/// has not counted it.
+/// Zeros to open a frame's room at the end of a transmit buffer (one copy per frame).
+static ROOM: [u8; MAX_FRAME] = [0; MAX_FRAME];
+
+/// Appends one frame (header, body from `write_body`, CRC) to `out` in a single pass (see
+/// [`Writer`]). Returns the frame length; on [`ErrorCode::BufferFull`] `out` is unchanged.
 pub(crate) fn encode_frame(
     msg_type: u8,
     seq: u16,
     write_body: impl FnOnce(&mut Writer<'_>) -> Result<(), ErrorCode>,
-    out: &mut [u8],
+    out: &mut heapless::vec::VecView<u8>,
 ) -> Result<usize, ErrorCode> {
-    let mut payload = [0u8; MAX_PAYLOAD];
-    let mut w = Writer::new(&mut payload);
-    w.u8(msg_type)?;
-    w.u16(seq)?;
-    write_body(&mut w)?;
-    let crc = FRAME_CRC.checksum(w.written());
-    w.u16(crc)?;
-    let len = w.len();
-    let payload = payload.get(..len).ok_or(ErrorCode::BufferFull)?;
-
-    let (first, rest) = out.split_first_mut().ok_or(ErrorCode::BufferFull)?;
-    *first = 0;
-    let stuffed = cobs::try_encode(payload, rest).map_err(|_| ErrorCode::BufferFull)?;
-    *rest.get_mut(stuffed).ok_or(ErrorCode::BufferFull)? = 0;
-    Ok(stuffed.saturating_add(2))
+    let start = out.len();
+    let room = MAX_FRAME.min(out.capacity().saturating_sub(start));
+    let _ = out.extend_from_slice(ROOM.get(..room).unwrap_or(&[]));
+    let len = match out.get_mut(start..) {
+        Some(buf) => {
+            let mut w = Writer::begin(buf);
+            // Field methods only count; `finish` reports a frame that did not fit.
+            let _ = w
+                .u8(msg_type)
+                .and_then(|()| w.u16(seq))
+                .and_then(|()| write_body(&mut w));
+            w.finish()
+        }
+        None => Err(ErrorCode::BufferFull),
+    };
+    out.truncate(start.saturating_add(*len.as_ref().unwrap_or(&0)));
+    len
 }
 
 /// Byte-wise frame receiver: un-stuffs, bounds the length, checks the CRC.
@@ -110,7 +115,7 @@ impl FrameDecoder {
             return Err(ErrorCode::BadLength);
         }
         let (data, crc) = frame.split_last_chunk::<2>().ok_or(ErrorCode::BadLength)?;
-        if FRAME_CRC.checksum(data) != u16::from_le_bytes(*crc) {
+        if crc16(data) != u16::from_le_bytes(*crc) {
             self.len = 0;
             return Err(ErrorCode::BadCrc);
         }

@@ -90,20 +90,27 @@ pub trait Message: Sized {
     /// Encodes a whole frame (both delimiters) with sequence number `seq` into `out`; returns
     /// its length. [`MAX_FRAME`] bytes always suffice.
     fn encode(&self, seq: u16, out: &mut [u8]) -> Result<usize, ErrorCode> {
-        frame::encode_frame(self.msg_type(), seq, |w| self.write_body(w), out)
+        let mut v = heapless::Vec::<u8, MAX_FRAME>::new();
+        let len = self.encode_into(seq, &mut v)?;
+        out.get_mut(..len)
+            .ok_or(ErrorCode::BufferFull)?
+            .copy_from_slice(&v);
+        Ok(len)
     }
 
-    /// Appends a whole frame to `out`; on [`ErrorCode::BufferFull`] `out` is unchanged.
+    /// Appends a whole frame to `out` in one pass (no intermediate buffer); returns its length.
+    /// On [`ErrorCode::BufferFull`] `out` is unchanged.
     fn encode_into<const N: usize>(
         &self,
         seq: u16,
         out: &mut heapless::Vec<u8, N>,
-    ) -> Result<(), ErrorCode> {
-        let mut buf = [0u8; MAX_FRAME];
-        let len = self.encode(seq, &mut buf)?;
-        let frame = buf.get(..len).ok_or(ErrorCode::BufferFull)?;
-        out.extend_from_slice(frame)
-            .map_err(|_| ErrorCode::BufferFull)
+    ) -> Result<usize, ErrorCode> {
+        frame::encode_frame(
+            self.msg_type(),
+            seq,
+            |w| self.write_body(w),
+            out.as_mut_view(),
+        )
     }
 }
 

@@ -1,4 +1,5 @@
-//! SRDC → SRC: status (one per scan or as the controller decides) and acknowledgements.
+//! SRDC → SRC: status (one per scan) and acknowledgements (of every SRC frame except an
+//! accepted position command, which the status acknowledges by `last_position_seq`).
 
 use super::wire::{Reader, Writer};
 use super::{ErrorCode, Message, Mode, Rejected};
@@ -31,8 +32,10 @@ pub mod flags {
     pub const IN_POSITION: u16 = 1 << 8;
     /// The rotation axis is at its target within the rotation accuracy.
     pub const ROTATION_IN_POSITION: u16 = 1 << 9;
+    /// A position command was accepted since start: `last_position_seq` is valid.
+    pub const POSITION_ACCEPTED: u16 = 1 << 10;
     /// All defined bits.
-    pub const DEFINED: u16 = (1 << 10) - 1;
+    pub const DEFINED: u16 = (1 << 11) - 1;
 }
 
 /// The controller's status report.
@@ -81,8 +84,12 @@ pub struct Status {
     pub exec_mean_us: u32,
     /// Scans that overran the 20 ms period.
     pub overrun_count: u32,
-    /// Last accepted SRC sequence number.
+    /// Last SRC sequence number the decoder accepted (any message type, also one the
+    /// controller then refused).
     pub last_src_seq: u16,
+    /// Sequence number of the last position command accepted and applied (valid with
+    /// [`flags::POSITION_ACCEPTED`]): the implicit acknowledgement of position commands.
+    pub last_position_seq: u16,
     /// Refused SRC frames since start (wrapping).
     pub src_rx_errors: u16,
     /// Refused elevation frames since start (wrapping).
@@ -176,6 +183,7 @@ impl Message for SrdcMessage {
                     exec_mean_us: r.u32()?,
                     overrun_count: r.u32()?,
                     last_src_seq: r.u16()?,
+                    last_position_seq: r.u16()?,
                     src_rx_errors: r.u16()?,
                     asc_rx_errors: r.u16()?,
                 };
@@ -231,6 +239,7 @@ impl Message for SrdcMessage {
                 w.u32(s.exec_mean_us)?;
                 w.u32(s.overrun_count)?;
                 w.u16(s.last_src_seq)?;
+                w.u16(s.last_position_seq)?;
                 w.u16(s.src_rx_errors)?;
                 w.u16(s.asc_rx_errors)
             }

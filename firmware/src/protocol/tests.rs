@@ -95,9 +95,9 @@ fn decode_one<M: Message + core::fmt::Debug>(bytes: &[u8]) -> Result<Received<M>
 
 /// A frame with a valid CRC around an arbitrary payload (type, seq, body).
 fn raw_frame(msg_type: u8, seq: u16, body: &[u8]) -> Vec<u8> {
-    let mut buf = [0u8; MAX_FRAME];
-    let n = frame::encode_frame(msg_type, seq, |w| w.bytes(body), &mut buf).unwrap();
-    buf[..n].to_vec()
+    let mut buf = heapless::Vec::<u8, MAX_FRAME>::new();
+    frame::encode_frame(msg_type, seq, |w| w.bytes(body), buf.as_mut_view()).unwrap();
+    buf.to_vec()
 }
 
 fn src_code(bytes: &[u8]) -> ErrorCode {
@@ -135,7 +135,8 @@ fn example_status() -> Status {
             | flags::DRIVES_ENABLED
             | flags::BRAKES_RELEASED
             | flags::IN_POSITION
-            | flags::ROTATION_IN_POSITION,
+            | flags::ROTATION_IN_POSITION
+            | flags::POSITION_ACCEPTED,
         active_interlocks: 0,
         latched_interlocks: 0,
         jack_position_nm: [
@@ -156,6 +157,7 @@ fn example_status() -> Status {
         exec_mean_us: 352,
         overrun_count: 0,
         last_src_seq: 7,
+        last_position_seq: 1,
         src_rx_errors: 1,
         asc_rx_errors: 0,
     }
@@ -237,12 +239,12 @@ fn examples() -> Vec<(&'static str, Vec<u8>, &'static str, &'static str)> {
         (
             "status",
             enc(&SrdcMessage::Status(example_status()), 9),
-            "80 0900 03 CB03 00000000 00000000 \
+            "80 0900 03 CB07 00000000 00000000 \
              40420F00 807BE1FF 807BE1FF A01CE9FF A01CE9FF A01CE9FF \
              78000000 B0FFFFFF C4FFFFFF 28000000 1E000000 ECFFFFFF \
              40420F00 807BE1FF A01CE9FF 000E2707 6AFFFFFF 02 6046B602 03 E160AAFC \
-             36010000 C7010000 60010000 00000000 0700 0100 0000",
-            "00 03 80 09 04 03 CB 03 01 01 01 01 01 01 01 04 40 42 0F 16 80 7B E1 FF 80 7B E1 FF A0 1C E9 FF A0 1C E9 FF A0 1C E9 FF 78 01 01 0A B0 FF FF FF C4 FF FF FF 28 01 01 02 1E 01 01 08 EC FF FF FF 40 42 0F 09 80 7B E1 FF A0 1C E9 FF 14 0E 27 07 6A FF FF FF 02 60 46 B6 02 03 E1 60 AA FC 36 01 01 03 C7 01 01 03 60 01 01 01 01 01 01 02 07 02 01 01 01 03 DD FC 00",
+             36010000 C7010000 60010000 00000000 0700 0100 0100 0000",
+            "00 03 80 09 04 03 CB 07 01 01 01 01 01 01 01 04 40 42 0F 16 80 7B E1 FF 80 7B E1 FF A0 1C E9 FF A0 1C E9 FF A0 1C E9 FF 78 01 01 0A B0 FF FF FF C4 FF FF FF 28 01 01 02 1E 01 01 08 EC FF FF FF 40 42 0F 09 80 7B E1 FF A0 1C E9 FF 14 0E 27 07 6A FF FF FF 02 60 46 B6 02 03 E1 60 AA FC 36 01 01 03 C7 01 01 03 60 01 01 01 01 01 01 02 07 02 01 02 01 01 01 03 BF 25 00",
         ),
         (
             "ack",
@@ -267,6 +269,19 @@ fn grouped_hex(s: &str) -> Vec<u8> {
         .step_by(2)
         .map(|i| u8::from_str_radix(&digits[i..i + 2], 16).unwrap())
         .collect()
+}
+
+#[test]
+fn table_crc16_equals_the_crc_crate() {
+    assert_eq!(super::wire::crc16(b"123456789"), 0x29B1);
+    let data: Vec<u8> = (0..=255u8).chain((0..=255u8).rev()).collect();
+    for n in [0, 1, 2, 3, 4, 5, 17, 128, data.len()] {
+        assert_eq!(
+            super::wire::crc16(&data[..n]),
+            FRAME_CRC.checksum(&data[..n]),
+            "{n} bytes"
+        );
+    }
 }
 
 #[test]
@@ -804,6 +819,7 @@ fn protocol_md_tables_match_the_code() {
         (flags::BRAKES_RELEASED, "BRAKES_RELEASED"),
         (flags::IN_POSITION, "IN_POSITION"),
         (flags::ROTATION_IN_POSITION, "ROTATION_IN_POSITION"),
+        (flags::POSITION_ACCEPTED, "POSITION_ACCEPTED"),
     ];
     let expect: Vec<(u32, String)> = flag_bits
         .iter()

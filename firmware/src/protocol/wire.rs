@@ -1,7 +1,7 @@
 //! Little-endian field readers and writers over byte slices, without panics.
 //!
 //! Every multi-byte integer of the protocol is little-endian; these two types are the only
-//! place that knows it.
+//! place that knows it. The writer also frames (CRC and COBS) as it goes: see [`Writer`].
 
 use super::ErrorCode;
 
@@ -61,67 +61,184 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Writes little-endian fields into a fixed buffer; running out of room is
-/// [`ErrorCode::BufferFull`].
+/// Writes one whole frame, `0x00 | COBS(type | seq | body | CRC-16) | 0x00`, in a single pass:
+/// each field is added to the CRC and stuffed straight into its place in the caller's buffer
+/// (no payload buffer, no second copy). Running out of room is [`ErrorCode::BufferFull`],
+/// reported by [`Writer::finish`] (field methods return `Ok` and only count).
+///
+/// COBS here: the code byte of each block is reserved where the block begins and patched when
+/// it ends (at a 0x00 of the payload, or at the end). A 4-byte field without a zero byte is
+/// copied whole (one word store) — most of the status. Blocks never reach the 254-byte COBS
+/// limit because the buffer is at most [`MAX_FRAME`](super::MAX_FRAME) bytes.
 pub struct Writer<'a> {
     buf: &'a mut [u8],
-    len: usize,
+    /// Next byte to write (may run past `buf`: then the frame did not fit).
+    pos: usize,
+    /// Index of the current block's code byte.
+    code_at: usize,
+    /// The current block's code: 1 + its non-zero bytes so far.
+    code: u8,
+    crc: u16,
 }
 
 impl<'a> Writer<'a> {
-    /// A writer that fills `buf` from its start.
-    pub fn new(buf: &'a mut [u8]) -> Self {
-        Self { buf, len: 0 }
+    /// Starts a frame at the start of `buf` (at most [`MAX_FRAME`](super::MAX_FRAME) bytes
+    /// are used): the leading delimiter, then room for the first code byte.
+    pub(crate) fn begin(buf: &'a mut [u8]) -> Self {
+        let n = buf.len().min(super::MAX_FRAME);
+        let buf = buf.get_mut(..n).unwrap_or(&mut []);
+        if let Some(b) = buf.first_mut() {
+            *b = 0;
+        }
+        Self {
+            buf,
+            pos: 2,
+            code_at: 1,
+            code: 1,
+            crc: CRC16_INIT,
+        }
+    }
+
+    /// Stuffs one payload byte without adding it to the CRC.
+    #[inline(always)]
+    fn stuff(&mut self, b: u8) {
+        if b == 0 {
+            self.close_block();
+            self.code_at = self.pos;
+        } else {
+            if let Some(s) = self.buf.get_mut(self.pos) {
+                *s = b;
+            }
+            self.code = self.code.wrapping_add(1);
+        }
+        self.pos = self.pos.wrapping_add(1);
+    }
+
+    #[inline(always)]
+    fn close_block(&mut self) {
+        if let Some(c) = self.buf.get_mut(self.code_at) {
+            *c = self.code;
+        }
+        self.code = 1;
+    }
+
+    #[inline(always)]
+    fn byte(&mut self, b: u8) {
+        self.crc = crc16_update(self.crc, b);
+        self.stuff(b);
     }
 
     /// Appends raw bytes.
     pub fn bytes(&mut self, data: &[u8]) -> Result<(), ErrorCode> {
-        let end = self
-            .len
-            .checked_add(data.len())
-            .ok_or(ErrorCode::BufferFull)?;
-        let dst = self
-            .buf
-            .get_mut(self.len..end)
-            .ok_or(ErrorCode::BufferFull)?;
-        dst.copy_from_slice(data);
-        self.len = end;
+        for &b in data {
+            self.byte(b);
+        }
         Ok(())
     }
 
     /// Appends a `u8`.
     pub fn u8(&mut self, v: u8) -> Result<(), ErrorCode> {
-        self.bytes(&[v])
+        self.byte(v);
+        Ok(())
     }
 
     /// Appends a little-endian `u16`.
     pub fn u16(&mut self, v: u16) -> Result<(), ErrorCode> {
-        self.bytes(&v.to_le_bytes())
+        for b in v.to_le_bytes() {
+            self.byte(b);
+        }
+        Ok(())
     }
 
     /// Appends a little-endian `i16`.
     pub fn i16(&mut self, v: i16) -> Result<(), ErrorCode> {
-        self.bytes(&v.to_le_bytes())
+        self.u16(u16::from_le_bytes(v.to_le_bytes()))
     }
 
     /// Appends a little-endian `u32`.
     pub fn u32(&mut self, v: u32) -> Result<(), ErrorCode> {
-        self.bytes(&v.to_le_bytes())
+        let bytes = v.to_le_bytes();
+        let [b0, b1, b2, b3] = bytes;
+        let mut crc = self.crc;
+        crc = crc16_update(crc, b0);
+        crc = crc16_update(crc, b1);
+        crc = crc16_update(crc, b2);
+        self.crc = crc16_update(crc, b3);
+        // Some byte is zero iff this is non-zero (the classic bit trick, exact for "any").
+        if v.wrapping_sub(0x0101_0101) & !v & 0x8080_8080 != 0 {
+            for b in bytes {
+                self.stuff(b);
+            }
+        } else {
+            let end = self.pos.wrapping_add(4);
+            if let Some(d) = self.buf.get_mut(self.pos..end) {
+                d.copy_from_slice(&bytes);
+            }
+            self.pos = end;
+            self.code = self.code.wrapping_add(4);
+        }
+        Ok(())
     }
 
     /// Appends a little-endian `i32`.
     pub fn i32(&mut self, v: i32) -> Result<(), ErrorCode> {
-        self.bytes(&v.to_le_bytes())
+        self.u32(u32::from_le_bytes(v.to_le_bytes()))
     }
 
-    /// Bytes written so far.
-    #[allow(clippy::len_without_is_empty)]
-    pub fn len(&self) -> usize {
-        self.len
+    /// Appends the CRC of everything written, closes the last block and the frame; returns the
+    /// frame's length on the wire, or [`ErrorCode::BufferFull`] if it did not fit.
+    pub(crate) fn finish(mut self) -> Result<usize, ErrorCode> {
+        for b in self.crc.to_le_bytes() {
+            self.stuff(b);
+        }
+        self.close_block();
+        let slot = self.buf.get_mut(self.pos).ok_or(ErrorCode::BufferFull)?;
+        *slot = 0;
+        Ok(self.pos.wrapping_add(1))
     }
+}
 
-    /// The bytes written so far.
-    pub fn written(&self) -> &[u8] {
-        self.buf.get(..self.len).unwrap_or(&[])
+/// CRC-16/IBM-3740 initial value.
+const CRC16_INIT: u16 = 0xFFFF;
+
+/// Byte-wise table of CRC-16/IBM-3740 (poly 0x1021, MSB first), built at compile time. The
+/// `crc` crate computes the same CRC (its `Crc::checksum` is used for whole slices and checks
+/// this table in the tests); this table serves the one-pass encoder, which needs the CRC one
+/// byte at a time without a `Digest` per frame.
+static CRC16_TABLE: [u16; 256] = crc16_table();
+
+// Evaluated at compile time only (the static above): an index out of range would fail the build.
+#[allow(clippy::indexing_slicing)]
+const fn crc16_table() -> [u16; 256] {
+    let mut t = [0u16; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = (i as u16) << 8;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 0x8000 != 0 {
+                (c << 1) ^ 0x1021
+            } else {
+                c << 1
+            };
+            k += 1;
+        }
+        t[i] = c;
+        i += 1;
     }
+    t
+}
+
+/// Adds one byte to a CRC-16/IBM-3740 register.
+#[inline(always)]
+pub(crate) fn crc16_update(crc: u16, b: u8) -> u16 {
+    let [hi, _] = crc.to_be_bytes();
+    // The index is a u8: always inside the 256-entry table (the `get` compiles to nothing).
+    let t = CRC16_TABLE.get(usize::from(hi ^ b)).copied().unwrap_or(0);
+    (crc << 8) ^ t
+}
+
+/// CRC-16/IBM-3740 of `data` (the frame CRC), table-driven.
+pub(crate) fn crc16(data: &[u8]) -> u16 {
+    data.iter().fold(CRC16_INIT, |c, &b| crc16_update(c, b))
 }
