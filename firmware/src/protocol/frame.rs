@@ -1,7 +1,8 @@
 //! Framing shared by every link: `0x00, COBS(payload), 0x00`, payload
 //! `[type u8][seq u16 LE][body][CRC-16 LE]`.
 //!
-//! COBS (the `cobs` crate's byte-wise [`cobs::DecoderState`]) removes every 0x00 from the
+//! COBS (stuffed by [`Writer`] in one pass with the CRC, un-stuffed by [`FrameDecoder`]; the
+//! tests check both against the `cobs` crate and a reference) removes every 0x00 from the
 //! payload, so 0x00 marks frame boundaries only: after line noise, a lost byte or an oversized
 //! frame the decoder is back in step at the next delimiter. The leading delimiter costs a byte
 //! per frame and makes the first frame after garbage decodable; back-to-back delimiters are
@@ -58,50 +59,83 @@ pub(crate) fn encode_frame(
 }
 
 /// Byte-wise frame receiver: un-stuffs, bounds the length, checks the CRC.
+///
+/// Its own COBS state machine, state for state the one of the `cobs` crate's
+/// `DecoderState::feed` (idle → code byte → data run → implicit zero or, after a 0xFF block,
+/// none → … → delimiter), but with the state in three plain fields and the data byte stored
+/// in the same call: the decoder sees every received byte, so its per-byte cost counts in
+/// every scan.
 #[derive(Debug)]
 pub(crate) struct FrameDecoder {
-    state: cobs::DecoderState,
     buf: [u8; MAX_PAYLOAD],
     len: usize,
     overflow: bool,
+    /// Between frames: the next non-zero byte is a frame's first code byte.
+    idle: bool,
+    /// Data bytes still due in the current block.
+    left: u8,
+    /// The current block's code is 0xFF: no implicit zero after it.
+    chain: bool,
 }
 
 impl FrameDecoder {
     pub(crate) fn new() -> Self {
         Self {
-            state: cobs::DecoderState::Idle,
             buf: [0; MAX_PAYLOAD],
             len: 0,
             overflow: false,
+            idle: true,
+            left: 0,
+            chain: false,
+        }
+    }
+
+    #[inline(always)]
+    fn store(&mut self, b: u8) {
+        match self.buf.get_mut(self.len) {
+            Some(slot) => {
+                *slot = b;
+                self.len = self.len.wrapping_add(1);
+            }
+            None => self.overflow = true,
         }
     }
 
     /// Feeds one byte. `Some(Ok(()))`: a frame with a good CRC is in [`Self::payload`];
     /// `Some(Err(_))`: a frame ended and was dropped; `None`: no frame ended.
+    #[inline(always)]
     pub(crate) fn push(&mut self, byte: u8) -> Option<Result<(), ErrorCode>> {
-        match self.state.feed(byte) {
-            Ok(cobs::DecodeResult::NoData) => None,
-            Ok(cobs::DecodeResult::DataStart) => {
+        if self.idle {
+            if byte != 0 {
+                self.idle = false;
                 self.len = 0;
                 self.overflow = false;
-                None
+                self.left = byte.wrapping_sub(1);
+                self.chain = byte == 0xFF;
             }
-            Ok(cobs::DecodeResult::DataContinue(b)) => {
-                match self.buf.get_mut(self.len) {
-                    Some(slot) => {
-                        *slot = b;
-                        self.len = self.len.saturating_add(1);
-                    }
-                    None => self.overflow = true,
-                }
-                None
-            }
-            Ok(cobs::DecodeResult::DataComplete) => Some(self.check()),
-            Err(_) => {
-                self.len = 0;
-                Some(Err(ErrorCode::BadFraming))
-            }
+            return None;
         }
+        if self.left > 0 {
+            if byte == 0 {
+                // A delimiter inside a block.
+                self.idle = true;
+                self.len = 0;
+                return Some(Err(ErrorCode::BadFraming));
+            }
+            self.store(byte);
+            self.left = self.left.wrapping_sub(1);
+            return None;
+        }
+        if byte == 0 {
+            self.idle = true;
+            return Some(self.check());
+        }
+        if !self.chain {
+            self.store(0);
+        }
+        self.left = byte.wrapping_sub(1);
+        self.chain = byte == 0xFF;
+        None
     }
 
     fn check(&mut self) -> Result<(), ErrorCode> {

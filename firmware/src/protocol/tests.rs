@@ -911,3 +911,54 @@ proptest! {
         prop_assert_eq!(div_million_floor(n), n / 1_000_000);
     }
 }
+
+/// The frame decoder's COBS state machine against the `cobs` crate's, on arbitrary streams:
+/// same frame boundaries, same payloads, same framing errors.
+fn cobs_crate_events(stream: &[u8]) -> Vec<Result<Vec<u8>, ()>> {
+    let mut st = cobs::DecoderState::Idle;
+    let mut cur = Vec::new();
+    let mut out = Vec::new();
+    for &b in stream {
+        match st.feed(b) {
+            Ok(cobs::DecodeResult::NoData) => {}
+            Ok(cobs::DecodeResult::DataStart) => cur.clear(),
+            Ok(cobs::DecodeResult::DataContinue(x)) => cur.push(x),
+            Ok(cobs::DecodeResult::DataComplete) => out.push(Ok(cur.clone())),
+            Err(_) => out.push(Err(())),
+        }
+    }
+    out
+}
+
+proptest! {
+    #[test]
+    fn frame_decoder_unstuffs_like_the_cobs_crate(
+        stream in proptest::collection::vec(
+            prop_oneof![Just(0u8), Just(1u8), Just(0xFFu8), any::<u8>()], 0..700)
+    ) {
+        let mut d = frame::FrameDecoder::new();
+        let mut ours = Vec::new();
+        let expected = cobs_crate_events(&stream);
+        for &b in &stream {
+            if let Some(r) = d.push(b) {
+                ours.push(r);
+            }
+        }
+        prop_assert_eq!(ours.len(), expected.len());
+        for (o, e) in ours.iter().zip(expected.iter()) {
+            match e {
+                Err(()) => prop_assert_eq!(*o, Err(ErrorCode::BadFraming)),
+                Ok(p) if p.len() > MAX_PAYLOAD => prop_assert_eq!(*o, Err(ErrorCode::FrameTooLong)),
+                Ok(p) if p.len() < 5 => prop_assert_eq!(*o, Err(ErrorCode::BadLength)),
+                Ok(p) => {
+                    let (data, crc) = p.split_at(p.len() - 2);
+                    if ref_crc16(data) == u16::from_le_bytes([crc[0], crc[1]]) {
+                        prop_assert_eq!(*o, Ok(()));
+                    } else {
+                        prop_assert_eq!(*o, Err(ErrorCode::BadCrc));
+                    }
+                }
+            }
+        }
+    }
+}
