@@ -11,7 +11,7 @@
 //!    (20 ms, or the scan's execution time if it overran), and the sensors are sampled.
 //!
 //! Faults that concern the cabinet rather than the physics (link loss, corruption, a bad table
-//! download, a slow scan) are flags in the assembly's [`FaultSet`]; the runner turns them into
+//! download, a slow scan) are flags in the assembly's [`FaultSet`](plant_sim::assembly::FaultSet); the runner turns them into
 //! link states, SRC behaviour and simulated execution time here.
 
 use firmware::cabinet::{Cabinet, CabinetPins, ScanReport};
@@ -20,7 +20,7 @@ use firmware::image::{InputImage, OutputImage, ADC_ROTATION, DAC_CHANNELS};
 use firmware::protocol::{Mode, PositionCommand, RotationCommand};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::{table_crc, TablePoint};
-use plant_sim::assembly::{Assembly, AssemblyInputs, FaultSet, SensorSample};
+use plant_sim::assembly::{Assembly, AssemblyInputs, SensorSample};
 
 use crate::adc::MockAdc;
 use crate::asc_sim::AscSim;
@@ -159,6 +159,16 @@ pub fn corrupt_table(points: &[TablePoint]) -> Vec<TablePoint> {
     bad
 }
 
+/// The fault flags of the plant's `FaultSet` that act on the cabinet, not the physics.
+#[derive(Clone, Copy, Debug)]
+struct CabinetFaults {
+    src_link_loss: bool,
+    elevation_link_loss: bool,
+    bit_error_rate: f64,
+    bad_table_download: bool,
+    slow_scan_extra_us: u32,
+}
+
 /// Firmware, virtual cabinet, plant and the two peers, advanced together.
 pub struct Hil {
     /// The simulated positioner.
@@ -282,7 +292,7 @@ impl Hil {
     }
 
     /// Turn the cabinet-level fault flags into link states, SRC behaviour and exec time.
-    fn apply_cabinet_faults(&mut self, faults: &FaultSet) {
+    fn apply_cabinet_faults(&mut self, faults: &CabinetFaults) {
         {
             let mut l = self.src_link.borrow_mut();
             l.down = faults.src_link_loss;
@@ -322,8 +332,15 @@ impl Hil {
 
     /// One scan of the firmware, then the plant up to the next scan.
     pub fn step(&mut self) -> Result<(), HilError> {
-        let faults = self.plant.faults().clone();
-        self.apply_cabinet_faults(&faults);
+        let f = self.plant.faults();
+        let flags = CabinetFaults {
+            src_link_loss: f.src_link_loss,
+            elevation_link_loss: f.elevation_link_loss,
+            bit_error_rate: f.bit_error_rate,
+            bad_table_download: f.bad_table_download,
+            slow_scan_extra_us: f.slow_scan_extra_us,
+        };
+        self.apply_cabinet_faults(&flags);
         self.harness.borrow_mut().clock_calls_in_scan = 0;
 
         let report = self.cabinet.scan(&mut self.controller);

@@ -71,13 +71,19 @@ pub struct LinkStats {
 #[derive(Debug)]
 pub struct Link {
     config: LinkConfig,
+    /// Wire time of one byte [ns], from the baud rate.
+    byte_ns: u64,
     rng: Pcg64Mcg,
     /// Link down: every frame in both directions is lost.
     pub down: bool,
     /// Bytes towards the board with their arrival times [ns].
     to_board: VecDeque<(u64, u8)>,
-    /// Bytes from the board with their arrival times at the peer [ns].
-    from_board: VecDeque<(u64, u8)>,
+    /// Bursts of bytes from the board on their way to the peer.
+    from_board: VecDeque<Burst>,
+    /// Bytes the board wrote at `pending_at_us`, not yet on the wire.
+    pending: Vec<u8>,
+    /// When the pending bytes were written [µs].
+    pending_at_us: u64,
     /// The wire towards the board is busy until this time [ns].
     to_board_free_ns: u64,
     /// The wire from the board is busy until this time [ns].
@@ -90,10 +96,13 @@ impl Link {
     pub fn new(config: LinkConfig, seed: u64) -> Self {
         Self {
             config,
+            byte_ns: Self::byte_ns_of(&config),
             rng: Pcg64Mcg::seed_from_u64(seed),
             down: false,
             to_board: VecDeque::new(),
             from_board: VecDeque::new(),
+            pending: Vec::with_capacity(512),
+            pending_at_us: 0,
             to_board_free_ns: 0,
             from_board_free_ns: 0,
             stats: LinkStats::default(),
@@ -112,7 +121,10 @@ impl Link {
 
     /// Change the impairments (e.g. a fault switching corruption on).
     pub fn set_config(&mut self, config: LinkConfig) {
-        self.config = config;
+        if config != self.config {
+            self.byte_ns = Self::byte_ns_of(&config);
+            self.config = config;
+        }
     }
 
     /// Traffic counters.
@@ -122,21 +134,33 @@ impl Link {
 
     /// Wire time of one byte (10 bits) [ns]; 0 without a line rate.
     fn byte_time_ns(&self) -> u64 {
-        if self.config.baud == 0 {
+        self.byte_ns
+    }
+
+    fn byte_ns_of(config: &LinkConfig) -> u64 {
+        if config.baud == 0 {
             0
         } else {
-            10_000_000_000 / u64::from(self.config.baud)
+            10_000_000_000 / u64::from(config.baud)
         }
     }
 
-    fn corrupt(&mut self, mut b: u8) -> u8 {
+    #[inline]
+    fn corrupt(&mut self, b: u8) -> u8 {
+        if self.config.bit_error_rate > 0.0 {
+            self.flip_bits(b)
+        } else {
+            b
+        }
+    }
+
+    #[cold]
+    fn flip_bits(&mut self, mut b: u8) -> u8 {
         let ber = self.config.bit_error_rate;
-        if ber > 0.0 {
-            for bit in 0..8 {
-                if self.rng.random::<f64>() < ber {
-                    b ^= 1 << bit;
-                    self.stats.bits_flipped += 1;
-                }
+        for bit in 0..8 {
+            if self.rng.random::<f64>() < ber {
+                b ^= 1 << bit;
+                self.stats.bits_flipped += 1;
             }
         }
         b
@@ -166,12 +190,26 @@ impl Link {
 
     /// Bytes from the board that have reached the peer by `now_us`, appended to `out`.
     pub fn receive_from_board(&mut self, now_us: u64, out: &mut Vec<u8>) {
+        if !self.pending.is_empty() {
+            self.flush_pending();
+        }
         let now_ns = now_us * 1000;
-        while let Some(&(t, b)) = self.from_board.front() {
-            if t > now_ns {
+        while let Some(burst) = self.from_board.front_mut() {
+            if burst.first_arrival_ns > now_ns {
                 break;
             }
-            out.push(b);
+            let arrived = match (now_ns - burst.first_arrival_ns).checked_div(burst.byte_ns) {
+                Some(n) => usize::try_from(n).unwrap_or(usize::MAX).saturating_add(1),
+                None => usize::MAX,
+            }
+            .min(burst.bytes.len());
+            if let Some(new) = burst.bytes.get(burst.taken..arrived) {
+                out.extend_from_slice(new);
+            }
+            burst.taken = burst.taken.max(arrived);
+            if burst.taken < burst.bytes.len() {
+                break;
+            }
             self.from_board.pop_front();
         }
     }
@@ -188,16 +226,49 @@ impl Link {
     }
 
     pub(crate) fn board_write(&mut self, now_us: u64, b: u8) {
+        if !self.pending.is_empty() && now_us != self.pending_at_us {
+            self.flush_pending();
+        }
         self.stats.bytes_from_board += 1;
         if self.down {
             return;
         }
-        let b = self.corrupt(b);
-        let t_ns = self.from_board_free_ns.max(now_us * 1000) + self.byte_time_ns();
-        self.from_board_free_ns = t_ns;
-        self.from_board
-            .push_back((t_ns + self.config.latency_us * 1000, b));
+        self.pending_at_us = now_us;
+        self.pending.push(b);
     }
+
+    /// Put the bytes the board wrote at `pending_at_us` on the wire: one after the other from
+    /// then (or when the wire is free), corrupted as configured. Done in a batch, not per
+    /// `write` call, because a scan writes a whole status frame at one instant.
+    fn flush_pending(&mut self) {
+        let mut bytes = std::mem::take(&mut self.pending);
+        if self.config.bit_error_rate > 0.0 {
+            for b in bytes.iter_mut() {
+                *b = self.flip_bits(*b);
+            }
+        }
+        let byte_ns = self.byte_time_ns();
+        let start_ns = self.from_board_free_ns.max(self.pending_at_us * 1000);
+        self.from_board_free_ns = start_ns + byte_ns * bytes.len() as u64;
+        self.from_board.push_back(Burst {
+            first_arrival_ns: start_ns + byte_ns + self.config.latency_us * 1000,
+            byte_ns,
+            bytes,
+            taken: 0,
+        });
+        self.pending = Vec::with_capacity(256);
+    }
+}
+
+/// Bytes the board wrote at one instant, as they travel to the peer: byte `i` arrives at
+/// `first_arrival_ns + i·byte_ns`.
+#[derive(Debug)]
+struct Burst {
+    first_arrival_ns: u64,
+    byte_ns: u64,
+    bytes: Vec<u8>,
+    /// Bytes already handed to the peer.
+    taken: usize,
 }
 
 /// The board's UART on one link (implements `embedded_hal_nb::serial::Read` and `Write`).

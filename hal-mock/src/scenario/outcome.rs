@@ -86,7 +86,9 @@ impl Outcome {
 
     /// Simulated time per CPU second of the run's thread.
     pub fn realtime_factor_cpu(&self) -> Option<f64> {
-        self.cpu_s.filter(|&c| c > 0.0).map(|c| self.sim_duration_s / c)
+        self.cpu_s
+            .filter(|&c| c > 0.0)
+            .map(|c| self.sim_duration_s / c)
     }
 
     /// Add a figure to the summary.

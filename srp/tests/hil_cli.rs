@@ -1,0 +1,103 @@
+//! `srp track` and the HIL subcommands as a user runs them: exit codes, files, JSON keys.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn srp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_srp"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("srp-hil-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn track_with_defaults_passes_and_prints_the_summary_keys() {
+    let out = temp_dir("track");
+    let r = srp()
+        .args(["track", "--json", "--no-plots", "--out"])
+        .arg(&out)
+        .output()
+        .expect("srp runs");
+    assert!(
+        r.status.success(),
+        "exit {:?}: {}",
+        r.status,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).expect("JSON on stdout");
+    for key in [
+        "scenario",
+        "passed",
+        "sim_duration_s",
+        "wall_s",
+        "focus_error_max_m",
+        "focus_error_rms_m",
+        "final_limit_violations",
+        "interlocks",
+        "realtime_factor",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {v}");
+    }
+    assert_eq!(v["scenario"], "track");
+    assert_eq!(v["passed"], true);
+    assert!(v["focus_error_max_m"].as_f64().unwrap() <= 0.00005);
+    assert!(v["sim_duration_s"].as_f64().unwrap() > 600.0);
+    assert!(out.join("track.csv").is_file());
+    assert!(out.join("summary.json").is_file());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_options_and_files_name_the_key_and_exit_2() {
+    let dir = temp_dir("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let text = plant_sim::params::ARTICLE_TOML.replace("gear_ratio = 16.0", "gear_ratio = -16.0");
+    assert_ne!(
+        text,
+        plant_sim::params::ARTICLE_TOML,
+        "the edit must change the file"
+    );
+    std::fs::write(&bad, text).unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["track".into(), "--params".into(), bad.display().to_string()],
+            "gear_ratio",
+        ),
+        (
+            vec![
+                "track".into(),
+                "--params".into(),
+                "/nonexistent/p.toml".into(),
+            ],
+            "--params",
+        ),
+        (
+            vec!["track".into(), "--duration".into(), "10".into()],
+            "--duration",
+        ),
+        (
+            vec!["track".into(), "--bit-error-rate".into(), "2".into()],
+            "--bit-error-rate",
+        ),
+        (
+            vec!["faults".into(), "--latency-ms=-1".into()],
+            "--latency-ms",
+        ),
+    ];
+    for (args, key) in cases {
+        let r = srp()
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("srp runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(key), "{args:?}: {err} does not name {key}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
