@@ -227,8 +227,11 @@ impl Controller {
         self.check_skew();
 
         self.receive_elevation(input);
-        for &b in input.src_rx.iter() {
-            if let Some(r) = self.src.push(b, now) {
+        let mut rest: &[u8] = &input.src_rx;
+        while !rest.is_empty() {
+            let (used, r) = self.src.push_bytes(rest, now);
+            rest = rest.get(used..).unwrap_or(&[]);
+            if let Some(r) = r {
                 let ack = match r {
                     Ok(rx) => {
                         let t = rx.message.msg_type();
@@ -454,8 +457,11 @@ impl Controller {
 
     fn receive_elevation(&mut self, input: &InputImage) {
         let now = input.now_us;
-        for &b in input.asc_rx.iter() {
-            match self.asc.push(b, now) {
+        let mut rest: &[u8] = &input.asc_rx;
+        while !rest.is_empty() {
+            let (used, r) = self.asc.push_bytes(rest, now);
+            rest = rest.get(used..).unwrap_or(&[]);
+            match r {
                 Some(Ok(rx)) => {
                     let AscMessage::Elevation { elevation_udeg } = rx.message;
                     if self.tracker.accept(elevation_udeg, now).is_err() {

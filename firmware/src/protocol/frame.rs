@@ -90,52 +90,83 @@ impl FrameDecoder {
         }
     }
 
-    #[inline(always)]
-    fn store(&mut self, b: u8) {
-        match self.buf.get_mut(self.len) {
-            Some(slot) => {
-                *slot = b;
-                self.len = self.len.wrapping_add(1);
-            }
-            None => self.overflow = true,
-        }
+    /// Feeds one byte. `Some(Ok(()))`: a frame with a good CRC is in [`Self::payload`];
+    /// `Some(Err(_))`: a frame ended and was dropped; `None`: no frame ended. (Tests; the
+    /// decoder uses [`Self::feed`].)
+    #[cfg(test)]
+    pub(crate) fn push(&mut self, byte: u8) -> Option<Result<(), ErrorCode>> {
+        self.feed(&[byte]).1
     }
 
-    /// Feeds one byte. `Some(Ok(()))`: a frame with a good CRC is in [`Self::payload`];
-    /// `Some(Err(_))`: a frame ended and was dropped; `None`: no frame ended.
-    #[inline(always)]
-    pub(crate) fn push(&mut self, byte: u8) -> Option<Result<(), ErrorCode>> {
-        if self.idle {
-            if byte != 0 {
-                self.idle = false;
-                self.len = 0;
-                self.overflow = false;
-                self.left = byte.wrapping_sub(1);
-                self.chain = byte == 0xFF;
+    /// Feeds bytes until a frame ends: returns how many were used and, if a frame ended with
+    /// the last of them, what [`Self::push`] would have returned for it. The state lives in
+    /// locals (registers) through the loop, so a data byte costs a handful of instructions.
+    pub(crate) fn feed(&mut self, bytes: &[u8]) -> (usize, Option<Result<(), ErrorCode>>) {
+        let mut idle = self.idle;
+        let mut left = self.left;
+        let mut chain = self.chain;
+        let mut len = self.len;
+        let mut overflow = self.overflow;
+        let mut used = 0usize;
+        let mut ended = None;
+        for &b in bytes {
+            used = used.wrapping_add(1);
+            if idle {
+                if b != 0 {
+                    idle = false;
+                    len = 0;
+                    overflow = false;
+                    left = b.wrapping_sub(1);
+                    chain = b == 0xFF;
+                }
+                continue;
             }
-            return None;
-        }
-        if self.left > 0 {
-            if byte == 0 {
-                // A delimiter inside a block.
-                self.idle = true;
-                self.len = 0;
-                return Some(Err(ErrorCode::BadFraming));
+            if left > 0 {
+                if b == 0 {
+                    // A delimiter inside a block.
+                    idle = true;
+                    len = 0;
+                    ended = Some(Err(ErrorCode::BadFraming));
+                    break;
+                }
+                match self.buf.get_mut(len) {
+                    Some(slot) => {
+                        *slot = b;
+                        len = len.wrapping_add(1);
+                    }
+                    None => overflow = true,
+                }
+                left = left.wrapping_sub(1);
+                continue;
             }
-            self.store(byte);
-            self.left = self.left.wrapping_sub(1);
-            return None;
+            if b == 0 {
+                idle = true;
+                ended = Some(Ok(()));
+                break;
+            }
+            if !chain {
+                // The zero a block's end stands for (none after a 0xFF block).
+                match self.buf.get_mut(len) {
+                    Some(slot) => {
+                        *slot = 0;
+                        len = len.wrapping_add(1);
+                    }
+                    None => overflow = true,
+                }
+            }
+            left = b.wrapping_sub(1);
+            chain = b == 0xFF;
         }
-        if byte == 0 {
-            self.idle = true;
-            return Some(self.check());
-        }
-        if !self.chain {
-            self.store(0);
-        }
-        self.left = byte.wrapping_sub(1);
-        self.chain = byte == 0xFF;
-        None
+        self.idle = idle;
+        self.left = left;
+        self.chain = chain;
+        self.len = len;
+        self.overflow = overflow;
+        let ended = match ended {
+            Some(Ok(())) => Some(self.check()),
+            other => other,
+        };
+        (used, ended)
     }
 
     fn check(&mut self) -> Result<(), ErrorCode> {

@@ -166,35 +166,53 @@ impl<M: Message> Decoder<M> {
     /// Returns `None` until a frame ends, then the message or why it was refused. A refused
     /// frame changes nothing but the decoder's own framing state.
     pub fn push(&mut self, byte: u8, now_us: u32) -> Option<Result<Received<M>, Rejected>> {
-        let framed = self.frame.push(byte)?;
-        Some(
-            framed
-                .map_err(|code| Rejected {
-                    seq: 0,
-                    msg_type: 0,
-                    code,
-                })
-                .and_then(|()| {
-                    let payload = self.frame.payload();
-                    let (msg_type, seq, body) = match payload {
-                        [t, s0, s1, body @ ..] => (*t, u16::from_le_bytes([*s0, *s1]), body),
-                        _ => {
-                            return Err(Rejected {
-                                seq: 0,
-                                msg_type: 0,
-                                code: ErrorCode::BadLength,
-                            });
-                        }
-                    };
-                    let reject = |code| Rejected {
-                        seq,
-                        msg_type,
+        self.push_bytes(&[byte], now_us).1
+    }
+
+    /// Feeds received bytes up to the end of the next frame: returns how many bytes were used
+    /// and, if a frame ended, its message or why it was refused (as [`Self::push`] would
+    /// have for its last byte). Call again with the rest. This is the fast path: the framing
+    /// state stays in registers over a whole run of bytes.
+    pub fn push_bytes(
+        &mut self,
+        bytes: &[u8],
+        now_us: u32,
+    ) -> (usize, Option<Result<Received<M>, Rejected>>) {
+        let (used, framed) = self.frame.feed(bytes);
+        let Some(framed) = framed else {
+            return (used, None);
+        };
+        (
+            used,
+            Some(
+                framed
+                    .map_err(|code| Rejected {
+                        seq: 0,
+                        msg_type: 0,
                         code,
-                    };
-                    let message = M::parse(msg_type, body).map_err(reject)?;
-                    self.guard.check_and_accept(seq, now_us).map_err(reject)?;
-                    Ok(Received { seq, message })
-                }),
+                    })
+                    .and_then(|()| {
+                        let payload = self.frame.payload();
+                        let (msg_type, seq, body) = match payload {
+                            [t, s0, s1, body @ ..] => (*t, u16::from_le_bytes([*s0, *s1]), body),
+                            _ => {
+                                return Err(Rejected {
+                                    seq: 0,
+                                    msg_type: 0,
+                                    code: ErrorCode::BadLength,
+                                });
+                            }
+                        };
+                        let reject = |code| Rejected {
+                            seq,
+                            msg_type,
+                            code,
+                        };
+                        let message = M::parse(msg_type, body).map_err(reject)?;
+                        self.guard.check_and_accept(seq, now_us).map_err(reject)?;
+                        Ok(Received { seq, message })
+                    }),
+            ),
         )
     }
 

@@ -37,16 +37,19 @@ impl<'a> Reader<'a> {
     }
 
     /// Reads a little-endian `i16`.
+    #[inline(always)]
     pub fn i16(&mut self) -> Result<i16, ErrorCode> {
         Ok(i16::from_le_bytes(self.take::<2>()?))
     }
 
     /// Reads a little-endian `u32`.
+    #[inline(always)]
     pub fn u32(&mut self) -> Result<u32, ErrorCode> {
         Ok(u32::from_le_bytes(self.take::<4>()?))
     }
 
     /// Reads a little-endian `i32`.
+    #[inline(always)]
     pub fn i32(&mut self) -> Result<i32, ErrorCode> {
         Ok(i32::from_le_bytes(self.take::<4>()?))
     }
@@ -137,12 +140,14 @@ impl<'a> Writer<'a> {
     }
 
     /// Appends a `u8`.
+    #[inline(always)]
     pub fn u8(&mut self, v: u8) -> Result<(), ErrorCode> {
         self.byte(v);
         Ok(())
     }
 
     /// Appends a little-endian `u16`.
+    #[inline(always)]
     pub fn u16(&mut self, v: u16) -> Result<(), ErrorCode> {
         for b in v.to_le_bytes() {
             self.byte(b);
@@ -151,19 +156,16 @@ impl<'a> Writer<'a> {
     }
 
     /// Appends a little-endian `i16`.
+    #[inline(always)]
     pub fn i16(&mut self, v: i16) -> Result<(), ErrorCode> {
         self.u16(u16::from_le_bytes(v.to_le_bytes()))
     }
 
     /// Appends a little-endian `u32`.
+    #[inline(always)]
     pub fn u32(&mut self, v: u32) -> Result<(), ErrorCode> {
         let bytes = v.to_le_bytes();
-        let [b0, b1, b2, b3] = bytes;
-        let mut crc = self.crc;
-        crc = crc16_update(crc, b0);
-        crc = crc16_update(crc, b1);
-        crc = crc16_update(crc, b2);
-        self.crc = crc16_update(crc, b3);
+        self.crc = crc16_update4(self.crc, bytes);
         // Some byte is zero iff this is non-zero (the classic bit trick, exact for "any").
         if v.wrapping_sub(0x0101_0101) & !v & 0x8080_8080 != 0 {
             for b in bytes {
@@ -181,6 +183,7 @@ impl<'a> Writer<'a> {
     }
 
     /// Appends a little-endian `i32`.
+    #[inline(always)]
     pub fn i32(&mut self, v: i32) -> Result<(), ErrorCode> {
         self.u32(u32::from_le_bytes(v.to_le_bytes()))
     }
@@ -201,16 +204,17 @@ impl<'a> Writer<'a> {
 /// CRC-16/IBM-3740 initial value.
 const CRC16_INIT: u16 = 0xFFFF;
 
-/// Byte-wise table of CRC-16/IBM-3740 (poly 0x1021, MSB first), built at compile time. The
-/// `crc` crate computes the same CRC (its `Crc::checksum` is used for whole slices and checks
-/// this table in the tests); this table serves the one-pass encoder, which needs the CRC one
-/// byte at a time without a `Digest` per frame.
-static CRC16_TABLE: [u16; 256] = crc16_table();
+/// Tables of CRC-16/IBM-3740 (poly 0x1021, MSB first) built at compile time: `[0]` is the
+/// classic byte-wise table, `[k]` the same for a byte followed by k zero bytes, so that four
+/// bytes take four independent look-ups ("slicing by 4", 2 KiB of flash) instead of a chain of
+/// four. The `crc` crate computes the same CRC (its `Crc::checksum` is checked against these
+/// tables in the tests); the codec needs the CRC a field at a time, inside its one pass.
+static CRC16_TABLES: [[u16; 256]; 4] = crc16_tables();
 
 // Evaluated at compile time only (the static above): an index out of range would fail the build.
 #[allow(clippy::indexing_slicing)]
-const fn crc16_table() -> [u16; 256] {
-    let mut t = [0u16; 256];
+const fn crc16_tables() -> [[u16; 256]; 4] {
+    let mut t = [[0u16; 256]; 4];
     let mut i = 0;
     while i < 256 {
         let mut c = (i as u16) << 8;
@@ -223,22 +227,58 @@ const fn crc16_table() -> [u16; 256] {
             };
             k += 1;
         }
-        t[i] = c;
+        t[0][i] = c;
         i += 1;
     }
+    let mut s = 1;
+    while s < 4 {
+        let mut i = 0;
+        while i < 256 {
+            let prev = t[s - 1][i];
+            t[s][i] = (prev << 8) ^ t[0][(prev >> 8) as usize];
+            i += 1;
+        }
+        s += 1;
+    }
     t
+}
+
+/// Look-up in table `k`; the index is a u8, always inside (the `get`s compile to nothing).
+#[inline(always)]
+fn lut(k: usize, i: u8) -> u16 {
+    CRC16_TABLES
+        .get(k)
+        .and_then(|t| t.get(usize::from(i)))
+        .copied()
+        .unwrap_or(0)
 }
 
 /// Adds one byte to a CRC-16/IBM-3740 register.
 #[inline(always)]
 pub(crate) fn crc16_update(crc: u16, b: u8) -> u16 {
     let [hi, _] = crc.to_be_bytes();
-    // The index is a u8: always inside the 256-entry table (the `get` compiles to nothing).
-    let t = CRC16_TABLE.get(usize::from(hi ^ b)).copied().unwrap_or(0);
-    (crc << 8) ^ t
+    (crc << 8) ^ lut(0, hi ^ b)
 }
 
-/// CRC-16/IBM-3740 of `data` (the frame CRC), table-driven.
+/// Adds four bytes (in wire order) to a CRC-16/IBM-3740 register.
+#[inline(always)]
+pub(crate) fn crc16_update4(crc: u16, b: [u8; 4]) -> u16 {
+    let [hi, lo] = crc.to_be_bytes();
+    let [b0, b1, b2, b3] = b;
+    lut(3, hi ^ b0) ^ lut(2, lo ^ b1) ^ lut(1, b2) ^ lut(0, b3)
+}
+
+/// CRC-16/IBM-3740 of `data` (the frame CRC), four bytes at a time.
 pub(crate) fn crc16(data: &[u8]) -> u16 {
-    data.iter().fold(CRC16_INIT, |c, &b| crc16_update(c, b))
+    let mut words = data.chunks_exact(4);
+    let mut crc = CRC16_INIT;
+    for w in words.by_ref() {
+        let mut b = [0u8; 4];
+        b.copy_from_slice(w);
+        crc = crc16_update4(crc, b);
+    }
+    words
+        .remainder()
+        .iter()
+        .fold(crc, |c, &b| crc16_update(c, b))
 }
