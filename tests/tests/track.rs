@@ -8,3 +8,21 @@ fn track_pass_holds_focus_within_table_1() {
     let o = track(&Options::default(), &mut |_| {}).expect("track runs");
     assert_passed(&o);
 }
+
+/// The checks bite: with the article's literal 1.27 mm deadband the same pass cannot hold
+/// Table 1's 0.05 mm, and the scenario must say so.
+#[test]
+fn track_with_the_article_deadband_fails_the_focus_check() {
+    let opts = Options {
+        settings: firmware::settings::Settings::article_deadband(),
+        ..Options::default()
+    };
+    let o = track(&opts, &mut |_| {}).expect("track runs");
+    assert!(!o.passed, "the article deadband must not pass");
+    let max = o.figures["focus_error_max_m"].as_f64().unwrap();
+    assert!(max > 0.00005, "focus error {max} m");
+    assert!(o
+        .failures()
+        .iter()
+        .any(|c| c.name.starts_with("focus error")));
+}

@@ -285,6 +285,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     let mut hold_ref: Option<[f64; JACKS]> = None;
     let table_crc_before = std::cell::Cell::new(None);
     let rx_errors_at_fault = std::cell::Cell::new(None);
+    let table_restarts_at_fault = std::cell::Cell::new(0u64);
     let mut safety_seen = 0u32;
     let expected_bits = match case.expect {
         Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
@@ -300,6 +301,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             table_crc_before.set(Some(hil.controller.table().active().crc()));
             let s = hil.controller.status();
             rx_errors_at_fault.set(Some((s.src_rx_errors, s.asc_rx_errors)));
+            table_restarts_at_fault.set(hil.src.stats().table_restarts);
         }
         hil.step()?;
         let il = hil.controller.interlocks();
@@ -447,9 +449,19 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                     "bad table refused: active table unchanged",
                     table_crc_before.get() == Some(hil.controller.table().active().crc()),
                 ));
+                let refused = hil.src.stats().table_restarts - table_restarts_at_fault.get();
+                let last_is_table = hil.src.last_rejection().is_some_and(|a| {
+                    (firmware::protocol::TYPE_TABLE_BEGIN..=firmware::protocol::TYPE_TABLE_COMMIT)
+                        .contains(&a.acked_type)
+                });
+                checks.push(Check::at_least(
+                    "bad table refused: table downloads answered with an error code after the fault",
+                    refused as f64,
+                    1.0,
+                ));
                 checks.push(Check::holds(
-                    "bad table refused: the SRC got an error acknowledgement",
-                    hil.src.last_rejection().is_some(),
+                    "bad table refused: the last refusal was a table message",
+                    last_is_table,
                 ));
             } else {
                 checks.push(Check::at_least(
