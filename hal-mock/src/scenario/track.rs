@@ -178,6 +178,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         .figure("feed_change_at_s", feed_change_s)
         .figure("feed_settle_s", feed_settle_s)
         .figure("window_start_s", window_start_s)
+        .figure("auto_mode_at_s", auto_at_s)
         .figure("scans", hil.scans())
         .figure("src_retries", hil.src.stats().retries)
         .figure("exec_max_us", status.map_or(0, |s| s.exec_max_us))
