@@ -30,6 +30,9 @@ mod tests {
         std::hint::black_box(x);
         let b = thread_cpu_s().unwrap();
         assert!(b > a, "{a} -> {b}");
-        assert!(b - a <= start.elapsed().as_secs_f64() + 0.01, "CPU time beyond wall time");
+        assert!(
+            b - a <= start.elapsed().as_secs_f64() + 0.01,
+            "CPU time beyond wall time"
+        );
     }
 }
