@@ -1,8 +1,9 @@
 //! The simulated subreflector controller computer (SRC) at the far end of the SRC link.
 //!
-//! It behaves like the real host: every 20 ms it sends the position command (50 Hz); at start-up
-//! it downloads the offset table in chunks (begin, chunks, commit) and then requests the
-//! operating mode; it sends fault acknowledges and mode requests when the scenario asks. Each
+//! It behaves like the real host: every 20 ms it sends one frame, the position command (50 Hz)
+//! or, in its place, a control message that is due (PROTOCOL.md §3); at start-up it downloads the
+//! offset table in chunks (begin, chunks, commit) and then requests the operating mode; it sends
+//! fault acknowledges and mode requests when the scenario asks. Each
 //! such control message waits for its acknowledgement and is sent again (with a new sequence
 //! number) when the acknowledgement does not come in time; a refused table message restarts the
 //! download from its beginning. It decodes every status frame the SRDC sends back with the
@@ -314,24 +315,31 @@ impl SrcSim {
             self.next_tick_us = now_us + self.config.period_us;
         }
         self.ticks += 1;
-        if self.sending_commands {
+        // One frame per period (PROTOCOL.md §3): a control message due now takes the position
+        // command's slot; the SRDC keeps the last command (its SRC timeout spans 5 periods).
+        if !self.control_tick(now_us) && self.sending_commands {
             let cmd = SrcMessage::Position(self.command);
             self.send(now_us, &cmd);
         }
-        // One control message in flight at a time.
+    }
+
+    /// Sends the control message due at `now_us`, if any (one in flight at a time: a retry,
+    /// the next queued one, or a mode request); true if it sent one.
+    fn control_tick(&mut self, now_us: u64) -> bool {
         if let Some(mut out) = self.outstanding.take() {
             if now_us.saturating_sub(out.sent_us) < self.config.ack_timeout_us {
                 self.outstanding = Some(out);
+                return false;
             } else if out.attempts >= self.config.max_attempts {
                 self.stats.given_up += 1;
-            } else {
-                self.stats.retries += 1;
-                out.attempts += 1;
-                out.seq = self.send(now_us, &out.message);
-                out.sent_us = now_us;
-                self.outstanding = Some(out);
+                return false;
             }
-            return;
+            self.stats.retries += 1;
+            out.attempts += 1;
+            out.seq = self.send(now_us, &out.message);
+            out.sent_us = now_us;
+            self.outstanding = Some(out);
+            return true;
         }
         let mut next = self.queue.pop_front();
         if next.is_none() {
@@ -345,15 +353,17 @@ impl SrcSim {
                 }
             }
         }
-        if let Some(message) = next {
-            let seq = self.send(now_us, &message);
-            self.outstanding = Some(Outstanding {
-                message,
-                seq,
-                sent_us: now_us,
-                attempts: 1,
-            });
-        }
+        let Some(message) = next else {
+            return false;
+        };
+        let seq = self.send(now_us, &message);
+        self.outstanding = Some(Outstanding {
+            message,
+            seq,
+            sent_us: now_us,
+            attempts: 1,
+        });
+        true
     }
 }
 
@@ -498,14 +508,22 @@ mod tests {
 
     #[test]
     fn downloads_the_table_then_requests_the_mode() {
-        let (src, board) = run(LinkConfig::CLEAN, 1.0, 0);
+        let (src, board) = run(LinkConfig::CLEAN, 3.0, 0);
         assert!(board.store.is_downloaded());
         assert_eq!(board.store.active().crc(), table_crc(&table()));
         assert_eq!(board.modes, vec![Mode::Auto], "{:?}", src.stats());
         assert!(src.idle());
         assert_eq!(src.stats().tables_committed, 1);
-        // 50 Hz commands: 50 per second, the first one sent at t = 0 and read 20 ms later.
-        assert!((48..=50).contains(&board.positions), "{}", board.positions);
+        // One frame per 20 ms period (150 in 3 s): a control message (begin, 46 chunks of
+        // 2 points, commit, mode request: 49) takes the position command's slot. The board
+        // reads a frame 20 ms after it was sent.
+        assert_eq!(src.stats().frames_sent, 150, "{:?}", src.stats());
+        let control = (1 + 91usize.div_ceil(CHUNK_POINTS) + 1 + 1) as u32;
+        assert!(
+            (150 - control - 1..=150 - control).contains(&board.positions),
+            "{} positions, {control} control messages",
+            board.positions
+        );
     }
 
     #[test]
