@@ -18,10 +18,11 @@
 //! - `startup_track` (8 s, 400 scans): power-up at 30° elevation, the offset-table download in
 //!   chunks, standby, auto; the antenna rises at 0.25 deg/s; at 2 s a position step (x +0.3 mm,
 //!   y +1 mm, z −0.5 mm) moves all six jacks; at 5 s the feed changes from cone 2 to cone 3.
-//! - `fault_ack` (5 s, 250 scans): tracking; at 1.6 s the amplifier of jack z2 trips (drive
-//!   fault: safe outputs in the same scan), it is repaired at 2.2 s, the SRC acknowledges at
-//!   2.8 s and asks for auto again; from 4.0 s to 4.4 s the SRC link corrupts bits (frames
-//!   refused with error codes, nothing changes).
+//! - `fault_ack` (5 s, 250 scans): start-up as above (the table download of 46 two-point chunks
+//!   ends at about 1.9 s), tracking; at 2.6 s the amplifier of jack z2 trips (drive fault: safe
+//!   outputs in the same scan), it is repaired at 3.2 s, the SRC acknowledges at 3.8 s and asks
+//!   for auto again; from 4.4 s to 4.8 s the SRC link corrupts bits (frames refused with error
+//!   codes, nothing changes).
 
 use firmware::image::{InputImage, OutputImage};
 use firmware::protocol::{Mode, PositionCommand};
@@ -114,11 +115,11 @@ fn startup_track() -> Result<Recording, String> {
 
 fn fault_ack() -> Result<Recording, String> {
     let schedule = FaultSchedule::new()
-        .with_window(1.6, 2.2, Fault::DriveFault { drive: 4 })
+        .with_window(2.6, 3.2, Fault::DriveFault { drive: 4 })
         .and_then(|s| {
             s.with_window(
-                4.0,
                 4.4,
+                4.8,
                 Fault::CorruptFrames {
                     bit_error_rate: 2e-3,
                 },
@@ -128,7 +129,7 @@ fn fault_ack() -> Result<Recording, String> {
     let (mut hil, rec) = hil(Some(schedule))?;
     let mut acked = false;
     while hil.scans() < 250 {
-        if !acked && hil.time_s() >= 2.8 {
+        if !acked && hil.time_s() >= 3.8 {
             acked = true;
             hil.src.acknowledge(u32::MAX);
             hil.src.request_mode(Mode::Auto);
