@@ -780,7 +780,10 @@ mod tests {
                 "untouched until commit"
             );
             store.apply(c, &LIMITS).unwrap();
-            assert_eq!(store.loading(), Some((((i + 1) * 8).min(91), 91)));
+            assert_eq!(
+                store.loading(),
+                Some((((i + 1) * crate::protocol::CHUNK_POINTS).min(91), 91))
+            );
         }
         store.apply(&TableMessage::Commit, &LIMITS).unwrap();
         assert_eq!(store.active(), &OffsetTable::new(&pts, &LIMITS).unwrap());
@@ -814,7 +817,7 @@ mod tests {
         assert_eq!(s.apply(&cs[1], &LIMITS), Err(ErrorCode::ChunkOutOfOrder));
         s.apply(&cs[0], &LIMITS).unwrap();
         assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::ChunkOutOfOrder));
-        assert_eq!(s.loading(), Some((8, 91)));
+        assert_eq!(s.loading(), Some((crate::protocol::CHUNK_POINTS, 91)));
         // Commit while incomplete: refused, download kept; finishing it then works.
         assert_eq!(
             s.apply(&TableMessage::Commit, &LIMITS),
@@ -829,9 +832,10 @@ mod tests {
 
         // More points than announced.
         let mut s = fresh();
-        s.apply(&begin(&pts[..5]), &LIMITS).unwrap();
+        s.apply(&begin(&pts[..crate::protocol::CHUNK_POINTS - 1]), &LIMITS)
+            .unwrap();
         assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::FieldOutOfRange));
-        assert_eq!(s.loading(), Some((0, 5)));
+        assert_eq!(s.loading(), Some((0, crate::protocol::CHUNK_POINTS - 1)));
         check(&s);
 
         // Whole-table CRC mismatch: refused and discarded.
@@ -966,7 +970,7 @@ mod tests {
             ops in proptest::collection::vec(
                 (0u8..4, 0u16..100, any::<bool>(),
                  proptest::collection::vec((0i32..=91_000_000, -200_000_000i32..200_000_000,
-                                            -200_000_000i32..200_000_000), 1..=8)),
+                                            -200_000_000i32..200_000_000), 1..=crate::protocol::CHUNK_POINTS)),
                 1..40),
         ) {
             // Build the messages: kind 0 begin, 1-2 chunk, 3 commit. An honest chunk continues

@@ -20,8 +20,10 @@ pub const TYPE_TABLE_CHUNK: u8 = 0x11;
 /// Type byte of [`TableMessage::Commit`].
 pub const TYPE_TABLE_COMMIT: u8 = 0x12;
 
-/// Most points in one table chunk (12 bytes each: 96 bytes of points per frame).
-pub const CHUNK_POINTS: usize = 8;
+/// Most points in one table chunk (12 bytes each). Small on purpose: a chunk is decoded,
+/// converted, validated and CRC'd in the scan that receives it, about 230 target instructions
+/// per point, so it bounds the worst scan (PROTOCOL.md §8); a 91-point table is 46 chunks.
+pub const CHUNK_POINTS: usize = 2;
 /// Rotation angles are `0 ≤ angle < 360 deg` [µdeg].
 pub const ROTATION_ANGLE_MAX_UDEG: i32 = 360_000_000;
 /// Jog speed range: ±1000 ‰ of the axis' maximum speed.

@@ -156,7 +156,7 @@ fn example_status() -> Status {
         exec_max_us: 455,
         exec_mean_us: 352,
         overrun_count: 0,
-        last_src_seq: 7,
+        last_src_seq: 8,
         last_position_seq: 1,
         src_rx_errors: 1,
         asc_rx_errors: 0,
@@ -168,7 +168,11 @@ fn example_status() -> Status {
 fn examples() -> Vec<(&'static str, Vec<u8>, &'static str, &'static str)> {
     let chunk = TableChunk {
         first_index: 0,
-        points: heapless::Vec::from_slice(&example_points()).unwrap(),
+        points: heapless::Vec::from_slice(&example_points()[..2]).unwrap(),
+    };
+    let chunk2 = TableChunk {
+        first_index: 2,
+        points: heapless::Vec::from_slice(&example_points()[2..]).unwrap(),
     };
     vec![
         (
@@ -221,14 +225,20 @@ fn examples() -> Vec<(&'static str, Vec<u8>, &'static str, &'static str)> {
         (
             "table-chunk",
             enc(&SrcMessage::Table(TableMessage::Chunk(chunk)), 6),
-            "11 0600 0000 03 80969800 804F1200 C01ECCFF 40A5AE02 C0270900 C0BDF0FF 804A5D05 00000000 00000000",
-            "00 03 11 06 01 01 05 03 80 96 98 04 80 4F 12 0C C0 1E CC FF 40 A5 AE 02 C0 27 09 09 C0 BD F0 FF 80 4A 5D 05 01 01 01 01 01 01 01 03 21 CF 00",
+            "11 0600 0000 02 80969800 804F1200 C01ECCFF 40A5AE02 C0270900 C0BDF0FF",
+            "00 03 11 06 01 01 05 02 80 96 98 04 80 4F 12 0C C0 1E CC FF 40 A5 AE 02 C0 27 09 07 C0 BD F0 FF 92 89 00",
+        ),
+        (
+            "table-chunk-2",
+            enc(&SrcMessage::Table(TableMessage::Chunk(chunk2)), 7),
+            "11 0700 0200 01 804A5D05 00000000 00000000",
+            "00 03 11 07 02 02 06 01 80 4A 5D 05 01 01 01 01 01 01 01 03 43 C8 00",
         ),
         (
             "table-commit",
-            enc(&SrcMessage::Table(TableMessage::Commit), 7),
-            "12 0700",
-            "00 03 12 07 03 08 78 00",
+            enc(&SrcMessage::Table(TableMessage::Commit), 8),
+            "12 0800",
+            "00 03 12 08 03 36 68 00",
         ),
         (
             "elevation",
@@ -243,8 +253,8 @@ fn examples() -> Vec<(&'static str, Vec<u8>, &'static str, &'static str)> {
              40420F00 807BE1FF 807BE1FF A01CE9FF A01CE9FF A01CE9FF \
              78000000 B0FFFFFF C4FFFFFF 28000000 1E000000 ECFFFFFF \
              40420F00 807BE1FF A01CE9FF 000E2707 6AFFFFFF 02 6046B602 03 E160AAFC \
-             36010000 C7010000 60010000 00000000 0700 0100 0100 0000",
-            "00 03 80 09 04 03 CB 07 01 01 01 01 01 01 01 04 40 42 0F 16 80 7B E1 FF 80 7B E1 FF A0 1C E9 FF A0 1C E9 FF A0 1C E9 FF 78 01 01 0A B0 FF FF FF C4 FF FF FF 28 01 01 02 1E 01 01 08 EC FF FF FF 40 42 0F 09 80 7B E1 FF A0 1C E9 FF 14 0E 27 07 6A FF FF FF 02 60 46 B6 02 03 E1 60 AA FC 36 01 01 03 C7 01 01 03 60 01 01 01 01 01 01 02 07 02 01 02 01 01 01 03 BF 25 00",
+             36010000 C7010000 60010000 00000000 0800 0100 0100 0000",
+            "00 03 80 09 04 03 CB 07 01 01 01 01 01 01 01 04 40 42 0F 16 80 7B E1 FF 80 7B E1 FF A0 1C E9 FF A0 1C E9 FF A0 1C E9 FF 78 01 01 0A B0 FF FF FF C4 FF FF FF 28 01 01 02 1E 01 01 08 EC FF FF FF 40 42 0F 09 80 7B E1 FF A0 1C E9 FF 14 0E 27 07 6A FF FF FF 02 60 46 B6 02 03 E1 60 AA FC 36 01 01 03 C7 01 01 03 60 01 01 01 01 01 01 02 08 02 01 02 01 01 01 03 7D FC 00",
         ),
         (
             "ack",
