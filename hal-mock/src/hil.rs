@@ -5,7 +5,9 @@
 //! 2. the firmware's `Cabinet::scan` runs once: clock, read every device, `Controller::step`,
 //!    write every device, feed the watchdog;
 //! 3. the observer (if any) sees the scan's input and output images;
-//! 4. the watchdog is checked (a missing feed drops the safety relay);
+//! 4. the watchdog is checked: a gap between feeds longer than its time resets the board (the
+//!    safety relay opens, the outputs go to their reset state, no scan runs for [`BOOT_US`],
+//!    then a fresh controller starts and the SRC downloads the table again);
 //! 5. the SRC and ASC simulators read what the board sent and send what is due;
 //! 6. the DAC words, enables and brakes go into the plant, which advances to the next scan
 //!    (20 ms, or the scan's execution time if it overran), and the sensors are sampled.
@@ -47,6 +49,10 @@ pub type VirtualCabinet = Cabinet<
 
 /// The scan period [µs].
 pub const SCAN_PERIOD_US: u64 = 20_000;
+
+/// Boot time of the board after a watchdog reset [µs]. *Illustrative*: 100 ms (reset vector,
+/// RAM init, settings validation); no scan runs meanwhile.
+pub const BOOT_US: u64 = 100_000;
 
 /// Simulated execution time of a normal scan [µs]. *Illustrative*: about 4,000 instructions on
 /// a Cortex-M4F at 100 MHz take 40 µs; 200 µs leaves room for the bus transfers.
@@ -196,6 +202,12 @@ pub struct Hil {
     last_report: Option<ScanReport>,
     scans: u64,
     watchdog_trips: u64,
+    settings: Settings,
+    /// Booting after a watchdog reset until this time [µs].
+    boot_until_us: Option<u64>,
+    reboots: u64,
+    /// A reboot happened; the SRC downloads the table again once the status shows it gone.
+    redownload_pending: bool,
 }
 
 impl Hil {
@@ -258,6 +270,10 @@ impl Hil {
             last_report: None,
             scans: 0,
             watchdog_trips: 0,
+            settings: config.settings,
+            boot_until_us: None,
+            reboots: 0,
+            redownload_pending: false,
         })
     }
 
@@ -284,6 +300,40 @@ impl Hil {
     /// Watchdog trips so far.
     pub fn watchdog_trips(&self) -> u64 {
         self.watchdog_trips
+    }
+
+    /// Board restarts after watchdog trips so far.
+    pub fn reboots(&self) -> u64 {
+        self.reboots
+    }
+
+    /// The board is in reset or booting (no scan runs, the safety relay is open).
+    pub fn booting(&self) -> bool {
+        self.boot_until_us.is_some()
+    }
+
+    /// A watchdog reset: the processor stops, its outputs go to their reset state (drives
+    /// disabled, brakes set, DAC 0) and the relay stays open until the firmware runs again.
+    fn reset_board(&mut self, now_us: u64) {
+        self.watchdog_trips += 1;
+        self.boot_until_us = Some(now_us + BOOT_US);
+        let mut h = self.harness.borrow_mut();
+        h.enables = 0;
+        h.brakes_released = 0;
+        h.dac_words = [0; DAC_CHANNELS];
+    }
+
+    /// The end of the boot: a fresh controller (as after power-up: off, built-in table), the
+    /// watchdog re-armed and its relay closed.
+    fn boot(&mut self, now_us: u64) -> Result<(), HilError> {
+        self.controller = Controller::new(self.settings).map_err(HilError::Settings)?;
+        let mut h = self.harness.borrow_mut();
+        h.watchdog_tripped = false;
+        h.watchdog_last_feed_us = now_us;
+        self.boot_until_us = None;
+        self.reboots += 1;
+        self.redownload_pending = self.table.is_some();
+        Ok(())
     }
 
     /// The firmware's report of the last scan.
@@ -343,28 +393,50 @@ impl Hil {
         self.apply_cabinet_faults(&flags);
         self.harness.borrow_mut().clock_calls_in_scan = 0;
 
-        let report = self.cabinet.scan(&mut self.controller);
-        if let Some(obs) = self.observer.as_mut() {
-            obs(self.cabinet.input_image(), self.controller.output());
-        }
-        self.last_report = Some(report);
-        self.scans += 1;
-
         let now_us = self.harness.borrow().time_us;
+        if self.boot_until_us.is_some_and(|t| now_us >= t) {
+            self.boot(now_us)?;
+        }
+        let running = self.boot_until_us.is_none();
+        if running {
+            let report = self.cabinet.scan(&mut self.controller);
+            if let Some(obs) = self.observer.as_mut() {
+                obs(self.cabinet.input_image(), self.controller.output());
+            }
+            self.last_report = Some(report);
+            self.scans += 1;
+        }
+
         let el = (self.elevation)(now_us as f64 * 1e-6);
         self.asc.poll(now_us, el);
         self.src.poll(now_us);
+        if self.redownload_pending {
+            let gone = self
+                .src
+                .last_status()
+                .is_some_and(|s| s.flags & firmware::protocol::flags::TABLE_DOWNLOADED == 0);
+            if let (true, Some(t)) = (gone, &self.table) {
+                // The SRC sees the SRDC came back without its table: download it again.
+                self.src.download_table(t, table_crc(t));
+                self.redownload_pending = false;
+            }
+        }
 
-        let exec_us = u64::from(self.harness.borrow().scan_exec_us);
+        let exec_us = if running {
+            u64::from(self.harness.borrow().scan_exec_us)
+        } else {
+            0
+        };
         let dt_us = SCAN_PERIOD_US.max(exec_us);
-        let inputs = {
+        let tripped = {
             let mut h = self.harness.borrow_mut();
             h.time_us += dt_us;
-            if h.check_watchdog() {
-                self.watchdog_trips += 1;
-            }
-            harness_to_inputs(&h, el)
+            h.check_watchdog()
         };
+        if tripped {
+            self.reset_board(now_us + dt_us);
+        }
+        let inputs = harness_to_inputs(&self.harness.borrow(), el);
         self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
         self.plant
             .step(dt_us as f64 * 1e-6)

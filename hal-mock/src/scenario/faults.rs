@@ -71,6 +71,12 @@ pub enum Expect {
     },
     /// No safety interlock at all; frames are refused (the link's error counter rises).
     Refuse,
+    /// The board's hardware watchdog trips within `within_s` (the safety relay opens, the
+    /// board restarts with a fresh controller and the SRC downloads the table again).
+    Reset {
+        /// Detection time limit [s].
+        within_s: f64,
+    },
 }
 
 /// One fault scenario.
@@ -197,6 +203,14 @@ pub fn cases() -> Vec<FaultCase> {
             fault: Fault::BadTableDownload,
             expect: Refuse,
         },
+        FaultCase {
+            // 70 ms of extra execution: the gap between two watchdog feeds exceeds the 60 ms
+            // watchdog time, so the hardware watchdog resets the board (again and again while
+            // the fault lasts).
+            name: "fault-watchdog",
+            fault: Fault::SlowScan { extra_us: 70_000 },
+            expect: Reset { within_s: 0.1 },
+        },
     ]
 }
 
@@ -287,9 +301,11 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     let rx_errors_at_fault = std::cell::Cell::new(None);
     let table_restarts_at_fault = std::cell::Cell::new(0u64);
     let mut safety_seen = 0u32;
+    let mut first_trip_s: Option<f64> = None;
+    let mut powered_while_tripped = 0u64;
     let expected_bits = match case.expect {
         Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
-        Expect::Refuse => 0,
+        Expect::Refuse | Expect::Reset { .. } => 0,
     };
     while hil.time_s() < END_S {
         let t_scan = hil.time_s();
@@ -338,6 +354,12 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             if latched & bits::SAFETY != 0 && h.enables != 0 {
                 enabled_while_tripped += 1;
             }
+        }
+        if first_trip_s.is_none() && hil.watchdog_trips() > 0 {
+            first_trip_s = Some(t_scan);
+        }
+        if hil.harness.borrow().watchdog_tripped && hil.plant.inputs().enables != 0 {
+            powered_while_tripped += 1;
         }
         if onset_s.is_none() && hil.plant.faults().any() {
             onset_s = Some(hil.time_s());
@@ -436,6 +458,22 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                 25.0e-6,
             ));
         }
+        Expect::Reset { within_s } => {
+            checks.push(Check::at_most(
+                "hardware watchdog reset within [s]",
+                detect_s(first_trip_s, onset_s),
+                within_s,
+            ));
+            checks.push(Check::at_most(
+                "scans with the watchdog relay open and a drive powered",
+                powered_while_tripped as f64,
+                0.0,
+            ));
+            checks.push(Check::holds(
+                "table downloaded again after the restart",
+                hil.controller.table().is_downloaded(),
+            ));
+        }
         Expect::Refuse => {
             checks.push(Check::at_most(
                 "safety interlocks latched",
@@ -500,7 +538,9 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             first_hit_s.zip(onset_s).map(|(h, o)| h - o),
         )
         .figure("final_limit_violations", violations as u64)
-        .figure("src_retries", hil.src.stats().retries);
+        .figure("src_retries", hil.src.stats().retries)
+        .figure("watchdog_trips", hil.watchdog_trips())
+        .figure("reboots", hil.reboots());
     out.interlocks = events;
     out.series.push(("fault".into(), series));
     Ok(out)
