@@ -29,22 +29,22 @@
     )
 )]
 
-pub mod hal;
-pub mod image;
-pub mod replay;
-pub mod elevation;
-pub mod log;
-pub mod protocol;
-pub mod table;
-pub mod units;
 pub mod cabinet;
 pub mod controller;
-pub mod transducer;
-pub mod mode;
-pub mod stats;
-pub mod rotation;
-pub mod interlocks;
-pub mod position_loop;
 pub mod deadband;
+pub mod elevation;
+pub mod hal;
+pub mod image;
+pub mod interlocks;
 pub mod kinematics;
+pub mod log;
+pub mod mode;
+pub mod position_loop;
+pub mod protocol;
+pub mod replay;
+pub mod rotation;
 pub mod settings;
+pub mod stats;
+pub mod table;
+pub mod transducer;
+pub mod units;

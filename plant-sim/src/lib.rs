@@ -9,8 +9,8 @@
 //! - [`freq`]: frequency grids, -3 dB and peak searches, gain/phase margins.
 //! - [`analysis`]: the article's analysis, figure by figure, as data.
 
-pub mod assembly;
 pub mod analysis;
+pub mod assembly;
 pub mod drive;
 pub mod freq;
 pub mod lti;
