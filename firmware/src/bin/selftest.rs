@@ -91,6 +91,16 @@ mod target {
             s.scans,
             BUDGET_INSTRUCTIONS
         );
+        let listed = s.first_over.iter().take(s.over_budget as usize);
+        for (scan, ticks) in listed {
+            say!(
+                console,
+                "selftest: {}: scan {} over budget: {} instructions",
+                what,
+                scan,
+                scale.instructions(u64::from(*ticks))
+            );
+        }
     }
 
     /// Replays every vector file from a fresh controller; false on the first failure.

@@ -70,7 +70,12 @@ pub struct ScanStats {
     pub scans: u32,
     /// Scans above the budget given to [`InstructionMeter::set_budget_ticks`].
     pub over_budget: u32,
+    /// The first [`OVER_BUDGET_LISTED`] of them: (scan index, ticks).
+    pub first_over: [(u32, u32); OVER_BUDGET_LISTED],
 }
+
+/// How many over-budget scans a [`ScanStats`] lists by index.
+pub const OVER_BUDGET_LISTED: usize = 8;
 
 impl ScanStats {
     /// Mean scan [ticks].
@@ -165,6 +170,9 @@ impl ScanMeter for InstructionMeter {
             s.max_scan = s.scans;
         }
         if ticks > self.budget_ticks {
+            if let Some(slot) = s.first_over.get_mut(s.over_budget as usize) {
+                *slot = (s.scans, ticks);
+            }
             s.over_budget = s.over_budget.saturating_add(1);
         }
         s.sum_ticks = s.sum_ticks.saturating_add(u64::from(ticks));
