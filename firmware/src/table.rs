@@ -22,7 +22,8 @@
 //!
 //! # Download cost and memory
 //! A download is processed as it arrives: each chunk's points are converted, checked and added
-//! to the running table CRC in the scan that receives the chunk (at most 8 points), straight
+//! to the running table CRC in the scan that receives the chunk (at most
+//! [`CHUNK_POINTS`](crate::protocol::CHUNK_POINTS) points), straight
 //! into the spare half of a double buffer; the commit only compares and flips an index. So no
 //! scan does more than one chunk's work, nothing table-sized is ever copied or put on the
 //! stack, and [`TableStore`] holds two 1.1 KB tables.
