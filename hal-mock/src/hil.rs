@@ -81,6 +81,28 @@ pub struct HilConfig {
     pub mode: Mode,
 }
 
+impl HilConfig {
+    /// Auto tracking at the nominal pose (x = y = z = 0: the table's offsets are the whole
+    /// setpoint) on feed cone `feed`, with clean links and seed 0; callers override the rest
+    /// with struct-update syntax.
+    pub fn tracking(settings: Settings, table: Option<Vec<TablePoint>>, feed: u8) -> Self {
+        Self {
+            settings,
+            src_link: LinkConfig::CLEAN,
+            asc_link: LinkConfig::CLEAN,
+            seed: 0,
+            table,
+            command: PositionCommand {
+                x_nm: 0,
+                y_nm: 0,
+                z_nm: 0,
+                rotation: Hil::feed_command(feed),
+            },
+            mode: Mode::Auto,
+        }
+    }
+}
+
 /// Why a HIL could not be built.
 #[derive(Debug)]
 pub enum HilError {

@@ -25,11 +25,10 @@
 //!   codes, nothing changes).
 
 use firmware::image::{InputImage, OutputImage};
-use firmware::protocol::{Mode, PositionCommand};
+use firmware::protocol::Mode;
 use firmware::replay::VectorWriter;
 use firmware::settings::Settings;
 use hal_mock::hil::{table_from_plant, Hil, HilConfig};
-use hal_mock::serial::LinkConfig;
 use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule};
 use std::cell::RefCell;
 use std::path::PathBuf;
@@ -67,18 +66,8 @@ fn hil(schedule: Option<FaultSchedule>) -> Result<(Hil, Recording), String> {
     }
     let table = table_from_plant(&plant);
     let config = HilConfig {
-        settings,
-        src_link: LinkConfig::CLEAN,
-        asc_link: LinkConfig::CLEAN,
         seed: 7,
-        table: Some(table),
-        command: PositionCommand {
-            x_nm: 0,
-            y_nm: 0,
-            z_nm: 0,
-            rotation: Hil::feed_command(2),
-        },
-        mode: Mode::Auto,
+        ..HilConfig::tracking(settings, Some(table), 2)
     };
     let mut hil = Hil::new(plant, config, Box::new(elevation)).map_err(|e| e.to_string())?;
     let rec: Recording = Rc::default();

@@ -26,7 +26,7 @@ use std::time::Instant;
 
 use firmware::image::Jack as FwJack;
 use firmware::interlocks::bits;
-use firmware::protocol::{Jog, JogAxis, Mode, PositionCommand, SrcMessage};
+use firmware::protocol::{Jog, JogAxis, Mode, SrcMessage};
 use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule, LimitSwitch, JACKS};
 
 use super::manual::standing_hil;
@@ -260,18 +260,10 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     );
     let table = table_from_plant(&plant);
     let config = HilConfig {
-        settings: opts.settings,
         src_link: opts.src_link,
         asc_link: opts.asc_link,
         seed: opts.seed,
-        table: Some(table),
-        command: PositionCommand {
-            x_nm: 0,
-            y_nm: 0,
-            z_nm: 0,
-            rotation: Hil::feed_command(2),
-        },
-        mode: Mode::Auto,
+        ..HilConfig::tracking(opts.settings, Some(table), 2)
     };
     let mut hil = Hil::new(plant, config, Box::new(elevation))?;
 

@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use firmware::protocol::{Mode, PositionCommand};
+use firmware::protocol::Mode;
 
 use super::record::Recorder;
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
@@ -64,18 +64,10 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     plant.place_rotation_deg(start_angle);
     let table = table_from_plant(&plant);
     let config = HilConfig {
-        settings: opts.settings,
         src_link: opts.src_link,
         asc_link: opts.asc_link,
         seed: opts.seed,
-        table: Some(table),
-        command: PositionCommand {
-            x_nm: 0,
-            y_nm: 0,
-            z_nm: 0,
-            rotation: Hil::feed_command(FEED_START),
-        },
-        mode: Mode::Auto,
+        ..HilConfig::tracking(opts.settings, Some(table), FEED_START)
     };
     let mut hil = Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t)))?;
 
