@@ -76,33 +76,6 @@ pub fn line_chart(
     root.present().map_err(|e| fail(path, e))
 }
 
-/// A line chart with a logarithmic x axis (x must be positive; other points are dropped).
-#[allow(dead_code)] // for the HIL reports (spectra); `srp paper` draws its Bode plots below
-pub fn log_x_chart(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-) -> Result<(), CliError> {
-    ensure_font()?;
-    let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| fail(path, e))?;
-    let (x, y) = ranges(series, true);
-    panel(
-        &root,
-        title,
-        x_label,
-        y_label,
-        x.log_scale(),
-        y,
-        series,
-        true,
-    )
-    .map_err(|e| fail(path, e))?;
-    root.present().map_err(|e| fail(path, e))
-}
-
 /// A Bode chart: magnitude [dB] above, phase [deg] below, both against log frequency [Hz].
 pub fn bode_chart(path: &Path, title: &str, curves: &[BodeSeries]) -> Result<(), CliError> {
     ensure_font()?;
