@@ -236,6 +236,9 @@ impl Controller {
                     Ok(rx) => {
                         let t = rx.message.msg_type();
                         let result = self.handle(&rx.message, now);
+                        if result.is_err() {
+                            self.src_rx_errors = self.src_rx_errors.wrapping_add(1);
+                        }
                         if result.is_ok() && t == TYPE_POSITION {
                             // Acknowledged implicitly by this scan's status
                             // (`last_position_seq`, PROTOCOL.md §3): no ack frame.
@@ -513,15 +516,16 @@ impl Controller {
                 Ok(())
             }
             SrcMessage::FaultAck(a) => {
-                let still = self.interlocks.acknowledge(a.interlock_mask);
+                // All or nothing: a named bit still present, or tripped in this very scan
+                // (whatever the order of the edge and this frame), refuses the whole acknowledge.
+                let still = self
+                    .interlocks
+                    .acknowledge(a.interlock_mask)
+                    .map_err(|_| ErrorCode::InterlockActive)?;
                 if self.mode == Mode::Fault && still == 0 {
                     self.enter_mode(Mode::Off);
                 }
-                if still & a.interlock_mask != 0 {
-                    Err(ErrorCode::InterlockActive)
-                } else {
-                    Ok(())
-                }
+                Ok(())
             }
             SrcMessage::Jog(j) => self.accept_jog(j, now),
             SrcMessage::Table(t) => self.table.apply(t, &self.offset_limits),

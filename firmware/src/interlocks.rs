@@ -25,8 +25,11 @@
 //! | 20 | `OVERRUN` | this scan's predecessor overran the period | counted |
 //! | 21 | `TARGET_CLAMPED` | command + offset beyond travel | target clamped to travel |
 //!
-//! An acknowledge clears the latched bits it names whose condition is no longer active.
-//! `FINAL_LIMIT` is edge-latched, so it can be acknowledged while the switch is still tripped:
+//! A fault acknowledge is all or nothing: it clears the latched bits it names only if none of
+//! them is still present and none tripped in the scan the acknowledge arrives in; otherwise it is
+//! refused and nothing changes. A trip and an acknowledge in the same scan therefore always
+//! leave the trip latched, whatever their order inside the scan. `FINAL_LIMIT` is edge-latched:
+//! from the scan after its edge it can be acknowledged while the switch is still tripped, since
 //! the only way off a final limit is to drive away from it, which the directional inhibit
 //! allows and the latch would not.
 
@@ -78,13 +81,21 @@ pub mod bits {
 pub struct InterlockState {
     latched: u32,
     active: u32,
+    /// Safety bits that tripped (latched) in this scan: not acknowledgeable before the next.
+    tripped_now: u32,
     tripped_axes: u8,
 }
 
+/// A refused fault acknowledge: the named latched bits that persist (present, or tripped in
+/// this scan). Nothing was cleared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StillPresent(pub u32);
+
 impl InterlockState {
-    /// Start a scan: forget last scan's active bits (latches stay).
+    /// Start a scan: forget last scan's active bits and this-scan trips (latches stay).
     pub fn begin_scan(&mut self) {
         self.active = 0;
+        self.tripped_now = 0;
     }
 
     /// Report a condition present this scan. Safety bits (other than the edge-latched ones)
@@ -94,25 +105,33 @@ impl InterlockState {
         let latching = bit & bits::SAFETY & !bits::EDGE_LATCHED;
         if latching != 0 {
             self.latched |= latching;
+            self.tripped_now |= latching;
             self.tripped_axes |= axes;
         }
     }
 
     /// Latch a safety bit without it being active afterwards (edge-triggered trips).
     pub fn latch_edge(&mut self, bit: u32, axes: u8) {
-        self.latched |= bit & bits::SAFETY;
+        let latching = bit & bits::SAFETY;
+        self.latched |= latching;
+        self.tripped_now |= latching;
         self.tripped_axes |= axes;
     }
 
-    /// Clear the latched bits of `mask` whose condition is not active; returns what is still
-    /// latched.
-    pub fn acknowledge(&mut self, mask: u32) -> u32 {
-        let persisting = self.active & !bits::EDGE_LATCHED;
-        self.latched &= !(mask & !persisting);
+    /// Clears the latched bits of `mask`, all or nothing (see the module docs): refused, with
+    /// nothing changed, when a named latched bit is still present or tripped in this scan.
+    /// On success returns what is still latched (bits the mask did not name).
+    pub fn acknowledge(&mut self, mask: u32) -> Result<u32, StillPresent> {
+        let persisting = (self.active & !bits::EDGE_LATCHED) | self.tripped_now;
+        let blocked = mask & self.latched & persisting;
+        if blocked != 0 {
+            return Err(StillPresent(blocked));
+        }
+        self.latched &= !mask;
         if self.latched == 0 {
             self.tripped_axes = 0;
         }
-        self.latched
+        Ok(self.latched)
     }
 
     /// Bits latched and awaiting acknowledge.
@@ -248,19 +267,61 @@ mod tests {
         s.begin_scan();
         s.raise(bits::ESTOP, 0x80);
         assert!(s.safe_state_required());
-        // Acknowledge while the e-stop is still open: it stays.
-        assert_eq!(s.acknowledge(u32::MAX), bits::ESTOP);
+        // Acknowledge while the e-stop is still open: refused, nothing cleared.
+        assert_eq!(s.acknowledge(u32::MAX), Err(StillPresent(bits::ESTOP)));
         s.begin_scan();
         // Closed again, but still latched until acknowledged.
         assert!(s.safe_state_required());
         assert_eq!(
             s.acknowledge(bits::DRIVE_FAULT),
-            bits::ESTOP,
+            Ok(bits::ESTOP),
             "other bits do not clear it"
         );
-        assert_eq!(s.acknowledge(bits::ESTOP), 0);
+        assert_eq!(s.acknowledge(bits::ESTOP), Ok(0));
         assert!(!s.safe_state_required());
         assert_eq!(s.tripped_axes(), 0);
+    }
+
+    #[test]
+    fn test_acknowledge_is_all_or_nothing() {
+        let mut s = InterlockState::default();
+        s.begin_scan();
+        s.raise(bits::ESTOP | bits::DRIVE_FAULT, 0x80);
+        s.begin_scan();
+        s.raise(bits::ESTOP, 0x80);
+        // DRIVE_FAULT is gone, ESTOP is not: an acknowledge naming both clears neither.
+        assert_eq!(
+            s.acknowledge(bits::ESTOP | bits::DRIVE_FAULT),
+            Err(StillPresent(bits::ESTOP))
+        );
+        assert_eq!(s.latched(), bits::ESTOP | bits::DRIVE_FAULT);
+        assert_eq!(s.acknowledge(bits::DRIVE_FAULT), Ok(bits::ESTOP));
+    }
+
+    #[test]
+    fn test_trip_in_the_scan_of_an_acknowledge_stays_latched() {
+        // Every safety bit, raised (level) or edge-latched, in the same scan as an acknowledge
+        // of everything: the acknowledge is refused and the bit stays latched.
+        for bit in (0..16).map(|b| 1u32 << b) {
+            // Edge-latched bits latch on their edge only; a level raise of them never latches.
+            let ways: &[bool] = if bit & bits::EDGE_LATCHED != 0 {
+                &[true]
+            } else {
+                &[false, true]
+            };
+            for &edge in ways {
+                let mut s = InterlockState::default();
+                s.begin_scan();
+                if edge {
+                    s.latch_edge(bit, 1);
+                } else {
+                    s.raise(bit, 1);
+                }
+                assert_eq!(s.acknowledge(u32::MAX), Err(StillPresent(bit)), "{bit:#x}");
+                assert_eq!(s.latched(), bit);
+                assert!(s.safe_state_required());
+            }
+        }
     }
 
     #[test]
@@ -291,7 +352,14 @@ mod tests {
         s.latch_edge(bits::FINAL_LIMIT, 1);
         s.raise(bits::FINAL_LIMIT, 1);
         assert!(s.safe_state_required());
-        assert_eq!(s.acknowledge(bits::FINAL_LIMIT), 0);
+        assert!(
+            s.acknowledge(bits::FINAL_LIMIT).is_err(),
+            "not in the scan of the edge"
+        );
+        s.begin_scan();
+        s.raise(bits::FINAL_LIMIT, 1);
+        assert!(s.safe_state_required(), "still latched from the edge");
+        assert_eq!(s.acknowledge(bits::FINAL_LIMIT), Ok(0));
         s.begin_scan();
         s.raise(bits::FINAL_LIMIT, 1);
         assert!(!s.safe_state_required());

@@ -321,7 +321,7 @@ struct Download {
 /// Download protocol (see PROTOCOL.md §3): [`TableMessage::Begin`] opens a download of
 /// 1..=91 points with their CRC-32, discarding any other; each [`TableMessage::Chunk`] must
 /// start at the next expected index ([`ErrorCode::ChunkOutOfOrder`], e.g. a repeated chunk) and
-/// stay within the announced count ([`ErrorCode::FieldOutOfRange`]) — a refused chunk changes
+/// stay within the announced count ([`ErrorCode::TableChunkBeyondCount`]) — a refused chunk changes
 /// nothing, so the sender resends the right one; [`TableMessage::Commit`] checks, in order, that
 /// a download is open ([`ErrorCode::TableNotBegun`]), complete ([`ErrorCode::TableIncomplete`]:
 /// the download stays open), matches its CRC ([`ErrorCode::TableCrcMismatch`]) and is a valid
@@ -427,7 +427,7 @@ impl TableStore {
         }
         let end = spare.nodes.len().saturating_add(chunk.points.len());
         if end > usize::from(download.count) {
-            return Err(ErrorCode::FieldOutOfRange);
+            return Err(ErrorCode::TableChunkBeyondCount);
         }
         for p in &chunk.points {
             push_point(&mut spare.nodes, &mut download.first_error, p, limits);
@@ -835,7 +835,10 @@ mod tests {
         let mut s = fresh();
         s.apply(&begin(&pts[..crate::protocol::CHUNK_POINTS - 1]), &LIMITS)
             .unwrap();
-        assert_eq!(s.apply(&cs[0], &LIMITS), Err(ErrorCode::FieldOutOfRange));
+        assert_eq!(
+            s.apply(&cs[0], &LIMITS),
+            Err(ErrorCode::TableChunkBeyondCount)
+        );
         assert_eq!(s.loading(), Some((0, crate::protocol::CHUNK_POINTS - 1)));
         check(&s);
 

@@ -3,9 +3,11 @@
 /// Why a frame or a request was refused. `#[repr(u8)]`: the discriminant is the wire value
 /// carried in an [`Ack`](super::Ack) (0 on the wire means "accepted" and is not an error code).
 ///
-/// Codes 1-19 are found by the codec and the table loader; codes 32 and up are for the
-/// controller's own semantic checks (travel, mode, interlocks), which need its settings.
-/// A refused frame changes nothing in the controller.
+/// Codes 1-7 (and 15, the elevation message's range) are found by the codec, one frame on its
+/// own; 8-14 and 17 by the table download, which needs the download's state; 16 on the encoder
+/// side only;
+/// 32 and up by the controller's own checks (travel, mode, interlocks), which need its settings
+/// and state. A refused frame changes nothing in the controller (PROTOCOL.md §6 and §7).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
@@ -45,6 +47,8 @@ pub enum ErrorCode {
     ElevationOutOfRange = 15,
     /// The encoder's output buffer has no room for the frame; nothing was written.
     BufferFull = 16,
+    /// A table chunk would take the download past the point count its begin announced.
+    TableChunkBeyondCount = 17,
     /// The requested operation is not allowed in the controller's present mode.
     NotAllowedInMode = 32,
     /// A commanded position (or position plus table offset) lies outside the travel limits.
@@ -55,7 +59,7 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in wire order (for tests and documentation).
-    pub const ALL: [ErrorCode; 19] = [
+    pub const ALL: [ErrorCode; 20] = [
         ErrorCode::BadCrc,
         ErrorCode::BadFraming,
         ErrorCode::FrameTooLong,
@@ -72,6 +76,7 @@ impl ErrorCode {
         ErrorCode::TableElevationOutOfRange,
         ErrorCode::ElevationOutOfRange,
         ErrorCode::BufferFull,
+        ErrorCode::TableChunkBeyondCount,
         ErrorCode::NotAllowedInMode,
         ErrorCode::CommandOutsideTravel,
         ErrorCode::InterlockActive,

@@ -42,7 +42,7 @@ impl SequenceGuard {
     pub fn check(&self, seq: u16, now_us: u32) -> Result<(), ErrorCode> {
         match self.last {
             None => Ok(()),
-            Some((_, at_us)) if now_us.wrapping_sub(at_us) > self.resync_after_us => Ok(()),
+            Some((_, at_us)) if now_us.wrapping_sub(at_us) >= self.resync_after_us => Ok(()),
             Some((last, _)) => {
                 let step = seq.wrapping_sub(last);
                 if (1..=SEQUENCE_WINDOW).contains(&step) {

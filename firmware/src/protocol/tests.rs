@@ -615,21 +615,22 @@ fn stale_sequence_and_resync_after_silence() {
     // A restarted sender (number far behind) is refused until the guard forgets...
     let restart = enc(&m, 0);
     let silence_from = T0 + 100_000;
-    assert!(feed(&mut d, &restart, silence_from + DEFAULT_RESYNC_AFTER_US)[0].is_err());
-    // ...which it does after the resync time without an accepted frame, across a clock wrap.
+    assert!(feed(&mut d, &restart, silence_from + DEFAULT_RESYNC_AFTER_US - 1)[0].is_err());
+    // ...which it does once the resync time (≥ 1 s, §6) passed without an accepted frame,
+    // across a clock wrap.
     let mut d2 = SrcDecoder::new(DEFAULT_RESYNC_AFTER_US);
     let t_wrap = u32::MAX - 10;
     assert!(feed(&mut d2, &enc(&m, 500), t_wrap)[0].is_ok());
     assert!(feed(
         &mut d2,
         &enc(&m, 0),
-        t_wrap.wrapping_add(DEFAULT_RESYNC_AFTER_US)
+        t_wrap.wrapping_add(DEFAULT_RESYNC_AFTER_US - 1)
     )[0]
     .is_err());
     assert!(feed(
         &mut d2,
         &enc(&m, 0),
-        t_wrap.wrapping_add(DEFAULT_RESYNC_AFTER_US + 1)
+        t_wrap.wrapping_add(DEFAULT_RESYNC_AFTER_US)
     )[0]
     .is_ok());
     // An explicit reset does the same at once.
