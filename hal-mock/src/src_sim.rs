@@ -10,6 +10,9 @@
 //! firmware's own codec, so what it reports is what an operator would see.
 //!
 //! All frames are encoded with `firmware::protocol`: the SRC speaks the real wire format.
+//!
+//! The table it downloads is the plant's own (`hil::table_from_plant`) or a user's file,
+//! read by [`table_from_csv`].
 
 use std::collections::VecDeque;
 
@@ -19,7 +22,83 @@ use firmware::protocol::{
 };
 use firmware::table::TablePoint;
 
+use crate::report::{CsvError, CsvTable};
 use crate::serial::SharedLink;
+
+/// Units an offset-table file may give its offsets in (header suffix, metres per unit).
+pub const TABLE_UNITS: [(&str, f64); 4] = [("m", 1.0), ("mm", 1e-3), ("um", 1e-6), ("in", 0.0254)];
+
+/// Read an offset-table CSV, the table the SRC downloads: header `elevation_deg,y_<u>,z_<u>`
+/// with `<u>` one of [`TABLE_UNITS`] (`m`, `mm`, `um`, `in`), `#` comments, one point per
+/// line. The points must satisfy the firmware's own table rules (1..=91 points, elevations
+/// 0-90° strictly increasing, offsets within Table 1's travel); the error names the line.
+pub fn table_from_csv(text: &str) -> Result<Vec<TablePoint>, CsvError> {
+    use firmware::table::{OffsetLimits, OffsetTable, TABLE_MAX_POINTS};
+    let names = |axis: &str| -> Vec<String> {
+        TABLE_UNITS
+            .iter()
+            .map(|(u, _)| format!("{axis}_{u}"))
+            .collect()
+    };
+    let (y, z) = (names("y"), names("z"));
+    let y: Vec<&str> = y.iter().map(String::as_str).collect();
+    let z: Vec<&str> = z.iter().map(String::as_str).collect();
+    let t = CsvTable::parse(text, &[&["elevation_deg"], &y, &z])?;
+    let scale = |h: &str| {
+        TABLE_UNITS
+            .iter()
+            .find(|(u, _)| h.ends_with(&format!("_{u}")))
+            .map_or(1.0, |(_, s)| *s)
+    };
+    let (sy, sz) = (scale(&t.header[1]), scale(&t.header[2]));
+    if t.rows.is_empty() || t.rows.len() > TABLE_MAX_POINTS {
+        return Err(CsvError::file(format!(
+            "{} points; the SRDC holds 1 to {TABLE_MAX_POINTS}",
+            t.rows.len()
+        )));
+    }
+    let l = OffsetLimits::TABLE_1;
+    let (ymin, ymax) = (l.y_min.to_num::<f64>(), l.y_max.to_num::<f64>());
+    let (zmin, zmax) = (l.z_min.to_num::<f64>(), l.z_max.to_num::<f64>());
+    let mut points: Vec<TablePoint> = Vec::with_capacity(t.rows.len());
+    for (line, row) in &t.rows {
+        let (el, y_m, z_m) = (row[0], row[1] * sy, row[2] * sz);
+        if !(0.0..=90.0).contains(&el) {
+            return Err(CsvError::at(
+                *line,
+                format!("elevation {el} deg is outside 0-90 deg"),
+            ));
+        }
+        if !(ymin..=ymax).contains(&y_m) || !(zmin..=zmax).contains(&z_m) {
+            return Err(CsvError::at(
+                *line,
+                format!(
+                    "offset y {y_m} m, z {z_m} m is outside Table 1's travel \
+                     (y {ymin}..{ymax} m, z {zmin}..{zmax} m)"
+                ),
+            ));
+        }
+        let p = TablePoint {
+            elevation_udeg: (el * 1e6).round() as i32,
+            y_nm: (y_m * 1e9).round() as i32,
+            z_nm: (z_m * 1e9).round() as i32,
+        };
+        if points
+            .last()
+            .is_some_and(|q| q.elevation_udeg >= p.elevation_udeg)
+        {
+            return Err(CsvError::at(
+                *line,
+                format!("elevation {el} deg is not above the previous point's"),
+            ));
+        }
+        points.push(p);
+    }
+    // The firmware's verdict on the whole table (the same rules, at its resolution).
+    OffsetTable::new(&points, &l)
+        .map_err(|e| CsvError::file(format!("the SRDC refuses this table: {e:?}")))?;
+    Ok(points)
+}
 
 /// How the SRC behaves.
 #[derive(Clone, Debug, PartialEq)]
@@ -504,6 +583,20 @@ mod tests {
             now += 20_000;
         }
         (src, board)
+    }
+
+    #[test]
+    fn table_files_carry_their_units() {
+        let mm = table_from_csv("# t\nelevation_deg,y_mm,z_mm\n0,-20,5\n90,7,-4\n").unwrap();
+        let m = table_from_csv("elevation_deg,y_m,z_m\n0,-0.020,0.005\n90,0.007,-0.004\n").unwrap();
+        assert_eq!(mm, m);
+        assert_eq!(mm[0].y_nm, -20_000_000);
+        let e = table_from_csv("elevation_deg,y_mm,z_mm\n10,0,0\n5,0,0\n").unwrap_err();
+        assert_eq!(e.line, Some(3));
+        let e = table_from_csv("elevation_deg,y_mm,z_mm\n10,500,0\n").unwrap_err();
+        assert!(e.to_string().contains("travel"), "{e}");
+        let e = table_from_csv("elevation_deg,y,z\n10,0,0\n").unwrap_err();
+        assert_eq!(e.line, Some(1));
     }
 
     #[test]

@@ -27,7 +27,23 @@ fn track_with_defaults_passes_and_prints_the_summary_keys() {
         r.status,
         String::from_utf8_lossy(&r.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&r.stdout).expect("JSON on stdout");
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).expect("JSON on stdout");
+    for key in ["command", "passed", "totals", "runs", "provenance", "files"] {
+        assert!(doc.get(key).is_some(), "missing key {key} in the document");
+    }
+    assert_eq!(doc["command"], "track");
+    assert_eq!(doc["totals"]["runs"], 1);
+    let prov = &doc["provenance"];
+    assert_eq!(prov["seed"], 1);
+    assert_eq!(prov["inputs"][0]["option"], "--params");
+    assert_eq!(prov["inputs"][0]["sha256"].as_str().map(str::len), Some(64));
+    assert!(prov["impairments"]["latency_ms"].is_number());
+    let v = &doc["runs"][0];
+    for c in v["checks"].as_array().expect("checks") {
+        for k in ["name", "passed", "value", "limit", "operator", "unit"] {
+            assert!(c.get(k).is_some(), "check without {k}: {c}");
+        }
+    }
     for key in [
         "scenario",
         "passed",
@@ -47,11 +63,27 @@ fn track_with_defaults_passes_and_prints_the_summary_keys() {
     assert!(v["sim_duration_s"].as_f64().unwrap() > 600.0);
     assert!(out.join("track.csv").is_file());
     assert!(out.join("summary.json").is_file());
+    let listed: Vec<&str> = doc["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|f| f.as_str())
+        .collect();
+    assert!(listed.contains(&"track.csv") && listed.contains(&"summary.json"));
     let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
 fn bad_options_and_files_name_the_key_and_exit_2() {
+    // A file that cannot be read is an I/O error: exit 3, the option named, the path once.
+    let r = srp()
+        .args(["track", "--params", "/nonexistent/p.toml"])
+        .output()
+        .expect("srp runs");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(3), "{err}");
+    assert!(err.contains("--params /nonexistent/p.toml"), "{err}");
+    assert_eq!(err.matches("/nonexistent/p.toml").count(), 1, "{err}");
     let dir = temp_dir("bad");
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.toml");
@@ -66,14 +98,6 @@ fn bad_options_and_files_name_the_key_and_exit_2() {
         (
             vec!["track".into(), "--params".into(), bad.display().to_string()],
             "gear_ratio",
-        ),
-        (
-            vec![
-                "track".into(),
-                "--params".into(),
-                "/nonexistent/p.toml".into(),
-            ],
-            "--params",
         ),
         (
             vec!["track".into(), "--duration".into(), "10".into()],

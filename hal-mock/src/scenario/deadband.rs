@@ -16,8 +16,8 @@ use std::time::Instant;
 use firmware::settings::{DeadbandSettings, Settings};
 
 use super::manual::{run_move, MoveRun, PoseAxis};
+use super::outcome::{Line, LineStyle, Panel};
 use super::steps::ARTICLE_STEPS_M;
-use super::track::LINEAR_ACCURACY_M;
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::report::{Check, TimeSeries};
 
@@ -75,7 +75,7 @@ pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scena
                 checks.push(Check::at_most(
                     format!("default: z {size} m step residual [m] (Table 1: 0.05 mm)"),
                     residual,
-                    LINEAR_ACCURACY_M,
+                    opts.article.positioner.linear_accuracy_m,
                 ));
             } else if size < ARTICLE_DEADBAND_M {
                 checks.push(Check::at_least(
@@ -113,7 +113,7 @@ pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scena
             checks.push(Check::at_most(
                 "default: ramp 0.03 mm/s, largest error [m] (Table 1: 0.05 mm)",
                 max_err,
-                LINEAR_ACCURACY_M,
+                opts.article.positioner.linear_accuracy_m,
             ));
         } else {
             checks.push(Check::at_least(
@@ -141,26 +141,47 @@ pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scena
             ]);
         }
     }
-    let mm = |col: &str| -> Vec<(f64, f64)> {
+    let scaled = |col: &str, k: f64| -> Vec<(f64, f64)> {
         series
             .pairs("t_s", col)
             .into_iter()
-            .map(|(t, v)| (t, v * 1e3))
+            .map(|(t, v)| (t, v * k))
             .collect()
     };
+    let error = |col: &str, k: f64| -> Vec<(f64, f64)> {
+        let (tgt, got) = (scaled("target_m", k), scaled(col, k));
+        tgt.iter().zip(got).map(|(a, b)| (a.0, a.1 - b.1)).collect()
+    };
+    let acc_um = opts.article.positioner.linear_accuracy_m * 1e6;
     let mut out = Outcome::new("deadband", checks)
         .timed(sim_s, wall.elapsed().as_secs_f64())
         .figure("cases", serde_json::Value::Array(figures));
     out.plots.push(PlotSpec {
         file: "ramp".into(),
-        title: "Slow z ramp (0.03 mm/s): article 1.27 mm deadband vs default".into(),
+        title: "Slow z ramp (0.03 mm/s): the article's 1.27 mm deadband vs the default".into(),
         x_label: "time [s]".into(),
-        y_label: "z1 travel [mm]".into(),
-        series: vec![
-            ("command".into(), mm("target_m")),
-            ("article deadband".into(), mm("article_m")),
-            ("default deadband".into(), mm("default_m")),
+        panels: vec![
+            Panel::lines(
+                "z1 travel [mm]",
+                vec![
+                    Line::new("command", scaled("target_m", 1e3)).styled(LineStyle::Reference),
+                    Line::new("article deadband", scaled("article_m", 1e3)),
+                    Line::new("default deadband", scaled("default_m", 1e3))
+                        .styled(LineStyle::Dashed),
+                ],
+            ),
+            Panel::lines(
+                "article: error [mm]",
+                vec![Line::new("command − travel", error("article_m", 1e3))],
+            )
+            .limit(ARTICLE_DEADBAND_M * 1e3, "1.27 mm deadband"),
+            Panel::lines(
+                "default: error [µm]",
+                vec![Line::new("command − travel", error("default_m", 1e6))],
+            )
+            .band(acc_um, "Table 1"),
         ],
+        markers: Vec::new(),
     });
     out.series.push(("ramp".into(), series));
     Ok(out)

@@ -31,7 +31,6 @@ use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule, LimitSwitch, JAC
 
 use super::manual::standing_hil;
 use super::record::interlock_names;
-use super::track::LINEAR_ACCURACY_M;
 use super::{Options, Outcome, Progress, ScenarioError};
 use crate::hil::{table_from_plant, Hil, HilConfig};
 use crate::report::{Check, InterlockEvent, TimeSeries};
@@ -520,7 +519,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     checks.push(Check::at_most(
         "focus error after resuming (last 10 s) [m] (Table 1: 0.05 mm)",
         resume_err,
-        LINEAR_ACCURACY_M,
+        opts.article.positioner.linear_accuracy_m,
     ));
     let mut out = Outcome::new(case.name, checks)
         .timed(hil.time_s(), wall.elapsed().as_secs_f64())

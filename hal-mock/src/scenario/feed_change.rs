@@ -14,7 +14,7 @@ use firmware::protocol::Mode;
 use firmware::settings::Settings;
 
 use super::manual::standing_hil;
-use super::track::ROTATION_ACCURACY_DEG;
+use super::outcome::{Line, LineStyle, Panel};
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::report::{Check, TimeSeries};
 
@@ -100,7 +100,7 @@ pub fn run_feed_change(
         if first_direction == 0.0 && (a - start).abs() > 0.01 {
             first_direction = (a - start).signum();
         }
-        if (a - target).abs() > ROTATION_ACCURACY_DEG {
+        if (a - target).abs() > opts.article.positioner.rotation_accuracy_deg {
             last_outside = hil.time_s();
         }
         let il = hil.controller.interlocks();
@@ -148,6 +148,10 @@ pub fn run_feed_change(
     })
 }
 
+fn settings_feed(opts: &Options, n: u8) -> f64 {
+    opts.settings.rotation.feeds_deg[usize::from(n.clamp(1, 3) - 1)].to_num::<f64>()
+}
+
 /// Run the feed-change scenario.
 pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, ScenarioError> {
     let wall = Instant::now();
@@ -159,6 +163,7 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
     let mut sim_s = 0.0;
     let mut series = TimeSeries::new(&["from", "to", "anti_backlash", "t_s", "angle_deg"]);
     let mut plot = Vec::new();
+    let mut plot_err = Vec::new();
     let mut hold_on: f64 = 0.0;
     let mut hold_off: f64 = 0.0;
     let total = (pairs.len() * 2) as f64;
@@ -175,7 +180,7 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
                 checks.push(Check::at_most(
                     format!("{tag}: route [deg] is the shortest (|route - expected|)"),
                     (r.route_deg - r.expected_route_deg).abs(),
-                    ROTATION_ACCURACY_DEG,
+                    opts.article.positioner.rotation_accuracy_deg,
                 ));
                 checks.push(Check::holds(
                     format!("{tag}: first motion in the shortest direction"),
@@ -189,7 +194,7 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
                 checks.push(Check::at_most(
                     format!("{tag}: holding error under disturbance [deg] (Table 1: 0.0022)"),
                     r.hold_error_deg,
-                    ROTATION_ACCURACY_DEG,
+                    opts.article.positioner.rotation_accuracy_deg,
                 ));
                 checks.push(Check::holds(
                     format!("{tag}: no interlock"),
@@ -215,14 +220,26 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
                 ]);
             }
             if from == 1 && to == 2 {
-                plot.push((tag.clone(), r.trace.clone()));
+                let target = settings_feed(opts, from) + r.expected_route_deg;
+                let err: Vec<(f64, f64)> = r
+                    .trace
+                    .iter()
+                    .map(|(t, a)| (*t, (a - target) * 1e3))
+                    .collect();
+                let style = if ab {
+                    LineStyle::Solid
+                } else {
+                    LineStyle::Dashed
+                };
+                plot.push(Line::new(tag.clone(), r.trace.clone()).styled(style));
+                plot_err.push(Line::new(tag.clone(), err).styled(style));
             }
             done += 1.0;
             progress(done / total);
         }
     }
     checks.push(Check::at_least(
-        "anti-backlash off holds measurably worse (off / on holding error)",
+        "anti-backlash off holds measurably worse (off / on holding error) [ratio]",
         if hold_on > 0.0 {
             hold_off / hold_on
         } else {
@@ -235,12 +252,20 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
         .figure("hold_error_max_on_deg", hold_on)
         .figure("hold_error_max_off_deg", hold_off)
         .figure("changes", serde_json::Value::Array(rows));
+    let lim = opts.article.positioner.rotation_accuracy_deg * 1e3;
     out.plots.push(PlotSpec {
         file: "feed_1_to_2".into(),
-        title: "Feed 1 -> 2 and holding under the disturbance torque".into(),
+        title: "Feed 1 → 2, then holding under the disturbance torque".into(),
         x_label: "time after the command [s]".into(),
-        y_label: "ring angle [deg]".into(),
-        series: plot,
+        panels: vec![
+            Panel::lines("ring angle [deg]", plot),
+            Panel {
+                y_range: Some((-6.0 * lim, 6.0 * lim)),
+                ..Panel::lines("error from the feed [mdeg] (clipped)", plot_err)
+                    .band(lim, "Table 1")
+            },
+        ],
+        markers: Vec::new(),
     });
     out.series.push(("feed_change".into(), series));
     Ok(out)

@@ -27,7 +27,7 @@ use firmware::units::Metres;
 use plant_sim::position_loop::{DemandLimits, PositionLoop, PositionLoopOptions};
 
 use super::manual::{run_move, PoseAxis};
-use super::track::LINEAR_ACCURACY_M;
+use super::outcome::{Line, LineStyle, Panel};
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::report::{Check, TimeSeries};
 
@@ -140,6 +140,7 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     let mut table = Vec::new();
     let mut series = TimeSeries::new(&["jack", "size_m", "t_s", "hil_m", "model_m"]);
     let mut plots_z = Vec::new();
+    let mut diffs_z = Vec::new();
     let total = (PoseAxis::ALL.len() * ARTICLE_STEPS_M.len()) as f64;
     let mut done = 0.0;
     for axis in PoseAxis::ALL {
@@ -178,7 +179,7 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
                     axis.name()
                 ),
                 final_err,
-                LINEAR_ACCURACY_M,
+                opts.article.positioner.linear_accuracy_m,
             ));
             checks.push(Check::holds(
                 format!("{} {size} m, product: no interlock", axis.name()),
@@ -205,8 +206,14 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
                         .map(|(t, x)| (*t, 100.0 * x / size))
                         .collect()
                 };
-                plots_z.push((format!("HIL {size} m"), pct(&c.hil_m)));
-                plots_z.push((format!("plant-sim {size} m"), pct(&c.model_m)));
+                let diff: Vec<f64> = c.hil_m.iter().zip(&c.model_m).map(|(h, m)| h - m).collect();
+                let mm = size * 1e3;
+                plots_z.push(Line::new(format!("HIL {mm} mm"), pct(&c.hil_m)));
+                plots_z.push(
+                    Line::new(format!("plant-sim {mm} mm"), pct(&c.model_m))
+                        .styled(LineStyle::Dashed),
+                );
+                diffs_z.push(Line::new(format!("{mm} mm"), pct(&diff)));
             }
             done += 1.0;
             progress(done / total);
@@ -217,10 +224,17 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         .figure("steps", serde_json::Value::Array(table));
     out.plots.push(PlotSpec {
         file: "z_steps".into(),
-        title: "z steps: firmware in the loop vs plant-sim (Table 1 limits)".into(),
+        title: "z steps, firmware in the loop (solid) vs plant-sim (dashed), Table 1 limits".into(),
         x_label: "time after the step [s]".into(),
-        y_label: "travel [% of step]".into(),
-        series: plots_z,
+        panels: vec![
+            Panel::lines("travel [% of step]", plots_z),
+            Panel {
+                weight: 1,
+                ..Panel::lines("HIL − plant-sim [% of step]", diffs_z)
+                    .band(100.0 * AGREEMENT_FRACTION, "check")
+            },
+        ],
+        markers: Vec::new(),
     });
     out.series.push(("steps".into(), series));
     Ok(out)

@@ -1,103 +1,131 @@
 //! `track`: the main job. A realistic antenna pass with the firmware in the loop.
 //!
-//! The antenna rises from 10° to 88° elevation and comes back at up to 0.25 deg/s
-//! ([`PassProfile::TRACK`]); at the top the SRC selects another feed cone (feed 1 → feed 2, the
-//! shortest way). At start-up the SRC downloads the offset table sampled from the plant's
-//! deformation model and requests auto mode; from then on the firmware keeps the subreflector
-//! at best focus from the 20 Hz elevation alone. The focus error is the true pose of the
-//! subreflector (from the simulated jacks) against the true best focus at the true elevation,
-//! measured from the start of the rise to the end of the pass, against Table 1's 0.05 mm.
+//! The antenna follows a [`PassPlan`]: by default it rises from 10° to 88° elevation and comes
+//! back at up to 0.25 deg/s ([`PassProfile::TRACK`](crate::profile::PassProfile::TRACK)), and
+//! at the top the SRC selects another feed cone (feed 1 → feed 2, the shortest way); a user's
+//! plan brings its own elevation samples, offset table and feed change. At start-up the SRC
+//! downloads the offset table (sampled from the plant's deformation model, or the user's) and
+//! requests auto mode; from then on the firmware keeps the subreflector at best focus from the
+//! 20 Hz elevation alone. The focus error is the true pose of the subreflector (from the
+//! simulated jacks) against the true best focus at the true elevation, measured from the
+//! start of the window to the end of the pass, against Table 1's linear accuracy as given in
+//! the article parameters (`positioner.linear_accuracy_m`).
 
 use std::time::Instant;
 
 use firmware::protocol::Mode;
+use firmware::table::TablePoint;
 
+use super::feed_change::shortest_route_deg;
+use super::outcome::{Event, Line, LineStyle, Marker, Panel};
 use super::record::Recorder;
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::hil::{table_from_plant, Hil, HilConfig};
-use crate::profile::PassProfile;
-use crate::report::Check;
+use crate::profile::{PassPlan, PassProfile};
+use crate::report::{Check, TimeSeries, DRIVE_NAMES};
 
-/// Table 1 linear position accuracy [m].
+/// Table 1 linear position accuracy [m] (the article's value; the checks use the one in the
+/// parameters they are given).
 pub const LINEAR_ACCURACY_M: f64 = 0.00005;
-/// Table 1 rotation accuracy [deg].
+/// Table 1 rotation accuracy [deg] (the article's value; see [`LINEAR_ACCURACY_M`]).
 pub const ROTATION_ACCURACY_DEG: f64 = 0.0022;
 
-/// Feed cone selected at the start of the pass.
+/// Feed cone selected at the start of the default pass.
 pub const FEED_START: u8 = 1;
-/// Feed cone selected at the top of the pass.
+/// Feed cone selected at the top of the default pass.
 pub const FEED_TOP: u8 = 2;
+
+/// Time allowed for a feed change beyond the least time of its route at the controller's
+/// speed and acceleration limits [s]: the default pass's 120° change takes 34 s at least and
+/// is allowed 60 s.
+pub const FEED_SETTLE_MARGIN_S: f64 = 26.0;
 
 fn feed_angle_deg(opts: &Options, feed: u8) -> f64 {
     let i = usize::from(feed.saturating_sub(1)).min(2);
     opts.settings.rotation.feeds_deg[i].to_num::<f64>()
 }
 
-/// Run the track scenario.
+/// Run the default track scenario (the built-in pass, stretched to `opts.duration_s` if set).
 pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, ScenarioError> {
-    let profile = match opts.duration_s {
-        None => PassProfile::TRACK,
-        Some(d) => PassProfile::TRACK.stretched_to(d).ok_or_else(|| {
-            ScenarioError::BadOption(
-                "duration",
-                format!(
-                    "{d} s is shorter than the pass at 0.25 deg/s ({:.0} s)",
-                    PassProfile::TRACK.duration_s()
-                ),
-            )
-        })?,
-    };
-    let duration_s = profile.duration_s();
-    let feed_change_s = profile.lead_in_s + profile.ramp_s();
-    let window_start_s = profile.lead_in_s;
+    let plan = PassPlan::default_pass(opts.duration_s).ok_or_else(|| {
+        ScenarioError::BadOption(
+            "duration",
+            format!(
+                "{} s is outside {:.0}..{:.0} s (the pass at 0.25 deg/s .. one day)",
+                opts.duration_s.unwrap_or(0.0),
+                PassProfile::TRACK.duration_s(),
+                crate::profile::MAX_PASS_S
+            ),
+        )
+    })?;
+    track_pass(opts, &plan, None, progress)
+}
+
+/// Run a pass: `plan` gives elevation and feeds, `table` the offset table the SRC downloads
+/// (`None`: the one sampled from the plant's deformation model).
+pub fn track_pass(
+    opts: &Options,
+    plan: &PassPlan,
+    table: Option<Vec<TablePoint>>,
+    progress: Progress<'_>,
+) -> Result<Outcome, ScenarioError> {
+    let duration_s = plan.duration_s();
+    let window_start_s = plan.window_start_s;
+    let accuracy_m = opts.article.positioner.linear_accuracy_m;
+    let rot_accuracy_deg = opts.article.positioner.rotation_accuracy_deg;
 
     let mut plant = opts.plant()?;
     plant
         .set_inputs(plant_sim::assembly::AssemblyInputs {
-            elevation_deg: profile.elevation_deg(0.0),
+            elevation_deg: plan.elevation.elevation_deg(0.0),
             ..Default::default()
         })
         .map_err(ScenarioError::Plant)?;
     plant.place_at_best_focus();
-    let start_angle = feed_angle_deg(opts, FEED_START);
-    let top_angle = feed_angle_deg(opts, FEED_TOP);
+    let start_angle = feed_angle_deg(opts, plan.feed_start);
+    let final_feed = plan.feed_change.map_or(plan.feed_start, |f| f.to);
+    let top_angle = feed_angle_deg(opts, final_feed);
     plant.place_rotation_deg(start_angle);
-    let table = table_from_plant(&plant);
+    let user_table = table.is_some();
+    let table = table.unwrap_or_else(|| table_from_plant(&plant));
     let config = HilConfig {
         src_link: opts.src_link,
         asc_link: opts.asc_link,
         seed: opts.seed,
-        ..HilConfig::tracking(opts.settings, Some(table), FEED_START)
+        ..HilConfig::tracking(opts.settings, Some(table), plan.feed_start)
     };
-    let mut hil = Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t)))?;
+    let elevation = plan.elevation.clone();
+    let mut hil = Hil::new(plant, config, Box::new(move |t| elevation.elevation_deg(t)))?;
+    let feed_change_s = plan.feed_change.map_or(duration_s, |f| f.at_s);
 
     let wall = Instant::now();
     let cpu0 = crate::cputime::thread_cpu_s();
     let mut rec = Recorder::new(5);
     let mut feed_changed = false;
     let mut auto_at_s: Option<f64> = None;
-    let mut left_auto = false;
+    let mut left_auto_at_s: Option<f64> = None;
     let mut rot_last_outside_s = feed_change_s;
     let mut next_progress = 0.0;
     while hil.time_s() < duration_s {
         hil.step()?;
         let t = hil.time_s();
-        if !feed_changed && t >= feed_change_s {
-            feed_changed = true;
-            let mut c = hil.src.command();
-            c.rotation = Hil::feed_command(FEED_TOP);
-            hil.src.set_command(c);
+        if let (false, Some(f)) = (feed_changed, plan.feed_change) {
+            if t >= f.at_s {
+                feed_changed = true;
+                let mut c = hil.src.command();
+                c.rotation = Hil::feed_command(f.to);
+                hil.src.set_command(c);
+            }
         }
         let mode = Some(hil.controller.mode());
         if mode == Some(Mode::Auto) && auto_at_s.is_none() {
             auto_at_s = Some(t);
         }
         let in_window = t >= window_start_s;
-        if in_window && mode != Some(Mode::Auto) {
-            left_auto = true;
+        if in_window && mode != Some(Mode::Auto) && left_auto_at_s.is_none() {
+            left_auto_at_s = Some(t);
         }
-        if feed_changed && (hil.plant.pose().rotation_deg - top_angle).abs() > ROTATION_ACCURACY_DEG
-        {
+        if feed_changed && (hil.plant.pose().rotation_deg - top_angle).abs() > rot_accuracy_deg {
             rot_last_outside_s = t;
         }
         rec.record(&hil, in_window);
@@ -121,40 +149,118 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         status.is_some_and(|s| s.flags & firmware::protocol::flags::TABLE_DOWNLOADED != 0);
     let rot_err = (hil.plant.pose().rotation_deg - top_angle).abs();
     let feed_settle_s = rot_last_outside_s - feed_change_s;
-    let checks = vec![
-        Check::holds("offset table downloaded and active", table_ok),
+    let route_deg = shortest_route_deg(
+        start_angle,
+        top_angle,
+        opts.settings.rotation.min_deg.to_num::<f64>(),
+        opts.settings.rotation.max_deg.to_num::<f64>(),
+    )
+    .unwrap_or(0.0)
+    .abs();
+    let v = opts.settings.rotation.speed_limit_deg_per_s.to_num::<f64>();
+    let a = opts.settings.rotation.accel_deg_per_s2.to_num::<f64>();
+    let least_s = if route_deg > 0.0 {
+        route_deg / v + v / a
+    } else {
+        0.0
+    };
+
+    // Why a check failed: facts of this run a servo engineer would look at first.
+    let src = hil.src.stats();
+    let links = link_note(opts, &src);
+    let auto_note = match auto_at_s {
+        None => format!("the controller never reached auto mode{links}"),
+        Some(t) if t > window_start_s => format!(
+            "auto mode only at {t:.1} s, {:.1} s into the measured pass{links}",
+            t - window_start_s
+        ),
+        Some(_) => match left_auto_at_s {
+            Some(t) => format!("the controller left auto mode at {t:.1} s{links}"),
+            None => format!("in auto mode throughout{links}"),
+        },
+    };
+    let worst = |col: &str| worst_at(&rec.series, col, window_start_s);
+    let focus_why = |col: &str| match worst(col) {
+        Some((t, v)) => format!("{:.0} µm at {t:.1} s; {auto_note}", v.abs() * 1e6),
+        None => auto_note.clone(),
+    };
+    let table_why = format!(
+        "{} table commits, {} restarts, {} control messages given up{links}",
+        src.tables_committed, src.table_restarts, src.given_up
+    );
+    let interlock_why = rec
+        .interlocks
+        .first()
+        .map(|e| format!("first: {} {} at {:.2} s", e.name, e.event, e.t_s))
+        .unwrap_or_default();
+    let mut checks = vec![
+        Check::holds("offset table downloaded and active", table_ok).why(table_why),
         Check::at_most(
-            "auto mode reached before the rise [s]",
+            "auto mode reached before the measured pass [s]",
             auto_at_s.unwrap_or(f64::INFINITY),
             window_start_s,
-        ),
-        Check::holds("stayed in auto mode through the pass", !left_auto),
+        )
+        .why(auto_note.clone()),
+        Check::holds(
+            "stayed in auto mode through the pass",
+            left_auto_at_s.is_none(),
+        )
+        .why(auto_note.clone()),
         Check::at_most(
-            "focus error y max [m] (Table 1: 0.05 mm)",
+            "focus error y, max [m] (Table 1)",
             rec.focus_y.max_abs,
-            LINEAR_ACCURACY_M,
-        ),
+            accuracy_m,
+        )
+        .why(focus_why("focus_error_y_m")),
         Check::at_most(
-            "focus error z max [m] (Table 1: 0.05 mm)",
+            "focus error z, max [m] (Table 1)",
             rec.focus_z.max_abs,
-            LINEAR_ACCURACY_M,
-        ),
-        Check::at_most("interlock events", rec.interlocks.len() as f64, 0.0),
+            accuracy_m,
+        )
+        .why(focus_why("focus_error_z_m")),
+        Check::at_most("interlock events", rec.interlocks.len() as f64, 0.0).why(interlock_why),
         Check::at_most("axes past a final limit", violations as f64, 0.0),
         Check::at_most(
-            "rotation error at the end [deg] (Table 1: 0.0022)",
+            "rotation error at the end [deg] (Table 1)",
             rot_err,
-            ROTATION_ACCURACY_DEG,
-        ),
-        Check::at_most(
-            "feed change settled [s] (120 deg at 4 deg/s, 1 deg/s^2: 34 s + margin)",
-            feed_settle_s,
-            60.0,
-        ),
-        Check::at_most("watchdog trips", hil.watchdog_trips() as f64, 0.0),
+            rot_accuracy_deg,
+        )
+        .why(format!(
+            "ring at {:.4}°, feed {final_feed} at {top_angle:.4}°",
+            hil.plant.pose().rotation_deg
+        )),
     ];
+    if plan.feed_change.is_some() && route_deg > 0.0 {
+        checks.push(
+            Check::at_most(
+                format!(
+                    "feed change {}→{final_feed} settled [s] ({route_deg:.0}° takes {least_s:.0} s)",
+                    plan.feed_start
+                ),
+                feed_settle_s,
+                least_s + FEED_SETTLE_MARGIN_S,
+            )
+            .why(format!(
+                "still {:.4}° from the feed at the end",
+                rot_err.max(rot_accuracy_deg)
+            )),
+        );
+    }
+    checks.push(Check::at_most(
+        "watchdog trips",
+        hil.watchdog_trips() as f64,
+        0.0,
+    ));
     let max_m = rec.focus_y.max_abs.max(rec.focus_z.max_abs);
     let rms_m = rec.focus_y.rms().max(rec.focus_z.rms());
+    let named = |v: &[f64]| -> serde_json::Map<String, serde_json::Value> {
+        DRIVE_NAMES
+            .iter()
+            .zip(v)
+            .map(|(n, x)| ((*n).to_string(), serde_json::Value::from(*x)))
+            .collect()
+    };
+    let starts: Vec<f64> = rec.motor_starts.iter().map(|&n| n as f64).collect();
     let mut out = Outcome::new("track", checks)
         .timed(hil.time_s(), wall_s)
         .cpu(cpu_s)
@@ -164,68 +270,237 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         .figure("focus_error_y_rms_m", rec.focus_y.rms())
         .figure("focus_error_z_max_m", rec.focus_z.max_abs)
         .figure("focus_error_z_rms_m", rec.focus_z.rms())
+        .figure("linear_accuracy_m", accuracy_m)
         .figure("final_limit_violations", violations as u64)
-        .figure("motor_starts", rec.motor_starts.to_vec())
-        .figure("peak_current_a", rec.peak_current_a.to_vec())
-        .figure("feed_change_at_s", feed_change_s)
-        .figure("feed_settle_s", feed_settle_s)
+        .figure("motor_starts", named(&starts))
+        .figure("peak_current_a", named(&rec.peak_current_a))
+        .figure("feed_start", plan.feed_start)
+        .figure("feed_target", final_feed)
+        .figure("feed_change_at_s", plan.feed_change.map(|f| f.at_s))
+        .figure(
+            "feed_settle_s",
+            plan.feed_change
+                .map(|_| (feed_settle_s * 1e3).round() / 1e3),
+        )
         .figure("window_start_s", window_start_s)
         .figure("auto_mode_at_s", auto_at_s)
+        .figure("user_table", user_table)
         .figure("scans", hil.scans())
-        .figure("src_retries", hil.src.stats().retries)
+        .figure("src_retries", src.retries)
         .figure("exec_max_us", status.map_or(0, |s| s.exec_max_us))
         .figure("overruns", status.map_or(0, |s| s.overrun_count));
     out.interlocks = rec.interlocks.clone();
-    out.plots = track_plots(&rec.series);
+    out.events = plan
+        .milestones
+        .iter()
+        .map(|(t, l)| Event {
+            t_s: *t,
+            label: (*l).to_string(),
+        })
+        .collect();
+    if let Some(f) = plan.feed_change {
+        out.events.push(Event {
+            t_s: f.at_s,
+            label: format!("feed {}→{}", plan.feed_start, f.to),
+        });
+    }
+    if let Some(t) = auto_at_s {
+        out.events.push(Event {
+            t_s: t,
+            label: "auto".into(),
+        });
+    }
+    out.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let limits: Vec<(f64, f64)> = (0..6)
+        .map(|j| {
+            hil.plant
+                .axis_limits(j)
+                .map_or((f64::NAN, f64::NAN), |l| (l.soft_min, l.soft_max))
+        })
+        .collect();
+    let ctx = PlotContext {
+        accuracy_m,
+        rot_accuracy_deg,
+        start_angle,
+        target_angle: top_angle,
+        feed_change_s,
+        soft_limits_m: limits,
+    };
+    out.plots = track_plots(&rec.series, &out.events, &ctx);
     out.series.push(("track".into(), rec.series));
     Ok(out)
 }
 
-fn track_plots(s: &crate::report::TimeSeries) -> Vec<PlotSpec> {
-    let mm = |col: &str| -> Vec<(f64, f64)> {
+/// Link impairments and SRC statistics, as a clause (empty on clean links without retries).
+fn link_note(opts: &Options, src: &crate::src_sim::SrcStats) -> String {
+    let l = opts.src_link;
+    let mut parts = Vec::new();
+    if l.latency_us > 0 {
+        parts.push(format!("{} ms link latency", l.latency_us / 1000));
+    }
+    if l.bit_error_rate > 0.0 {
+        parts.push(format!("bit-error rate {:e}", l.bit_error_rate));
+    }
+    if l.frame_loss > 0.0 {
+        parts.push(format!("{:.1} % frame loss", l.frame_loss * 100.0));
+    }
+    if src.retries > 0 {
+        parts.push(format!(
+            "{} SRC retries (acknowledgement timeout {} ms)",
+            src.retries,
+            crate::src_sim::SrcConfig::default().ack_timeout_us / 1000
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", parts.join(", "))
+    }
+}
+
+/// Time and value of the largest |`col`| in the series from `from_s` on.
+fn worst_at(s: &TimeSeries, col: &str, from_s: f64) -> Option<(f64, f64)> {
+    s.pairs("t_s", col)
+        .into_iter()
+        .filter(|(t, _)| *t >= from_s)
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+}
+
+/// What the track plots need besides the series.
+struct PlotContext {
+    accuracy_m: f64,
+    rot_accuracy_deg: f64,
+    start_angle: f64,
+    target_angle: f64,
+    feed_change_s: f64,
+    soft_limits_m: Vec<(f64, f64)>,
+}
+
+fn track_plots(s: &TimeSeries, events: &[Event], ctx: &PlotContext) -> Vec<PlotSpec> {
+    let scaled = |col: &str, k: f64| -> Vec<(f64, f64)> {
         s.pairs("t_s", col)
             .into_iter()
-            .map(|(t, v)| (t, v * 1e3))
+            .map(|(t, v)| (t, v * k))
             .collect()
     };
-    let t_end = s.rows.last().map_or(0.0, |r| r[0]);
-    let band = |v: f64| vec![(0.0, v), (t_end, v)];
-    vec![
-        PlotSpec {
-            file: "focus_error".into(),
-            title: "Focus error (pose - true best focus)".into(),
-            x_label: "time [s]".into(),
-            y_label: "error [mm]".into(),
-            series: vec![
-                ("y".into(), mm("focus_error_y_m")),
-                ("z".into(), mm("focus_error_z_m")),
-                ("+0.05 mm (Table 1)".into(), band(0.05)),
-                ("-0.05 mm".into(), band(-0.05)),
-            ],
-        },
-        PlotSpec {
-            file: "elevation".into(),
-            title: "Antenna elevation".into(),
-            x_label: "time [s]".into(),
-            y_label: "elevation [deg]".into(),
-            series: vec![("elevation".into(), s.pairs("t_s", "elevation_deg"))],
-        },
-        PlotSpec {
-            file: "jacks".into(),
-            title: "Jack positions".into(),
-            x_label: "time [s]".into(),
-            y_label: "travel [mm]".into(),
-            series: ["x", "y1", "y2", "z1", "z2", "z3"]
-                .iter()
-                .map(|j| ((*j).to_string(), mm(&format!("jack_{j}_m"))))
-                .collect(),
-        },
-        PlotSpec {
-            file: "rotation".into(),
-            title: "Rotation angle".into(),
-            x_label: "time [s]".into(),
-            y_label: "angle [deg]".into(),
-            series: vec![("rotation".into(), s.pairs("t_s", "rotation_deg"))],
-        },
-    ]
+    let markers: Vec<Marker> = events
+        .iter()
+        .map(|e| Marker {
+            x: e.t_s,
+            label: e.label.clone(),
+        })
+        .collect();
+    let acc_um = ctx.accuracy_m * 1e6;
+    let focus = PlotSpec {
+        file: "focus_error".into(),
+        title: format!("Focus error (pose − true best focus) against Table 1's ±{acc_um:.0} µm"),
+        x_label: "time [s]".into(),
+        panels: vec![
+            Panel::lines(
+                "y error [µm]",
+                vec![Line::new("y", scaled("focus_error_y_m", 1e6))],
+            )
+            .band(acc_um, "Table 1"),
+            Panel::lines(
+                "z error [µm]",
+                vec![Line::new("z", scaled("focus_error_z_m", 1e6))],
+            )
+            .band(acc_um, "Table 1"),
+        ],
+        markers: markers.clone(),
+    };
+    let elevation = PlotSpec::single(
+        "elevation",
+        "Antenna elevation (the ASC's 20 Hz samples follow it)",
+        "time [s]",
+        Panel::lines(
+            "elevation [deg]",
+            vec![Line::new("elevation", s.pairs("t_s", "elevation_deg"))],
+        ),
+    )
+    .marked(markers.clone());
+    // One panel per axis, with its soft travel limits: jacks of one axis move together, so
+    // the second and third are drawn dashed and dotted over the first, and the legend gives
+    // how far apart they ever were.
+    let jack = |j: usize| scaled(&format!("jack_{}_m", DRIVE_NAMES[j]), 1e3);
+    let spread = |a: usize, b: usize| -> f64 {
+        jack(a)
+            .iter()
+            .zip(jack(b))
+            .map(|(p, q)| (p.1 - q.1).abs())
+            .fold(0.0, f64::max)
+            * 1e3
+    };
+    let axis_panel = |label: &str, js: &[usize]| -> Panel {
+        let styles = [LineStyle::Solid, LineStyle::Dashed, LineStyle::Dotted];
+        let lines = js
+            .iter()
+            .zip(styles)
+            .enumerate()
+            .map(|(k, (&j, st))| {
+                let name = if k == 0 {
+                    DRIVE_NAMES[j].to_string()
+                } else {
+                    format!(
+                        "{} (≤ {:.1} µm from {})",
+                        DRIVE_NAMES[j],
+                        spread(js[0], j),
+                        DRIVE_NAMES[js[0]]
+                    )
+                };
+                Line::new(name, jack(j)).styled(st)
+            })
+            .collect();
+        let (lo, hi) = ctx.soft_limits_m.get(js[0]).copied().unwrap_or((0.0, 0.0));
+        Panel::lines(label, lines)
+            .limit(hi * 1e3, "soft limit (Table 1)")
+            .limit(lo * 1e3, "")
+    };
+    let jacks = PlotSpec {
+        file: "jacks".into(),
+        title: "Jack travel against the Table 1 travel limits".into(),
+        x_label: "time [s]".into(),
+        panels: vec![
+            axis_panel("x [mm]", &[0]),
+            axis_panel("y [mm]", &[1, 2]),
+            axis_panel("z [mm]", &[3, 4, 5]),
+        ],
+        markers: markers.clone(),
+    };
+    // The ring angle, and its error from the selected feed on a scale where Table 1's
+    // accuracy and the anti-backlash hold are visible.
+    let target = |t: f64| {
+        if t < ctx.feed_change_s {
+            ctx.start_angle
+        } else {
+            ctx.target_angle
+        }
+    };
+    let rot_err: Vec<(f64, f64)> = s
+        .pairs("t_s", "rotation_deg")
+        .into_iter()
+        .map(|(t, a)| (t, (a - target(t)) * 1e3))
+        .collect();
+    let lim = ctx.rot_accuracy_deg * 1e3;
+    let rotation = PlotSpec {
+        file: "rotation".into(),
+        title: "Rotation: ring angle, and its error from the selected feed".into(),
+        x_label: "time [s]".into(),
+        panels: vec![
+            Panel::lines(
+                "ring angle [deg]",
+                vec![Line::new("angle", s.pairs("t_s", "rotation_deg"))],
+            ),
+            Panel {
+                y_range: Some((-3.0 * lim, 3.0 * lim)),
+                ..Panel::lines(
+                    "error [mdeg] (clipped)",
+                    vec![Line::new("angle − feed", rot_err)],
+                )
+                .band(lim, "Table 1")
+            },
+        ],
+        markers,
+    };
+    vec![focus, elevation, jacks, rotation]
 }

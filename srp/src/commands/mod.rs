@@ -1,0 +1,7 @@
+//! One module per subcommand: its clap arguments and its `run` function.
+
+pub mod completions;
+pub mod hil;
+pub mod paper;
+pub mod report;
+pub mod step;
