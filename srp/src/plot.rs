@@ -34,6 +34,16 @@ const COLORS: [RGBColor; 8] = [
 ];
 const GREY: RGBColor = RGBColor(110, 110, 110);
 
+/// Text in glyphs the built-in font has (it has no arrows).
+fn glyphs(text: &str) -> String {
+    text.replace('→', "->")
+}
+
+/// A pixel of the whole image as a pixel of the plotting area whose corner is `base`.
+fn local(p: (i32, i32), base: (i32, i32)) -> (i32, i32) {
+    (p.0 - base.0, p.1 - base.1)
+}
+
 fn ensure_font() -> Result<(), String> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
@@ -52,7 +62,7 @@ fn ensure_font() -> Result<(), String> {
 pub fn draw(path: &Path, spec: &PlotSpec) -> Result<(), String> {
     ensure_font()?;
     let weights: u32 = spec.panels.iter().map(|p| p.weight.max(1)).sum();
-    let height = 70 + weights * UNIT_PX + 40;
+    let height = 56 + weights * UNIT_PX + 48;
     let root = BitMapBackend::new(path, (WIDTH_PX, height)).into_drawing_area();
     let fail = |e: &dyn std::fmt::Debug| format!("cannot draw {}: {e:?}", path.display());
     root.fill(&WHITE).map_err(|e| fail(&e))?;
@@ -269,6 +279,7 @@ where
     X: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
 {
     let e = |e: &dyn std::fmt::Debug| format!("{e:?}");
+    let base = chart.plotting_area().get_base_pixel();
     // Limit bands: dashed grey, label at the right end.
     for b in &panel.bands {
         if b.y < y.start || b.y > y.end {
@@ -283,10 +294,10 @@ where
             ))
             .map_err(|m| e(&m))?;
         if !b.label.is_empty() {
-            let pos = chart.backend_coord(&(x.end, b.y));
+            let pos = local(chart.backend_coord(&(x.end, b.y)), base);
             let text = Text::new(
-                b.label.clone(),
-                (pos.0 - 8 - 8 * b.label.chars().count() as i32, pos.1 - 20),
+                glyphs(&b.label),
+                (pos.0 - 8 - 8 * b.label.chars().count() as i32, pos.1 + 3),
                 (FONT, 16).into_font().color(&GREY),
             );
             chart
@@ -314,7 +325,7 @@ where
             ))
             .map_err(|m| e(&m))?;
         if first {
-            let px = chart.backend_coord(&(m.x, y.end));
+            let px = local(chart.backend_coord(&(m.x, y.end)), base);
             let w = 8 * m.label.chars().count() as i32 + 10;
             let row = rows
                 .iter()
@@ -326,7 +337,7 @@ where
                 rows[row] = px.0 + w;
             }
             let text = Text::new(
-                m.label.clone(),
+                glyphs(&m.label),
                 (px.0 + 4, px.1 + 4 + 18 * row as i32),
                 (FONT, 15).into_font().color(&BLACK),
             );
@@ -374,7 +385,7 @@ where
             };
             if !labelled && !line.name.is_empty() {
                 let style = line.style;
-                anno.label(line.name.clone()).legend(move |(lx, ly)| {
+                anno.label(glyphs(&line.name)).legend(move |(lx, ly)| {
                     let w = if style == LineStyle::Dashed { 3 } else { 2 };
                     PathElement::new(vec![(lx, ly), (lx + 24, ly)], color.stroke_width(w))
                 });
@@ -442,9 +453,12 @@ fn draw_lanes<DB: DrawingBackend>(
                 Rectangle::new([(*a, yc - 0.32), (*b, yc + 0.32)], color.mix(0.55).filled())
             }))
             .map_err(|m| e(&m))?;
-        let pos = chart.backend_coord(&(x.start, yc));
+        let pos = local(
+            chart.backend_coord(&(x.start, yc)),
+            chart.plotting_area().get_base_pixel(),
+        );
         let text = Text::new(
-            lane.name.clone(),
+            glyphs(&lane.name),
             (pos.0 + 6, pos.1 - 9),
             (FONT, 16).into_font().color(&BLACK),
         );

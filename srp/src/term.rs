@@ -515,14 +515,14 @@ pub fn runs_table(outcomes: &[Outcome], style: Style) -> String {
         };
         let first = failed.first().map_or(String::new(), |c| c.name.clone());
         let first = wrap(&first, WIDTH - 62);
-        let _ = writeln!(
-            s,
+        let row = format!(
             "{:<32} {verdict} {:>7} {:>11}  {}",
             o.scenario,
             format!("{}/{}", o.checks.len() - failed.len(), o.checks.len()),
             format!("{} s", number(o.sim_duration_s)),
             first.first().cloned().unwrap_or_default()
         );
+        let _ = writeln!(s, "{}", row.trim_end());
         for l in first.iter().skip(1) {
             let _ = writeln!(s, "{:61}{l}", "");
         }

@@ -1,0 +1,70 @@
+//! The terminal output of `srp track` and `srp scenarios` as a person sees it (no colour when
+//! not a terminal; at most 100 columns), against the recorded snapshots in
+//! `srp/tests/snapshots/`. Timing figures vary from run to run and are masked.
+//!
+//! When the physics or the presentation changes on purpose, re-record and review the diff:
+//!
+//! ```sh
+//! SRP_UPDATE_SNAPSHOTS=1 cargo test -p srp --test snapshots
+//! git diff srp/tests/snapshots/
+//! ```
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The text with wall-clock figures masked: the numbers in "… simulated in 0.18 s (3,931×
+/// real time …)" lines.
+fn masked(text: &str) -> String {
+    text.lines()
+        .map(|l| match l.find("simulated in") {
+            Some(i) => format!("{}simulated in <timing>", &l[..i]),
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}
+
+fn check(name: &str, args: &[&str]) {
+    let out = std::env::temp_dir().join(format!("srp-snap-{name}-{}", std::process::id()));
+    let r = Command::new(env!("CARGO_BIN_EXE_srp"))
+        .args(args)
+        .arg("--no-plots")
+        .arg("--out")
+        .arg(&out)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("srp runs");
+    let _ = std::fs::remove_dir_all(&out);
+    let text = String::from_utf8_lossy(&r.stdout).to_string();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for l in text.lines() {
+        assert!(l.chars().count() <= 100, "wider than 100 columns: {l}");
+        assert!(!l.contains('\u{1b}'), "colour without a terminal: {l}");
+    }
+    let got = masked(&text);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/snapshots")
+        .join(format!("{name}.txt"));
+    if std::env::var_os("SRP_UPDATE_SNAPSHOTS").is_some() {
+        std::fs::write(&path, &got).expect("snapshot written");
+        return;
+    }
+    let want = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        got == want,
+        "the output of `srp {}` changed; if on purpose, re-record with \
+         SRP_UPDATE_SNAPSHOTS=1 cargo test -p srp --test snapshots\n--- got ---\n{got}\n--- want ---\n{want}",
+        args.join(" ")
+    );
+}
+
+#[test]
+fn track_output_at_100_columns() {
+    check("track", &["track"]);
+}
+
+#[test]
+fn scenarios_output_at_100_columns() {
+    check("scenarios", &["scenarios"]);
+}
