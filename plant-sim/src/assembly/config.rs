@@ -150,12 +150,18 @@ impl AssemblyParams {
     pub fn from_toml_str(text: &str, article: &Params) -> Result<Self, AssemblyParamsError> {
         let params: AssemblyParams = toml::from_str(text).map_err(|e| {
             let reason = e.message().to_string();
-            let key = e
+            // The line of the span's start (the caller names the file), and that line's text.
+            let line = e
                 .span()
                 .and_then(|s| text.get(..s.start))
-                .map(|before| format!("assembly.toml line {}", before.lines().count().max(1)))
-                .unwrap_or_else(|| "assembly.toml".to_string());
-            err(&key, reason)
+                .map(|before| before.matches('\n').count() + 1);
+            match line {
+                Some(n) => {
+                    let snippet = text.lines().nth(n - 1).unwrap_or("").trim();
+                    err(&format!("line {n}"), format!("{reason} (`{snippet}`)"))
+                }
+                None => err("assembly file", reason),
+            }
         })?;
         params.validate(article)?;
         Ok(params)
@@ -296,7 +302,12 @@ mod tests {
         assert_eq!(e.map(|e| e.key), Some("deformation".to_string()));
         let bad = ASSEMBLY_TOML.replace("home_window_deg", "home_windo_deg");
         let e = AssemblyParams::from_toml_str(&bad, &article).err();
-        assert!(e.is_some_and(|e| e.reason.contains("home_windo_deg")));
+        let line = bad
+            .lines()
+            .position(|l| l.starts_with("home_windo_deg"))
+            .map(|i| format!("line {}", i + 1));
+        assert_eq!(e.as_ref().map(|e| e.key.clone()), line);
+        assert!(e.is_some_and(|e| e.reason.contains("`home_windo_deg = ")));
         let bad = ASSEMBLY_TOML.replace("pre_limit = 0.003", "pre_limit = 0.007");
         let e = AssemblyParams::from_toml_str(&bad, &article).err();
         assert_eq!(e.map(|e| e.key), Some("limits.jack".to_string()));
