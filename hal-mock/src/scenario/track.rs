@@ -181,7 +181,7 @@ pub fn track_pass(
     };
     let worst = |col: &str| worst_at(&rec.series, col, window_start_s);
     let focus_why = |col: &str| match worst(col) {
-        Some((t, v)) => format!("{:.0} µm at {t:.1} s; {auto_note}", v.abs() * 1e6),
+        Some((t, _)) => format!("largest near {t:.1} s; {auto_note}"),
         None => auto_note.clone(),
     };
     let table_why = format!(
