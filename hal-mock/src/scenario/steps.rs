@@ -207,7 +207,8 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
                         .collect()
                 };
                 let diff: Vec<f64> = c.hil_m.iter().zip(&c.model_m).map(|(h, m)| h - m).collect();
-                let mm = size * 1e3;
+                // 0.0254 mm, not 0.025400000000000002 mm.
+                let mm = (size * 1e7).round() / 1e4;
                 plots_z.push(Line::new(format!("HIL {mm} mm"), pct(&c.hil_m)));
                 plots_z.push(
                     Line::new(format!("plant-sim {mm} mm"), pct(&c.model_m))

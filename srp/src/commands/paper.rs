@@ -316,7 +316,8 @@ pub fn plots(series: &PaperSeries, report: &PaperReport) -> Vec<PlotSpec> {
         .find(|r| (r.size_m - 1e-4).abs() < 1e-12)
         .or(free.first())
     {
-        let um = fig11.size_m * 1e6;
+        let um = crate::term::number(fig11.size_m * 1e6);
+        let size_um = fig11.size_m * 1e6;
         let m = fig11.metrics(false);
         let pts = fig11
             .t_s
@@ -333,8 +334,8 @@ pub fn plots(series: &PaperSeries, report: &PaperReport) -> Vec<PlotSpec> {
                 ),
                 "time [s]",
                 Panel::lines("xo [µm]", vec![Line::new(format!("{um} µm step"), pts)])
-                    .limit(um * 1.02, "+2 %")
-                    .limit(um * 0.98, "−2 %"),
+                    .limit(size_um * 1.02, "+2 %")
+                    .limit(size_um * 0.98, "−2 %"),
             )
             .marked(
                 marker(
@@ -368,7 +369,11 @@ pub fn plots(series: &PaperSeries, report: &PaperReport) -> Vec<PlotSpec> {
                 .zip(&r.x_m)
                 .map(|(t, x)| (*t, 100.0 * x / r.size_m))
                 .collect();
-            Line::new(format!("{} mm, {settle}", r.size_m * 1e3), pts).styled(*st)
+            Line::new(
+                format!("{} mm, {settle}", crate::term::number(r.size_m * 1e3)),
+                pts,
+            )
+            .styled(*st)
         })
         .collect();
     out.push(PlotSpec::single(
