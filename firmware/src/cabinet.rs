@@ -15,18 +15,9 @@
 use crate::controller::Controller;
 use crate::hal::{serial, InputPin, MonotonicClock, Operation, OutputPin, SpiDevice, Watchdog};
 use crate::image::{
-    InputImage, OutputImage, ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, DAC_CHANNELS,
-    DAC_CMD_WRITE_ALL, DRIVES, LIMIT_AXES, LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG,
-    LIMIT_PRE_POS, LINK_BYTES,
+    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE,
+    DAC_CHANNELS, DAC_CMD_WRITE_ALL, DRIVES, LIMIT_AXES, LINK_BYTES,
 };
-
-/// Limit-switch bits in the order of a pin quadruple `[pre+, pre−, final+, final−]`.
-const LIMIT_BITS: [u8; 4] = [
-    LIMIT_PRE_POS,
-    LIMIT_PRE_NEG,
-    LIMIT_FINAL_POS,
-    LIMIT_FINAL_NEG,
-];
 
 /// The digital I/O of the cabinet, one erased pin type per direction.
 ///
@@ -35,7 +26,8 @@ const LIMIT_BITS: [u8; 4] = [
 /// high enables the drive / releases the brake.
 #[derive(Debug)]
 pub struct CabinetPins<I, O> {
-    /// Per axis (six jacks, rotation) `[pre+, pre−, final+, final−]`.
+    /// Per axis (six jacks, rotation) `[pre+, pre−, final+, final−]`
+    /// ([`LimitSwitches::PIN_ORDER`]).
     pub limits: [[I; 4]; LIMIT_AXES],
     /// Drive ready per drive (six jacks, rotation A, rotation B).
     pub drive_ready: [I; DRIVES],
@@ -203,20 +195,16 @@ where
                 false
             }
         };
-        for (bits, quad) in img.limits.iter_mut().zip(self.pins.limits.iter_mut()) {
-            *bits = 0;
-            for (pin, bit) in quad.iter_mut().zip(LIMIT_BITS) {
+        for (tripped, quad) in img.limits.iter_mut().zip(self.pins.limits.iter_mut()) {
+            *tripped = LimitSwitches::empty();
+            for (pin, switch) in quad.iter_mut().zip(LimitSwitches::PIN_ORDER) {
                 // Normally closed: low (or unreadable) = tripped.
-                if !ok_high(pin) {
-                    *bits |= bit;
-                }
+                tripped.set(switch, !ok_high(pin));
             }
         }
-        img.drive_ready = 0;
-        for (i, pin) in self.pins.drive_ready.iter_mut().enumerate() {
-            if ok_high(pin) {
-                img.drive_ready |= 1 << i;
-            }
+        img.drive_ready = Drives::empty();
+        for (pin, drive) in self.pins.drive_ready.iter_mut().zip(Drives::all().iter()) {
+            img.drive_ready.set(drive, ok_high(pin));
         }
         img.estop_ok = ok_high(&mut self.pins.estop);
         img.rotation_home = ok_high(&mut self.pins.rotation_home);
@@ -238,15 +226,15 @@ where
             }
         }
         let mut failed = self.dac.write(&frame).is_err();
-        for (i, (en, br)) in self
+        for ((en, br), drive) in self
             .pins
             .enables
             .iter_mut()
             .zip(self.pins.brake_releases.iter_mut())
-            .enumerate()
+            .zip(Drives::all().iter())
         {
-            let on = out.enables & (1 << i) != 0;
-            let released = out.brakes_released & (1 << i) != 0;
+            let on = out.enables.contains(drive);
+            let released = out.brakes_released.contains(drive);
             failed |= if on { en.set_high() } else { en.set_low() }.is_err();
             failed |= if released {
                 br.set_high()
@@ -293,6 +281,7 @@ mod tests {
     extern crate std;
     use super::*;
     use crate::image::ADC_ROTATION;
+    use crate::interlocks::Interlocks;
     use crate::protocol::{SrdcDecoder, SrdcMessage, DEFAULT_RESYNC_AFTER_US};
     use crate::settings::Settings;
     use embedded_hal::digital::{self, ErrorKind as PinError};
@@ -458,9 +447,9 @@ mod tests {
         assert_eq!(img.adc_raw[0], 10_000);
         assert_eq!(img.adc_raw[1], -25_000, "24-bit sign extension");
         assert_eq!(img.adc_raw[ADC_ROTATION], 123_456);
-        assert_eq!(img.limits[2], LIMIT_PRE_POS);
-        assert_eq!(img.limits[0], 0);
-        assert_eq!(img.drive_ready, 0x7F);
+        assert_eq!(img.limits[2], LimitSwitches::PRE_POS);
+        assert_eq!(img.limits[0], LimitSwitches::empty());
+        assert_eq!(img.drive_ready, Drives::all() - Drives::ROTATION_B);
         assert!(img.estop_ok && !img.rotation_home);
         assert_eq!(cab.adc.written, [ADC_CMD_READ_ALL]);
         // Off: the DAC frame is the command byte and eight zero words.
@@ -512,8 +501,7 @@ mod tests {
             .all(|w| *w == ADC_FAULT_CODE));
         assert!(!cab.input_image().estop_ok, "unreadable e-stop reads open");
         let l = c.interlocks().latched();
-        assert_ne!(l & crate::interlocks::bits::XDCR_FAULT, 0);
-        assert_ne!(l & crate::interlocks::bits::ESTOP, 0);
+        assert!(l.contains(Interlocks::XDCR_FAULT | Interlocks::ESTOP));
     }
 
     #[test]
@@ -526,9 +514,6 @@ mod tests {
         cab.dac.fail = false;
         cab.scan(&mut c);
         assert!(cab.input_image().output_fault);
-        assert_ne!(
-            c.interlocks().latched() & crate::interlocks::bits::DRIVE_FAULT,
-            0
-        );
+        assert!(c.interlocks().latched().contains(Interlocks::DRIVE_FAULT));
     }
 }

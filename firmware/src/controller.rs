@@ -19,18 +19,20 @@
 
 use crate::deadband::Deadband;
 use crate::elevation::{ElevationEstimate, ElevationTracker};
-use crate::image::{InputImage, OutputImage, DAC_CHANNELS, DRIVES, JACKS, LIMIT_AXES};
+use crate::image::{
+    Drives, InputImage, Jack, LimitSwitches, OutputImage, DAC_CHANNELS, JACKS, LIMIT_AXES,
+};
 use crate::interlocks::{
-    bits, either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m,
-    InterlockState, ProgressMonitor, StuckDetector,
+    either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m, Axes,
+    InterlockState, Interlocks, ProgressMonitor, StuckDetector,
 };
 use crate::kinematics::{JackPositions, Kinematics, Pose};
 use crate::mode::{self, Mode, Readiness};
 use crate::position_loop::{Inhibit, LoopGains, PositionLoop};
 use crate::protocol::{
-    degrees_to_udeg, flags, metres_to_nm, nm_to_metres, udeg_to_degrees, Ack, AscDecoder,
-    AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, RotationCommand, SrcDecoder,
-    SrcMessage, SrdcMessage, Status, TxSequence, DEFAULT_RESYNC_AFTER_US, TYPE_POSITION,
+    degrees_to_udeg, metres_to_nm, nm_to_metres, udeg_to_degrees, Ack, AscDecoder, AscMessage,
+    ErrorCode, Jog, JogAxis, Message, PositionCommand, RotationCommand, SrcDecoder, SrcMessage,
+    SrdcMessage, Status, StatusFlags, TxSequence, DEFAULT_RESYNC_AFTER_US, TYPE_POSITION,
 };
 use crate::rotation::{Rotation, RotationGains};
 use crate::settings::{AxisLimits, Settings, SettingsError};
@@ -45,10 +47,6 @@ use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
 /// scan are still processed; their acknowledgements are dropped and counted
 /// ([`Controller::acks_dropped`]).
 pub const MAX_ACKS_PER_SCAN: usize = 11;
-/// Axis bit for cabinet-wide trips in [`InterlockState::tripped_axes`].
-pub const AXIS_CABINET: u8 = 1 << 7;
-/// Axis bit of the rotation axis.
-pub const AXIS_ROTATION: u8 = 1 << 6;
 
 /// Run state of one linear jack.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -71,7 +69,7 @@ pub struct JackState {
     pos_loop: PositionLoop,
     stuck: StuckDetector,
     progress: ProgressMonitor,
-    prev_limits: u8,
+    prev_limits: LimitSwitches,
 }
 
 impl JackState {
@@ -126,7 +124,7 @@ pub struct Controller {
     rot_measured_deg: Degrees,
     rot_valid: bool,
     rot_stuck: StuckDetector,
-    rot_prev_limits: u8,
+    rot_prev_limits: LimitSwitches,
     rot_inhibit: Inhibit,
     drives_all_ready: bool,
     rot_jog: DegreesPerSecond,
@@ -189,7 +187,7 @@ impl Controller {
             rot_measured_deg: Degrees::ZERO,
             rot_valid: false,
             rot_stuck: StuckDetector::default(),
-            rot_prev_limits: 0,
+            rot_prev_limits: LimitSwitches::empty(),
             rot_inhibit: Inhibit::default(),
             drives_all_ready: false,
             rot_jog: DegreesPerSecond::ZERO,
@@ -264,7 +262,8 @@ impl Controller {
 
         let timed_out = self.src_timed_out(now);
         if timed_out && (self.command.is_some() || matches!(self.mode, Mode::Manual | Mode::Auto)) {
-            self.interlocks.raise(bits::SRC_TIMEOUT, 0);
+            self.interlocks
+                .raise(Interlocks::SRC_TIMEOUT, Axes::empty());
         }
         if self.interlocks.safe_state_required() {
             self.mode = Mode::Fault;
@@ -287,13 +286,14 @@ impl Controller {
         if !self.first_scan {
             let gap = input.now_us.wrapping_sub(self.prev_now_us);
             if gap > self.settings.timeouts.watchdog_us {
-                self.interlocks.raise(bits::WATCHDOG, AXIS_CABINET);
+                self.interlocks.raise(Interlocks::WATCHDOG, Axes::CABINET);
             }
             if self.stats.record(input.last_exec_us, period) {
-                self.interlocks.raise(bits::OVERRUN, 0);
+                self.interlocks.raise(Interlocks::OVERRUN, Axes::empty());
                 self.overrun_run = self.overrun_run.saturating_add(1);
                 if self.overrun_run >= self.settings.timeouts.overrun_trip_scans {
-                    self.interlocks.raise(bits::SCAN_OVERRUN, AXIS_CABINET);
+                    self.interlocks
+                        .raise(Interlocks::SCAN_OVERRUN, Axes::CABINET);
                 }
             } else {
                 self.overrun_run = 0;
@@ -307,15 +307,15 @@ impl Controller {
     fn read_jacks(&mut self, input: &InputImage) {
         let tol = self.settings.tolerances;
         let travel = self.settings.travel;
-        for (i, ((j, &raw), &lim)) in self
+        for (((j, &raw), &lim), &jack) in self
             .jacks
             .iter_mut()
             .zip(input.adc_raw.iter())
             .zip(input.limits.iter())
-            .enumerate()
+            .zip(Jack::ALL.iter())
         {
-            let axis = 1u8 << i;
-            let limits = travel.for_jack(i);
+            let axis = Axes::jack(jack);
+            let limits = travel.for_jack(jack.index());
             j.prev_measured_m = j.measured_m;
             let reading = jack_position_m(raw).filter(|p| {
                 *p >= limits.min_m.saturating_sub(tol.transducer_margin_m)
@@ -324,7 +324,7 @@ impl Controller {
             j.valid = reading.is_some();
             match reading {
                 Some(p) => j.measured_m = p,
-                None => self.interlocks.raise(bits::XDCR_FAULT, axis),
+                None => self.interlocks.raise(Interlocks::XDCR_FAULT, axis),
             }
             if self.first_scan {
                 j.prev_measured_m = j.measured_m;
@@ -333,7 +333,7 @@ impl Controller {
             let v = j.pos_loop.speed_m_per_s();
             let driven = v.saturating_abs() >= tol.driven_speed_m_per_s;
             if j.stuck.update(raw, driven, tol.stuck_scans) {
-                self.interlocks.raise(bits::XDCR_FAULT, axis);
+                self.interlocks.raise(Interlocks::XDCR_FAULT, axis);
             }
             let step = travel_in_scan_m(v, self.period_q32);
             if j.progress.update(
@@ -344,12 +344,12 @@ impl Controller {
                 tol.following_window_scans,
                 tol.following_min_progress,
             ) {
-                self.interlocks.raise(bits::FOLLOWING_ERR, axis);
+                self.interlocks.raise(Interlocks::FOLLOWING_ERR, axis);
             }
             j.inhibit = limit_checks(&mut self.interlocks, lim, &mut j.prev_limits, axis);
             let soft = soft_inhibit(j.measured_m, &limits);
             if soft.positive || soft.negative {
-                self.interlocks.raise(bits::SOFT_LIMIT, axis);
+                self.interlocks.raise(Interlocks::SOFT_LIMIT, axis);
             }
             j.inhibit = either(j.inhibit, soft);
         }
@@ -369,7 +369,9 @@ impl Controller {
         self.rot_valid = reading.is_some();
         match reading {
             Some(a) => self.rot_measured_deg = a,
-            None => self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION),
+            None => self
+                .interlocks
+                .raise(Interlocks::XDCR_FAULT, Axes::ROTATION),
         }
         if self.first_scan {
             self.rotation.hold_at(self.rot_measured_deg);
@@ -382,14 +384,16 @@ impl Controller {
                 .saturating_abs()
                 > r.home_window_deg
         {
-            self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION);
+            self.interlocks
+                .raise(Interlocks::XDCR_FAULT, Axes::ROTATION);
         }
         let driven = self.rotation.speed_cmd().saturating_abs() >= self.rot_driven_deg_per_s;
         if self
             .rot_stuck
             .update(raw, driven, self.settings.tolerances.stuck_scans)
         {
-            self.interlocks.raise(bits::XDCR_FAULT, AXIS_ROTATION);
+            self.interlocks
+                .raise(Interlocks::XDCR_FAULT, Axes::ROTATION);
         }
         if mode::drives_enabled(self.mode)
             && self
@@ -399,44 +403,45 @@ impl Controller {
                 .saturating_abs()
                 > r.following_tolerance_deg
         {
-            self.interlocks.raise(bits::FOLLOWING_ERR, AXIS_ROTATION);
+            self.interlocks
+                .raise(Interlocks::FOLLOWING_ERR, Axes::ROTATION);
         }
-        let lim = input.limits.get(LIMIT_AXES - 1).copied().unwrap_or(0xFF);
+        let lim = input
+            .limits
+            .get(LIMIT_AXES - 1)
+            .copied()
+            .unwrap_or(LimitSwitches::all());
         let sw = limit_checks(
             &mut self.interlocks,
             lim,
             &mut self.rot_prev_limits,
-            AXIS_ROTATION,
+            Axes::ROTATION,
         );
         let soft = Inhibit {
             positive: self.rot_measured_deg >= r.max_deg,
             negative: self.rot_measured_deg <= r.min_deg,
         };
         if soft.positive || soft.negative {
-            self.interlocks.raise(bits::SOFT_LIMIT, AXIS_ROTATION);
+            self.interlocks
+                .raise(Interlocks::SOFT_LIMIT, Axes::ROTATION);
         }
         self.rot_inhibit = either(sw, soft);
     }
 
     fn check_cabinet(&mut self, input: &InputImage) {
         if !input.estop_ok {
-            self.interlocks.raise(bits::ESTOP, AXIS_CABINET);
+            self.interlocks.raise(Interlocks::ESTOP, Axes::CABINET);
         }
-        self.drives_all_ready = input.drive_ready == u8::MAX && input.estop_ok;
+        self.drives_all_ready = input.drive_ready.is_all() && input.estop_ok;
         if input.output_fault {
-            self.interlocks.raise(bits::DRIVE_FAULT, AXIS_CABINET);
+            self.interlocks
+                .raise(Interlocks::DRIVE_FAULT, Axes::CABINET);
         }
         if self.mode != Mode::Off {
             let missing = !input.drive_ready;
-            if missing != 0 {
-                // Drives 0-5 are the jacks (axis bits 0-5), 6 and 7 the rotation pair.
-                let axes = (missing & 0x3F)
-                    | if missing & 0xC0 != 0 {
-                        AXIS_ROTATION
-                    } else {
-                        0
-                    };
-                self.interlocks.raise(bits::DRIVE_FAULT, axes);
+            if !missing.is_empty() {
+                self.interlocks
+                    .raise(Interlocks::DRIVE_FAULT, Axes::of_drives(missing));
             }
         }
     }
@@ -446,12 +451,12 @@ impl Controller {
         let [_, y1, y2, z1, z2, z3] = &self.jacks;
         if y1.valid && y2.valid && y1.error_m().saturating_sub(y2.error_m()).saturating_abs() > tol
         {
-            self.interlocks.raise(bits::SKEW_Y, 0b0000_0110);
+            self.interlocks.raise(Interlocks::SKEW_Y, Axes::Y);
         }
         if z1.valid && z2.valid && z3.valid {
             let (a, b, c) = (z1.error_m(), z2.error_m(), z3.error_m());
             if a.max(b).max(c).saturating_sub(a.min(b).min(c)) > tol {
-                self.interlocks.raise(bits::SKEW_Z, 0b0011_1000);
+                self.interlocks.raise(Interlocks::SKEW_Z, Axes::Z);
             }
         }
     }
@@ -481,7 +486,7 @@ impl Controller {
         if let Some(est) = &self.elevation {
             if est.is_stale() {
                 // Offsets stay as they were (frozen), flagged.
-                self.interlocks.raise(bits::ELEV_STALE, 0);
+                self.interlocks.raise(Interlocks::ELEV_STALE, Axes::empty());
             } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
                 self.offsets = o;
                 self.elevation_udeg = est.elevation_udeg;
@@ -501,7 +506,8 @@ impl Controller {
     fn readiness(&self) -> Readiness {
         let a = self.interlocks.active();
         Readiness {
-            drives_ready: a & (bits::DRIVE_FAULT | bits::ESTOP) == 0 && self.drives_all_ready,
+            drives_ready: !a.intersects(Interlocks::DRIVE_FAULT | Interlocks::ESTOP)
+                && self.drives_all_ready,
             elevation_valid: self.elevation.is_some(),
         }
     }
@@ -522,7 +528,7 @@ impl Controller {
                     .interlocks
                     .acknowledge(a.interlock_mask)
                     .map_err(|_| ErrorCode::InterlockActive)?;
-                if self.mode == Mode::Fault && still == 0 {
+                if self.mode == Mode::Fault && still.is_empty() {
                     self.enter_mode(Mode::Off);
                 }
                 Ok(())
@@ -671,7 +677,8 @@ impl Controller {
             j.target_m = c;
         }
         if clamped {
-            self.interlocks.raise(bits::TARGET_CLAMPED, 0);
+            self.interlocks
+                .raise(Interlocks::TARGET_CLAMPED, Axes::empty());
         }
     }
 
@@ -789,8 +796,8 @@ impl Controller {
         let safe = !enabled || self.interlocks.safe_state_required();
         if safe {
             self.out.dac_words = [0; DAC_CHANNELS];
-            self.out.enables = 0;
-            self.out.brakes_released = 0;
+            self.out.enables = Drives::empty();
+            self.out.brakes_released = Drives::empty();
             for j in self.jacks.iter_mut() {
                 j.stop();
             }
@@ -804,57 +811,50 @@ impl Controller {
             if let Some(w) = self.out.dac_words.get_mut(crate::image::DAC_ROTATION_B) {
                 *w = rot_b;
             }
-            let all = u8::MAX >> (8 - DRIVES);
-            self.out.enables = all;
-            self.out.brakes_released = all;
+            self.out.enables = Drives::all();
+            self.out.brakes_released = Drives::all();
         }
         self.out.feed_watchdog = true;
     }
 
-    fn status_flags(&self) -> u16 {
-        let mut f = 0u16;
+    fn status_flags(&self) -> StatusFlags {
+        let mut f = StatusFlags::empty();
         let a = self.interlocks.active();
         if let Some(est) = &self.elevation {
-            f |= flags::ELEVATION_VALID;
-            if est.extrapolated() {
-                f |= flags::ELEVATION_EXTRAPOLATED;
-            }
+            f |= StatusFlags::ELEVATION_VALID;
+            f.set(StatusFlags::ELEVATION_EXTRAPOLATED, est.extrapolated());
         }
-        if a & bits::ELEV_STALE != 0 {
-            f |= flags::ELEVATION_STALE;
-        }
-        if self.table.is_downloaded() {
-            f |= flags::TABLE_DOWNLOADED;
-        }
-        if self.table.loading().is_some() {
-            f |= flags::TABLE_LOADING;
-        }
-        if a & bits::SRC_TIMEOUT != 0 {
-            f |= flags::SRC_TIMEOUT;
-        }
-        if self.out.enables != 0 {
-            f |= flags::DRIVES_ENABLED;
-        }
-        if self.out.brakes_released != 0 {
-            f |= flags::BRAKES_RELEASED;
-        }
+        f.set(
+            StatusFlags::ELEVATION_STALE,
+            a.contains(Interlocks::ELEV_STALE),
+        );
+        f.set(StatusFlags::TABLE_DOWNLOADED, self.table.is_downloaded());
+        f.set(StatusFlags::TABLE_LOADING, self.table.loading().is_some());
+        f.set(
+            StatusFlags::SRC_TIMEOUT,
+            a.contains(Interlocks::SRC_TIMEOUT),
+        );
+        f.set(StatusFlags::DRIVES_ENABLED, !self.out.enables.is_empty());
+        f.set(
+            StatusFlags::BRAKES_RELEASED,
+            !self.out.brakes_released.is_empty(),
+        );
         let start = self.settings.deadband.start_m;
-        if self
-            .jacks
-            .iter()
-            .all(|j| j.error_m().saturating_abs() <= start)
-        {
-            f |= flags::IN_POSITION;
-        }
-        if self
-            .rotation
-            .in_position(&self.rot_gains, self.rot_measured_deg)
-        {
-            f |= flags::ROTATION_IN_POSITION;
-        }
-        if self.last_position_seq.is_some() {
-            f |= flags::POSITION_ACCEPTED;
-        }
+        f.set(
+            StatusFlags::IN_POSITION,
+            self.jacks
+                .iter()
+                .all(|j| j.error_m().saturating_abs() <= start),
+        );
+        f.set(
+            StatusFlags::ROTATION_IN_POSITION,
+            self.rotation
+                .in_position(&self.rot_gains, self.rot_measured_deg),
+        );
+        f.set(
+            StatusFlags::POSITION_ACCEPTED,
+            self.last_position_seq.is_some(),
+        );
         f
     }
 
@@ -978,16 +978,20 @@ impl Controller {
 
 /// Limit-switch checks of one axis: pre-limits inhibit, final limits latch on their rising
 /// edge; returns the directional inhibit.
-fn limit_checks(il: &mut InterlockState, lim: u8, prev: &mut u8, axis: u8) -> Inhibit {
-    use crate::image::{LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG, LIMIT_PRE_POS};
-    if final_limit_edges(*prev, lim) != 0 {
-        il.latch_edge(bits::FINAL_LIMIT, axis);
+fn limit_checks(
+    il: &mut InterlockState,
+    lim: LimitSwitches,
+    prev: &mut LimitSwitches,
+    axis: Axes,
+) -> Inhibit {
+    if !final_limit_edges(*prev, lim).is_empty() {
+        il.latch_edge(Interlocks::FINAL_LIMIT, axis);
     }
-    if lim & (LIMIT_FINAL_POS | LIMIT_FINAL_NEG) != 0 {
-        il.raise(bits::FINAL_LIMIT, axis);
+    if lim.intersects(LimitSwitches::FINAL) {
+        il.raise(Interlocks::FINAL_LIMIT, axis);
     }
-    if lim & (LIMIT_PRE_POS | LIMIT_PRE_NEG) != 0 {
-        il.raise(bits::PRE_LIMIT, axis);
+    if lim.intersects(LimitSwitches::PRE) {
+        il.raise(Interlocks::PRE_LIMIT, axis);
     }
     *prev = lim;
     switch_inhibit(lim)

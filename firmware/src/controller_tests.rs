@@ -3,7 +3,7 @@
 //! two drives) so that closed-loop behaviour can be checked without the full simulator.
 
 use super::*;
-use crate::image::{ADC_FAULT_CODE, LIMIT_FINAL_POS, LIMIT_PRE_POS};
+use crate::image::ADC_FAULT_CODE;
 use crate::protocol::{FaultAck, FeedCone, SrdcDecoder, TableChunk, TableMessage, CHUNK_POINTS};
 use crate::table::{table_crc, TablePoint};
 
@@ -29,8 +29,8 @@ extern crate std;
 impl Bench {
     fn new(settings: Settings) -> Self {
         let mut img = InputImage::failsafe(1_000);
-        img.limits = [0; LIMIT_AXES];
-        img.drive_ready = 0xFF;
+        img.limits = [LimitSwitches::empty(); LIMIT_AXES];
+        img.drive_ready = Drives::all();
         img.estop_ok = true;
         let mut b = Self {
             c: Controller::new(settings).unwrap(),
@@ -89,11 +89,11 @@ impl Bench {
         self.img.last_exec_us = 150;
         let g = self.c.gains.counts_per_m_per_s as f64;
         for i in 0..JACKS {
-            if out.enables & (1 << i) != 0 {
+            if out.enables.contains(Drives::from_bits_retain(1 << i)) {
                 self.pos_m[i] += f64::from(out.dac_words[i]) / g * 0.02 * self.gain[i];
             }
         }
-        if out.enables & 0xC0 == 0xC0 {
+        if out.enables.contains(Drives::ROTATION) {
             let w = (f64::from(out.dac_words[6]) + f64::from(out.dac_words[7])) / 2.0;
             self.rot_deg += w / 4854.5 * 0.02;
         }
@@ -166,7 +166,7 @@ impl Bench {
 }
 
 fn is_safe(out: &OutputImage) -> bool {
-    out.enables == 0 && out.brakes_released == 0 && out.dac_words == [0; DAC_CHANNELS]
+    out.enables.is_empty() && out.brakes_released.is_empty() && out.dac_words == [0; DAC_CHANNELS]
 }
 
 #[test]
@@ -178,7 +178,7 @@ fn test_power_up_is_off_safe_and_reports_status_every_scan() {
         assert!(out.feed_watchdog);
         let st = b.last_status.take().expect("a status frame every scan");
         assert_eq!(st.mode, Mode::Off, "scan {k}");
-        assert_eq!(st.latched_interlocks, 0);
+        assert!(st.latched_interlocks.is_empty());
     }
 }
 
@@ -218,9 +218,9 @@ fn test_auto_tracks_command_plus_table_offset() {
     }
     let st = b.last_status.unwrap();
     assert_eq!(st.mode, Mode::Auto);
-    assert_ne!(st.flags & flags::IN_POSITION, 0);
-    assert_ne!(st.flags & flags::TABLE_DOWNLOADED, 0);
-    assert_eq!(st.latched_interlocks, 0);
+    assert!(st.flags.contains(StatusFlags::IN_POSITION));
+    assert!(st.flags.contains(StatusFlags::TABLE_DOWNLOADED));
+    assert!(st.latched_interlocks.is_empty());
     assert!((f64::from(st.pose_y_nm) * 1e-9 - (0.0005 + y_off)).abs() < 5e-6);
     assert_eq!(st.table_points, 10);
 }
@@ -287,11 +287,9 @@ fn test_estop_safe_state_in_same_scan_and_acknowledge() {
     let out = b.track(1, 30.0, 0.01, 0.0, 0.0, 2);
     assert!(is_safe(&out), "safe in the scan that saw the e-stop");
     assert_eq!(b.c.mode(), Mode::Fault);
-    assert_ne!(b.c.interlocks().latched() & bits::ESTOP, 0);
+    assert!(b.c.interlocks().latched().contains(Interlocks::ESTOP));
     // Acknowledge while still open: refused, still latched.
-    b.send(SrcMessage::FaultAck(FaultAck {
-        interlock_mask: u32::MAX,
-    }));
+    b.send(SrcMessage::FaultAck(FaultAck::ALL));
     b.scan();
     assert_eq!(b.last_ack().result, Err(ErrorCode::InterlockActive));
     b.img.estop_ok = true;
@@ -300,9 +298,7 @@ fn test_estop_safe_state_in_same_scan_and_acknowledge() {
     b.send(SrcMessage::ModeRequest(Mode::Auto));
     b.scan();
     assert_eq!(b.last_ack().result, Err(ErrorCode::NotAllowedInMode));
-    b.send(SrcMessage::FaultAck(FaultAck {
-        interlock_mask: u32::MAX,
-    }));
+    b.send(SrcMessage::FaultAck(FaultAck::ALL));
     b.scan();
     assert_eq!(b.last_ack().result, Ok(()));
     assert_eq!(b.c.mode(), Mode::Off);
@@ -358,11 +354,11 @@ fn test_src_timeout_holds_position() {
         b.elevation(30.0);
         b.scan();
     }
-    assert_ne!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+    assert!(b.c.interlocks().active().contains(Interlocks::SRC_TIMEOUT));
     assert_eq!(b.c.jacks()[0].target_m, held, "target held");
     assert_eq!(b.c.mode(), Mode::Auto, "a timeout is not a fault");
     b.track(1, 30.0, 0.01, 0.0, 0.0, 2);
-    assert_eq!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+    assert!(!b.c.interlocks().active().contains(Interlocks::SRC_TIMEOUT));
 }
 
 #[test]
@@ -373,12 +369,12 @@ fn test_final_limit_allows_motion_away_in_controller() {
     b.request_mode(Mode::Manual);
     b.position(0.01, 0.0, 0.0, 2);
     b.scans(10);
-    b.img.limits[0] = LIMIT_FINAL_POS | LIMIT_PRE_POS;
+    b.img.limits[0] = LimitSwitches::FINAL_POS | LimitSwitches::PRE_POS;
     let out = b.scan();
     assert!(is_safe(&out));
     assert_eq!(b.c.mode(), Mode::Fault);
     b.send(SrcMessage::FaultAck(FaultAck {
-        interlock_mask: bits::FINAL_LIMIT,
+        interlock_mask: Interlocks::FINAL_LIMIT,
     }));
     b.scan();
     assert_eq!(b.c.mode(), Mode::Off, "acknowledged while on the switch");
@@ -387,7 +383,7 @@ fn test_final_limit_allows_motion_away_in_controller() {
     b.position(0.02, 0.0, 0.0, 2);
     let out = b.scans(5);
     assert_eq!(out.dac_words[0], 0, "no motion further in");
-    assert_ne!(out.enables, 0);
+    assert!(!out.enables.is_empty());
     b.position(0.0, 0.0, 0.0, 2);
     let out = b.scans(5);
     assert!(out.dac_words[0] < 0, "motion away allowed");
@@ -403,8 +399,8 @@ fn test_transducer_fault_code_trips_at_once() {
     b.img.adc_raw[4] = ADC_FAULT_CODE;
     let out = b.c.step(&b.img).clone();
     assert!(is_safe(&out));
-    assert_ne!(b.c.interlocks().latched() & bits::XDCR_FAULT, 0);
-    assert_eq!(b.c.interlocks().tripped_axes() & (1 << 4), 1 << 4);
+    assert!(b.c.interlocks().latched().contains(Interlocks::XDCR_FAULT));
+    assert!(b.c.interlocks().tripped_axes().contains(Axes::Z2));
 }
 
 #[test]
@@ -416,7 +412,10 @@ fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
     b.gain[0] = 0.0;
     b.track(40, 30.0, 0.01, 0.0, 0.0, 2);
     let l = b.c.interlocks().latched();
-    assert_ne!(l & (bits::XDCR_FAULT | bits::FOLLOWING_ERR), 0, "{l:#x}");
+    assert!(
+        l.intersects(Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR),
+        "{l:?}"
+    );
     assert_eq!(b.c.mode(), Mode::Fault);
 
     // A y jack at half speed: skew between y1 and y2 trips before 1 mm of travel difference
@@ -429,13 +428,13 @@ fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
     let mut tripped_at = None;
     for k in 0..300 {
         b.track(1, 30.0, 0.0, 0.02, 0.0, 2);
-        if b.c.interlocks().latched() != 0 {
+        if !b.c.interlocks().latched().is_empty() {
             tripped_at = Some(k);
             break;
         }
     }
     assert!(tripped_at.is_some());
-    assert_eq!(b.c.interlocks().latched(), bits::SKEW_Y);
+    assert_eq!(b.c.interlocks().latched(), Interlocks::SKEW_Y);
     assert!((b.pos_m[1] - b.pos_m[2]).abs() < 1.1e-3);
 }
 
@@ -443,16 +442,16 @@ fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
 fn test_drive_fault_and_output_fault() {
     let mut b = Bench::new(Settings::default());
     b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
-    b.img.drive_ready = 0x7F;
+    b.img.drive_ready = Drives::all() - Drives::ROTATION_B;
     b.send(SrcMessage::ModeRequest(Mode::Standby));
     b.scan();
     assert_eq!(b.last_ack().result, Err(ErrorCode::InterlockActive));
-    b.img.drive_ready = 0xFF;
+    b.img.drive_ready = Drives::all();
     b.request_mode(Mode::Standby);
     b.img.output_fault = true;
     let out = b.scan();
     assert!(is_safe(&out));
-    assert_ne!(b.c.interlocks().latched() & bits::DRIVE_FAULT, 0);
+    assert!(b.c.interlocks().latched().contains(Interlocks::DRIVE_FAULT));
 }
 
 #[test]
@@ -461,14 +460,17 @@ fn test_watchdog_gap_and_overruns() {
     b.scans(3);
     b.img.now_us = b.img.now_us.wrapping_add(100_000);
     b.scan();
-    assert_ne!(b.c.interlocks().latched() & bits::WATCHDOG, 0);
+    assert!(b.c.interlocks().latched().contains(Interlocks::WATCHDOG));
     let mut b = Bench::new(Settings::default());
     b.scans(2);
     for k in 0..3 {
         b.img.last_exec_us = 25_000;
         b.c.step(&b.img);
         b.img.now_us = b.img.now_us.wrapping_add(T_US);
-        let latched = b.c.interlocks().latched() & bits::SCAN_OVERRUN != 0;
+        let latched =
+            b.c.interlocks()
+                .latched()
+                .contains(Interlocks::SCAN_OVERRUN);
         assert_eq!(latched, k == 2, "third consecutive overrun trips");
     }
     assert_eq!(b.c.stats().overruns(), 3);
@@ -485,7 +487,7 @@ fn test_rotation_feed_change_takes_shortest_way_and_lands() {
     b.track(1800, 30.0, 0.0, 0.0, 0.0, 3);
     assert!((b.rot_deg - 120.0).abs() < 0.0022, "{}", b.rot_deg);
     let st = b.last_status.unwrap();
-    assert_ne!(st.flags & flags::ROTATION_IN_POSITION, 0);
+    assert!(st.flags.contains(StatusFlags::ROTATION_IN_POSITION));
     assert_eq!(st.feed, 3);
     // Feed 3 (+120°) → feed 1 (−120°): the short way through 180° leaves the range, so the
     // axis goes back through 0°.
@@ -543,8 +545,12 @@ fn test_elevation_stale_freezes_offsets() {
         b.position(0.0, 0.0, 0.0, 2);
         b.scan();
     }
-    assert_ne!(b.c.interlocks().active() & bits::ELEV_STALE, 0);
-    assert_ne!(b.last_status.unwrap().flags & flags::ELEVATION_STALE, 0);
+    assert!(b.c.interlocks().active().contains(Interlocks::ELEV_STALE));
+    assert!(b
+        .last_status
+        .unwrap()
+        .flags
+        .contains(StatusFlags::ELEVATION_STALE));
     assert_eq!(b.c.offsets().y, y_at_20);
     assert_eq!(
         b.c.mode(),
@@ -553,7 +559,7 @@ fn test_elevation_stale_freezes_offsets() {
     );
     // A fresh sample at 40°: the offsets follow again.
     b.track(20, 40.0, 0.0, 0.0, 0.0, 2);
-    assert_eq!(b.c.interlocks().active() & bits::ELEV_STALE, 0);
+    assert!(!b.c.interlocks().active().contains(Interlocks::ELEV_STALE));
     assert!((b.c.offsets().y.to_num::<f64>() - 0.004).abs() < 1e-6);
 }
 
@@ -577,9 +583,8 @@ fn test_manual_jog_moves_one_jack_within_skew_tolerance() {
     assert_eq!(b.c.jacks()[4].target_m, Metres::ZERO);
     b.scans(100);
     assert!((b.pos_m[3] - t).abs() < 5e-6);
-    assert_eq!(
-        b.c.interlocks().latched(),
-        0,
+    assert!(
+        b.c.interlocks().latched().is_empty(),
         "a commanded skew is no fault"
     );
     // The rotation jogs too, and stops when the SRC goes quiet.
@@ -596,7 +601,7 @@ fn test_manual_jog_moves_one_jack_within_skew_tolerance() {
     b.scans(10);
     let held = b.c.rotation().target_deg().to_num::<f64>();
     assert!(held < target && held > target - 0.1 - 0.021, "{held}");
-    assert_ne!(b.c.interlocks().active() & bits::SRC_TIMEOUT, 0);
+    assert!(b.c.interlocks().active().contains(Interlocks::SRC_TIMEOUT));
     b.scans(10);
     assert_eq!(b.c.rotation().target_deg().to_num::<f64>(), held);
 }
@@ -618,7 +623,7 @@ fn test_auto_command_plus_offset_beyond_travel_is_refused() {
     // Accepted position commands are acknowledged by the status alone (PROTOCOL.md §3).
     assert_eq!(b.acks.len(), acks, "no ack frame for an accepted command");
     let st = b.last_status.unwrap();
-    assert_ne!(st.flags & flags::POSITION_ACCEPTED, 0);
+    assert!(st.flags.contains(StatusFlags::POSITION_ACCEPTED));
     assert_eq!(
         st.last_position_seq,
         b.src_seq - 1,
@@ -660,7 +665,9 @@ fn test_standby_holds_rotation_until_auto() {
 fn test_status_and_eleven_acks_fit_one_scan() {
     let mut b = Bench::new(Settings::default());
     for _ in 0..13 {
-        b.send(SrcMessage::FaultAck(FaultAck { interlock_mask: 0 }));
+        b.send(SrcMessage::FaultAck(FaultAck {
+            interlock_mask: Interlocks::empty(),
+        }));
     }
     let out = b.scan();
     assert!(out.src_tx.len() <= crate::image::LINK_BYTES);

@@ -20,8 +20,8 @@
 //!
 //! # Digital inputs
 //! Limit switches, e-stop and drive-ready are wired normally closed (fail-safe): a closed circuit
-//! reads high and means "OK". The image stores the logical meaning (a set `LIMIT_*` bit means the
-//! switch is tripped), so a broken wire reads as tripped.
+//! reads high and means "OK". The image stores the logical meaning (a set [`LimitSwitches`] bit
+//! means the switch is tripped), so a broken wire reads as tripped.
 
 /// Number of linear jacks (x; y1, y2; z1, z2, z3).
 pub const JACKS: usize = 6;
@@ -37,7 +37,8 @@ pub const DAC_ROTATION_A: usize = 6;
 pub const DAC_ROTATION_B: usize = 7;
 /// Axes with limit switches: six jacks and the rotation axis (index 6).
 pub const LIMIT_AXES: usize = 7;
-/// Drives with an enable, a brake and a ready signal: six jacks, rotation A (6), rotation B (7).
+/// Drives with an enable, a brake and a ready signal: six jacks, rotation A (6), rotation B (7)
+/// ([`Drives`]).
 pub const DRIVES: usize = 8;
 /// Bytes drained from one serial link in one scan (the rest waits for the next scan).
 pub const LINK_BYTES: usize = 256;
@@ -55,14 +56,71 @@ pub const ADC_ROTATION_LSB_DEG: f64 = 1.0e-4;
 /// Volts per LSB of a DAC channel (±10 V full scale, 16 bit).
 pub const DAC_VOLTS_PER_LSB: f64 = 10.0 / 32768.0;
 
-/// Limit-switch bit: pre-limit in the positive direction tripped.
-pub const LIMIT_PRE_POS: u8 = 1 << 0;
-/// Limit-switch bit: pre-limit in the negative direction tripped.
-pub const LIMIT_PRE_NEG: u8 = 1 << 1;
-/// Limit-switch bit: final limit in the positive direction tripped.
-pub const LIMIT_FINAL_POS: u8 = 1 << 2;
-/// Limit-switch bit: final limit in the negative direction tripped.
-pub const LIMIT_FINAL_NEG: u8 = 1 << 3;
+bitflags::bitflags! {
+    /// The four limit switches of one axis, set = tripped (or its wire broken: the switches
+    /// are normally closed).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+    pub struct LimitSwitches: u8 {
+        /// Pre-limit in the positive direction.
+        const PRE_POS = 1 << 0;
+        /// Pre-limit in the negative direction.
+        const PRE_NEG = 1 << 1;
+        /// Final limit in the positive direction.
+        const FINAL_POS = 1 << 2;
+        /// Final limit in the negative direction.
+        const FINAL_NEG = 1 << 3;
+    }
+}
+
+impl LimitSwitches {
+    /// Both pre-limits.
+    pub const PRE: Self = Self::PRE_POS.union(Self::PRE_NEG);
+    /// Both final limits.
+    pub const FINAL: Self = Self::FINAL_POS.union(Self::FINAL_NEG);
+    /// The switches on the positive side.
+    pub const POSITIVE: Self = Self::PRE_POS.union(Self::FINAL_POS);
+    /// The switches on the negative side.
+    pub const NEGATIVE: Self = Self::PRE_NEG.union(Self::FINAL_NEG);
+    /// The switch of each of an axis's four pins, in the cabinet's wiring order
+    /// `[pre+, pre−, final+, final−]` ([`crate::cabinet::CabinetPins::limits`]).
+    pub const PIN_ORDER: [Self; 4] = [
+        Self::PRE_POS,
+        Self::PRE_NEG,
+        Self::FINAL_POS,
+        Self::FINAL_NEG,
+    ];
+}
+
+bitflags::bitflags! {
+    /// One bit per drive, in DAC channel order: the six jacks, then rotation drives A and B.
+    /// Used for drive-ready, enables and brake releases.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+    pub struct Drives: u8 {
+        /// The x jack's drive.
+        const X = 1 << 0;
+        /// First y jack's drive.
+        const Y1 = 1 << 1;
+        /// Second y jack's drive.
+        const Y2 = 1 << 2;
+        /// First z jack's drive.
+        const Z1 = 1 << 3;
+        /// Second z jack's drive.
+        const Z2 = 1 << 4;
+        /// Third z jack's drive.
+        const Z3 = 1 << 5;
+        /// Rotation drive A (DAC 6).
+        const ROTATION_A = 1 << 6;
+        /// Rotation drive B (DAC 7).
+        const ROTATION_B = 1 << 7;
+    }
+}
+
+impl Drives {
+    /// The six jack drives.
+    pub const JACKS: Self = Self::from_bits_retain((1 << JACKS) - 1);
+    /// The anti-backlash pair of the rotation axis.
+    pub const ROTATION: Self = Self::ROTATION_A.union(Self::ROTATION_B);
+}
 
 /// The linear jacks, in channel order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -102,10 +160,10 @@ pub struct InputImage {
     pub last_exec_us: u32,
     /// Raw ADC words, sign-extended from 24 bit ([`ADC_FAULT_CODE`] = invalid).
     pub adc_raw: [i32; ADC_CHANNELS],
-    /// Limit switches per axis (`LIMIT_*` bits, set = tripped).
-    pub limits: [u8; LIMIT_AXES],
-    /// Drive ready per drive (bit i set = drive i ready and not faulted).
-    pub drive_ready: u8,
+    /// Limit switches per axis (set = tripped).
+    pub limits: [LimitSwitches; LIMIT_AXES],
+    /// Drives that report ready and not faulted.
+    pub drive_ready: Drives,
     /// E-stop loop closed (true = not pressed).
     pub estop_ok: bool,
     /// Rotation home switch actuated.
@@ -128,8 +186,8 @@ impl InputImage {
             now_us,
             last_exec_us: 0,
             adc_raw: [ADC_FAULT_CODE; ADC_CHANNELS],
-            limits: [LIMIT_PRE_POS | LIMIT_PRE_NEG | LIMIT_FINAL_POS | LIMIT_FINAL_NEG; LIMIT_AXES],
-            drive_ready: 0,
+            limits: [LimitSwitches::all(); LIMIT_AXES],
+            drive_ready: Drives::empty(),
             estop_ok: false,
             rotation_home: false,
             output_fault: false,
@@ -144,10 +202,10 @@ impl InputImage {
 pub struct OutputImage {
     /// DAC words (rate commands), ±10 V full scale.
     pub dac_words: [i16; DAC_CHANNELS],
-    /// Drive enables (bit i set = drive i enabled).
-    pub enables: u8,
-    /// Brake releases (bit i set = brake of drive i released; clear = brake set, fail-safe).
-    pub brakes_released: u8,
+    /// Drives enabled.
+    pub enables: Drives,
+    /// Drives whose brake is released (clear = brake set, fail-safe).
+    pub brakes_released: Drives,
     /// Feed the watchdog this scan (false when the logic found itself unhealthy).
     pub feed_watchdog: bool,
     /// Bytes to send to the SRC (status and acknowledgements, already framed).
@@ -159,8 +217,8 @@ impl OutputImage {
     pub fn safe() -> Self {
         Self {
             dac_words: [0; DAC_CHANNELS],
-            enables: 0,
-            brakes_released: 0,
+            enables: Drives::empty(),
+            brakes_released: Drives::empty(),
             feed_watchdog: true,
             src_tx: heapless::Vec::new(),
         }

@@ -1,6 +1,6 @@
 //! Interlocks: trip conditions, latching, acknowledge, and the per-axis detectors.
 //!
-//! The status frame carries two masks of the bits in [`bits`]: *active* (the condition is
+//! The status frame carries two [`Interlocks`] masks: *active* (the condition is
 //! present this scan) and *latched* (tripped, awaiting a fault acknowledge). Bits 0-15 are
 //! **safety** interlocks: they latch, and the scan that sees one puts every output in the safe
 //! state (rate 0, enables off, brakes set) before it writes the output image. Bits 16 and up
@@ -33,77 +33,143 @@
 //! the only way off a final limit is to drive away from it, which the directional inhibit
 //! allows and the latch would not.
 
-use crate::image::{LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG, LIMIT_PRE_POS};
+use crate::image::{Drives, Jack, LimitSwitches};
 use crate::position_loop::Inhibit;
 use crate::units::{Metres, MetresPerSecond, Ratio};
 
-/// Interlock bits (see the module table).
-pub mod bits {
-    /// E-stop loop open.
-    pub const ESTOP: u32 = 1 << 0;
-    /// Drive not ready, or an output could not be written.
-    pub const DRIVE_FAULT: u32 = 1 << 1;
-    /// Transducer (or rotation encoder) fault.
-    pub const XDCR_FAULT: u32 = 1 << 2;
-    /// Final-limit switch tripped.
-    pub const FINAL_LIMIT: u32 = 1 << 3;
-    /// Following error.
-    pub const FOLLOWING_ERR: u32 = 1 << 4;
-    /// y1/y2 skew.
-    pub const SKEW_Y: u32 = 1 << 5;
-    /// z1/z2/z3 skew.
-    pub const SKEW_Z: u32 = 1 << 6;
-    /// Scan gap longer than the watchdog time.
-    pub const WATCHDOG: u32 = 1 << 7;
-    /// Consecutive scan overruns.
-    pub const SCAN_OVERRUN: u32 = 1 << 8;
-    /// All safety (latching) bits.
-    pub const SAFETY: u32 = 0xFFFF;
+bitflags::bitflags! {
+    /// Interlock bits (see the module table), as the status frame carries them in
+    /// `active_interlocks` and `latched_interlocks`. Bits not named here are reserved.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+    pub struct Interlocks: u32 {
+        /// E-stop loop open.
+        const ESTOP = 1 << 0;
+        /// Drive not ready, or an output could not be written.
+        const DRIVE_FAULT = 1 << 1;
+        /// Transducer (or rotation encoder) fault.
+        const XDCR_FAULT = 1 << 2;
+        /// Final-limit switch tripped.
+        const FINAL_LIMIT = 1 << 3;
+        /// Following error.
+        const FOLLOWING_ERR = 1 << 4;
+        /// y1/y2 skew.
+        const SKEW_Y = 1 << 5;
+        /// z1/z2/z3 skew.
+        const SKEW_Z = 1 << 6;
+        /// Scan gap longer than the watchdog time.
+        const WATCHDOG = 1 << 7;
+        /// Consecutive scan overruns.
+        const SCAN_OVERRUN = 1 << 8;
+        /// Pre-limit switch tripped (directional inhibit).
+        const PRE_LIMIT = 1 << 16;
+        /// At or beyond a soft travel limit (directional inhibit).
+        const SOFT_LIMIT = 1 << 17;
+        /// SRC command timeout (holding position).
+        const SRC_TIMEOUT = 1 << 18;
+        /// Elevation stale (offsets frozen).
+        const ELEV_STALE = 1 << 19;
+        /// The previous scan overran its period.
+        const OVERRUN = 1 << 20;
+        /// A target was clamped to the travel limits.
+        const TARGET_CLAMPED = 1 << 21;
+    }
+}
+
+impl Interlocks {
+    /// The safety (latching) interlocks: bits 0-15, the named ones and the reserved ones
+    /// beside them (a safety interlock added later is one by its position).
+    pub const SAFETY: Self = Self::from_bits_retain(0x0000_FFFF);
     /// Safety bits that latch on the rising edge of their condition only, and can be
     /// acknowledged while the condition persists.
-    pub const EDGE_LATCHED: u32 = FINAL_LIMIT;
-    /// Pre-limit switch tripped (directional inhibit).
-    pub const PRE_LIMIT: u32 = 1 << 16;
-    /// At or beyond a soft travel limit (directional inhibit).
-    pub const SOFT_LIMIT: u32 = 1 << 17;
-    /// SRC command timeout (holding position).
-    pub const SRC_TIMEOUT: u32 = 1 << 18;
-    /// Elevation stale (offsets frozen).
-    pub const ELEV_STALE: u32 = 1 << 19;
-    /// The previous scan overran its period.
-    pub const OVERRUN: u32 = 1 << 20;
-    /// A target was clamped to the travel limits.
-    pub const TARGET_CLAMPED: u32 = 1 << 21;
+    pub const EDGE_LATCHED: Self = Self::FINAL_LIMIT;
+}
+
+#[cfg(feature = "defmt")]
+impl defmt::Format for Interlocks {
+    fn format(&self, f: defmt::Formatter<'_>) {
+        defmt::write!(f, "Interlocks({=u32:#x})", self.bits());
+    }
+}
+
+bitflags::bitflags! {
+    /// The axes a latched fault came from ([`InterlockState::tripped_axes`]): the six jacks
+    /// (bit = ADC channel, [`Jack`] order), the rotation axis and the cabinet as a whole.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+    pub struct Axes: u8 {
+        /// The x jack.
+        const X = 1 << 0;
+        /// First y jack.
+        const Y1 = 1 << 1;
+        /// Second y jack.
+        const Y2 = 1 << 2;
+        /// First z jack.
+        const Z1 = 1 << 3;
+        /// Second z jack.
+        const Z2 = 1 << 4;
+        /// Third z jack.
+        const Z3 = 1 << 5;
+        /// The rotation axis (encoder, switches, either of its two drives).
+        const ROTATION = 1 << 6;
+        /// Cabinet-wide: e-stop, watchdog, scan overrun, a failed output write.
+        const CABINET = 1 << 7;
+    }
+}
+
+impl Axes {
+    /// The y pair (y1, y2).
+    pub const Y: Self = Self::Y1.union(Self::Y2);
+    /// The z triple (z1, z2, z3).
+    pub const Z: Self = Self::Z1.union(Self::Z2).union(Self::Z3);
+    /// The six jacks.
+    pub const JACKS: Self = Self::X.union(Self::Y).union(Self::Z);
+
+    /// The axis of one jack.
+    pub const fn jack(jack: Jack) -> Self {
+        Self::from_bits_retain(1 << jack.index())
+    }
+
+    /// The axes whose drives are in `drives`: a jack drive is its jack, either rotation drive
+    /// the rotation axis.
+    pub const fn of_drives(drives: Drives) -> Self {
+        let jacks = Self::from_bits_retain(drives.intersection(Drives::JACKS).bits());
+        if drives.intersects(Drives::ROTATION) {
+            jacks.union(Self::ROTATION)
+        } else {
+            jacks
+        }
+    }
 }
 
 /// Latched and active interlock bits, and which axes tripped.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct InterlockState {
-    latched: u32,
-    active: u32,
+    latched: Interlocks,
+    active: Interlocks,
     /// Safety bits that tripped (latched) in this scan: not acknowledgeable before the next.
-    tripped_now: u32,
-    tripped_axes: u8,
+    tripped_now: Interlocks,
+    tripped_axes: Axes,
 }
 
 /// A refused fault acknowledge: the named latched bits that persist (present, or tripped in
 /// this scan). Nothing was cleared.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct StillPresent(pub u32);
+pub struct StillPresent(pub Interlocks);
 
 impl InterlockState {
     /// Start a scan: forget last scan's active bits and this-scan trips (latches stay).
     pub fn begin_scan(&mut self) {
-        self.active = 0;
-        self.tripped_now = 0;
+        self.active = Interlocks::empty();
+        self.tripped_now = Interlocks::empty();
     }
 
     /// Report a condition present this scan. Safety bits (other than the edge-latched ones)
-    /// latch and record `axes` (bit i = axis i, 6 = rotation, 7 = cabinet-wide).
-    pub fn raise(&mut self, bit: u32, axes: u8) {
+    /// latch and record the `axes` they came from.
+    pub fn raise(&mut self, bit: Interlocks, axes: Axes) {
         self.active |= bit;
-        let latching = bit & bits::SAFETY & !bits::EDGE_LATCHED;
-        if latching != 0 {
+        let latching = bit
+            .intersection(Interlocks::SAFETY)
+            .difference(Interlocks::EDGE_LATCHED);
+        if !latching.is_empty() {
             self.latched |= latching;
             self.tripped_now |= latching;
             self.tripped_axes |= axes;
@@ -111,8 +177,8 @@ impl InterlockState {
     }
 
     /// Latch a safety bit without it being active afterwards (edge-triggered trips).
-    pub fn latch_edge(&mut self, bit: u32, axes: u8) {
-        let latching = bit & bits::SAFETY;
+    pub fn latch_edge(&mut self, bit: Interlocks, axes: Axes) {
+        let latching = bit.intersection(Interlocks::SAFETY);
         self.latched |= latching;
         self.tripped_now |= latching;
         self.tripped_axes |= axes;
@@ -121,46 +187,52 @@ impl InterlockState {
     /// Clears the latched bits of `mask`, all or nothing (see the module docs): refused, with
     /// nothing changed, when a named latched bit is still present or tripped in this scan.
     /// On success returns what is still latched (bits the mask did not name).
-    pub fn acknowledge(&mut self, mask: u32) -> Result<u32, StillPresent> {
-        let persisting = (self.active & !bits::EDGE_LATCHED) | self.tripped_now;
-        let blocked = mask & self.latched & persisting;
-        if blocked != 0 {
+    pub fn acknowledge(&mut self, mask: Interlocks) -> Result<Interlocks, StillPresent> {
+        let persisting = self
+            .active
+            .difference(Interlocks::EDGE_LATCHED)
+            .union(self.tripped_now);
+        let blocked = mask.intersection(self.latched).intersection(persisting);
+        if !blocked.is_empty() {
             return Err(StillPresent(blocked));
         }
-        self.latched &= !mask;
-        if self.latched == 0 {
-            self.tripped_axes = 0;
+        self.latched.remove(mask);
+        if self.latched.is_empty() {
+            self.tripped_axes = Axes::empty();
         }
         Ok(self.latched)
     }
 
     /// Bits latched and awaiting acknowledge.
-    pub fn latched(&self) -> u32 {
+    pub fn latched(&self) -> Interlocks {
         self.latched
     }
 
     /// Bits whose condition is present this scan.
-    pub fn active(&self) -> u32 {
+    pub fn active(&self) -> Interlocks {
         self.active
     }
 
-    /// Axes that contributed to the latched faults (bit i = axis i, 6 rotation, 7 cabinet).
-    pub fn tripped_axes(&self) -> u8 {
+    /// Axes that contributed to the latched faults.
+    pub fn tripped_axes(&self) -> Axes {
         self.tripped_axes
     }
 
     /// True while any safety interlock is latched or active: outputs must be safe.
     pub fn safe_state_required(&self) -> bool {
-        self.latched != 0 || self.active & bits::SAFETY & !bits::EDGE_LATCHED != 0
+        !self.latched.is_empty()
+            || self
+                .active
+                .intersects(Interlocks::SAFETY.difference(Interlocks::EDGE_LATCHED))
     }
 }
 
-/// Directional inhibit from the limit switches of one axis (`LIMIT_*` bits, set = tripped):
-/// a tripped positive-side switch forbids motion towards +, motion towards − stays allowed.
-pub fn switch_inhibit(limit_bits: u8) -> Inhibit {
+/// Directional inhibit from the limit switches of one axis (set = tripped): a tripped
+/// positive-side switch forbids motion towards +, motion towards − stays allowed.
+pub fn switch_inhibit(limits: LimitSwitches) -> Inhibit {
     Inhibit {
-        positive: limit_bits & (LIMIT_PRE_POS | LIMIT_FINAL_POS) != 0,
-        negative: limit_bits & (LIMIT_PRE_NEG | LIMIT_FINAL_NEG) != 0,
+        positive: limits.intersects(LimitSwitches::POSITIVE),
+        negative: limits.intersects(LimitSwitches::NEGATIVE),
     }
 }
 
@@ -172,9 +244,9 @@ pub fn either(a: Inhibit, b: Inhibit) -> Inhibit {
     }
 }
 
-/// Final-limit bits that went from clear to tripped this scan.
-pub fn final_limit_edges(prev: u8, now: u8) -> u8 {
-    now & !prev & (LIMIT_FINAL_POS | LIMIT_FINAL_NEG)
+/// Final-limit switches that went from clear to tripped this scan.
+pub fn final_limit_edges(prev: LimitSwitches, now: LimitSwitches) -> LimitSwitches {
+    now.difference(prev).intersection(LimitSwitches::FINAL)
 }
 
 /// Detects a transducer whose raw reading does not change while its axis is driven.
@@ -265,46 +337,52 @@ mod tests {
     fn test_latched_fault_needs_acknowledge_and_stays_while_present() {
         let mut s = InterlockState::default();
         s.begin_scan();
-        s.raise(bits::ESTOP, 0x80);
+        s.raise(Interlocks::ESTOP, Axes::CABINET);
         assert!(s.safe_state_required());
         // Acknowledge while the e-stop is still open: refused, nothing cleared.
-        assert_eq!(s.acknowledge(u32::MAX), Err(StillPresent(bits::ESTOP)));
+        assert_eq!(
+            s.acknowledge(Interlocks::all()),
+            Err(StillPresent(Interlocks::ESTOP))
+        );
         s.begin_scan();
         // Closed again, but still latched until acknowledged.
         assert!(s.safe_state_required());
         assert_eq!(
-            s.acknowledge(bits::DRIVE_FAULT),
-            Ok(bits::ESTOP),
+            s.acknowledge(Interlocks::DRIVE_FAULT),
+            Ok(Interlocks::ESTOP),
             "other bits do not clear it"
         );
-        assert_eq!(s.acknowledge(bits::ESTOP), Ok(0));
+        assert_eq!(s.acknowledge(Interlocks::ESTOP), Ok(Interlocks::empty()));
         assert!(!s.safe_state_required());
-        assert_eq!(s.tripped_axes(), 0);
+        assert_eq!(s.tripped_axes(), Axes::empty());
     }
 
     #[test]
     fn test_acknowledge_is_all_or_nothing() {
         let mut s = InterlockState::default();
         s.begin_scan();
-        s.raise(bits::ESTOP | bits::DRIVE_FAULT, 0x80);
+        s.raise(Interlocks::ESTOP | Interlocks::DRIVE_FAULT, Axes::CABINET);
         s.begin_scan();
-        s.raise(bits::ESTOP, 0x80);
+        s.raise(Interlocks::ESTOP, Axes::CABINET);
         // DRIVE_FAULT is gone, ESTOP is not: an acknowledge naming both clears neither.
         assert_eq!(
-            s.acknowledge(bits::ESTOP | bits::DRIVE_FAULT),
-            Err(StillPresent(bits::ESTOP))
+            s.acknowledge(Interlocks::ESTOP | Interlocks::DRIVE_FAULT),
+            Err(StillPresent(Interlocks::ESTOP))
         );
-        assert_eq!(s.latched(), bits::ESTOP | bits::DRIVE_FAULT);
-        assert_eq!(s.acknowledge(bits::DRIVE_FAULT), Ok(bits::ESTOP));
+        assert_eq!(s.latched(), Interlocks::ESTOP | Interlocks::DRIVE_FAULT);
+        assert_eq!(
+            s.acknowledge(Interlocks::DRIVE_FAULT),
+            Ok(Interlocks::ESTOP)
+        );
     }
 
     #[test]
     fn test_trip_in_the_scan_of_an_acknowledge_stays_latched() {
         // Every safety bit, raised (level) or edge-latched, in the same scan as an acknowledge
         // of everything: the acknowledge is refused and the bit stays latched.
-        for bit in (0..16).map(|b| 1u32 << b) {
+        for bit in (0..16).map(|b| Interlocks::from_bits_retain(1 << b)) {
             // Edge-latched bits latch on their edge only; a level raise of them never latches.
-            let ways: &[bool] = if bit & bits::EDGE_LATCHED != 0 {
+            let ways: &[bool] = if bit.intersects(Interlocks::EDGE_LATCHED) {
                 &[true]
             } else {
                 &[false, true]
@@ -313,11 +391,13 @@ mod tests {
                 let mut s = InterlockState::default();
                 s.begin_scan();
                 if edge {
-                    s.latch_edge(bit, 1);
+                    s.latch_edge(bit, Axes::X);
                 } else {
-                    s.raise(bit, 1);
+                    s.raise(bit, Axes::X);
                 }
-                assert_eq!(s.acknowledge(u32::MAX), Err(StillPresent(bit)), "{bit:#x}");
+                // The wire's "acknowledge all" (0xFFFFFFFF) names the reserved bits too.
+                let all = Interlocks::from_bits_retain(u32::MAX);
+                assert_eq!(s.acknowledge(all), Err(StillPresent(bit)), "{bit:?}");
                 assert_eq!(s.latched(), bit);
                 assert!(s.safe_state_required());
             }
@@ -325,45 +405,79 @@ mod tests {
     }
 
     #[test]
+    fn test_safety_is_every_named_bit_below_16_and_nothing_above() {
+        for (name, bit) in Interlocks::all().iter_names() {
+            let safety = bit.bits() < 1 << 16;
+            assert_eq!(Interlocks::SAFETY.contains(bit), safety, "{name}");
+        }
+        assert!(Interlocks::SAFETY.contains(Interlocks::EDGE_LATCHED));
+    }
+
+    #[test]
+    fn test_axes_of_drives_and_jacks() {
+        assert_eq!(Axes::of_drives(Drives::all()), Axes::JACKS | Axes::ROTATION);
+        assert_eq!(Axes::of_drives(Drives::ROTATION_B), Axes::ROTATION);
+        assert_eq!(
+            Axes::of_drives(Drives::Y2 | Drives::Z3),
+            Axes::Y2 | Axes::Z3
+        );
+        assert_eq!(Axes::of_drives(Drives::empty()), Axes::empty());
+        for (jack, drive) in Jack::ALL.iter().zip(Drives::JACKS.iter()) {
+            assert_eq!(Axes::jack(*jack).bits(), drive.bits());
+        }
+        assert_eq!(Axes::Y, Axes::jack(Jack::Y1) | Axes::jack(Jack::Y2));
+    }
+
+    #[test]
     fn test_inhibits_never_latch() {
         let mut s = InterlockState::default();
         s.begin_scan();
-        s.raise(bits::PRE_LIMIT | bits::SRC_TIMEOUT, 1);
-        assert_eq!(s.latched(), 0);
+        s.raise(Interlocks::PRE_LIMIT | Interlocks::SRC_TIMEOUT, Axes::X);
+        assert_eq!(s.latched(), Interlocks::empty());
         assert!(!s.safe_state_required());
         s.begin_scan();
-        assert_eq!(s.active(), 0);
+        assert_eq!(s.active(), Interlocks::empty());
     }
 
     #[test]
     fn test_final_limit_allows_motion_away() {
-        let inh = switch_inhibit(LIMIT_FINAL_POS | LIMIT_PRE_POS);
+        let inh = switch_inhibit(LimitSwitches::FINAL_POS | LimitSwitches::PRE_POS);
         assert!(inh.positive && !inh.negative);
-        let inh = switch_inhibit(LIMIT_PRE_NEG);
+        let inh = switch_inhibit(LimitSwitches::PRE_NEG);
         assert!(!inh.positive && inh.negative);
         // Edge: only a newly tripped final limit latches.
-        assert_eq!(final_limit_edges(0, LIMIT_FINAL_POS), LIMIT_FINAL_POS);
-        assert_eq!(final_limit_edges(LIMIT_FINAL_POS, LIMIT_FINAL_POS), 0);
-        assert_eq!(final_limit_edges(0, LIMIT_PRE_POS), 0);
+        let none = LimitSwitches::empty();
+        assert_eq!(
+            final_limit_edges(none, LimitSwitches::FINAL_POS),
+            LimitSwitches::FINAL_POS
+        );
+        assert_eq!(
+            final_limit_edges(LimitSwitches::FINAL_POS, LimitSwitches::FINAL_POS),
+            none
+        );
+        assert_eq!(final_limit_edges(none, LimitSwitches::PRE_POS), none);
         // Latched on the edge, acknowledgeable while the switch is still tripped, and then
         // no longer forcing the safe state.
         let mut s = InterlockState::default();
         s.begin_scan();
-        s.latch_edge(bits::FINAL_LIMIT, 1);
-        s.raise(bits::FINAL_LIMIT, 1);
+        s.latch_edge(Interlocks::FINAL_LIMIT, Axes::X);
+        s.raise(Interlocks::FINAL_LIMIT, Axes::X);
         assert!(s.safe_state_required());
         assert!(
-            s.acknowledge(bits::FINAL_LIMIT).is_err(),
+            s.acknowledge(Interlocks::FINAL_LIMIT).is_err(),
             "not in the scan of the edge"
         );
         s.begin_scan();
-        s.raise(bits::FINAL_LIMIT, 1);
+        s.raise(Interlocks::FINAL_LIMIT, Axes::X);
         assert!(s.safe_state_required(), "still latched from the edge");
-        assert_eq!(s.acknowledge(bits::FINAL_LIMIT), Ok(0));
+        assert_eq!(
+            s.acknowledge(Interlocks::FINAL_LIMIT),
+            Ok(Interlocks::empty())
+        );
         s.begin_scan();
-        s.raise(bits::FINAL_LIMIT, 1);
+        s.raise(Interlocks::FINAL_LIMIT, Axes::X);
         assert!(!s.safe_state_required());
-        assert_eq!(s.latched(), 0);
+        assert_eq!(s.latched(), Interlocks::empty());
     }
 
     #[test]

@@ -24,10 +24,11 @@
 //! now_us              uvar: wrapping difference to the previous record's now_us [µs]
 //! last_exec_us        uvar [µs]
 //! if bit 0: 7 × svar  ADC word minus the previous one (24-bit words, sign-extended)
-//! if bit 1: 7 × u8    limit bits per axis
-//! if bit 2: u8 drive_ready, u8 (bit 0 estop_ok, bit 1 rotation_home, bit 2 output_fault)
+//! if bit 1: 7 × u8    limit switches per axis (`LimitSwitches`; bits 4-7 must be 0)
+//! if bit 2: u8 drive_ready (`Drives`), u8 (bit 0 estop_ok, bit 1 rotation_home,
+//!                     bit 2 output_fault)
 //! if bit 3: 8 × svar  DAC word minus the previous one
-//! if bit 4: u8 enables, u8 brakes_released, u8 (bit 0 feed_watchdog)
+//! if bit 4: u8 enables, u8 brakes_released (`Drives`), u8 (bit 0 feed_watchdog)
 //! src_rx, asc_rx, src_tx: uvar length (≤ 256) then the bytes
 //! ```
 //!
@@ -38,7 +39,10 @@
 //! Decoding never panics: every length and every value is checked, and a bad file is reported
 //! as a [`ReplayError`] with the byte offset where it went wrong.
 
-use crate::image::{InputImage, OutputImage, ADC_CHANNELS, DAC_CHANNELS, LIMIT_AXES, LINK_BYTES};
+use crate::image::{
+    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, DAC_CHANNELS, LIMIT_AXES,
+    LINK_BYTES,
+};
 
 /// File magic.
 pub const MAGIC: [u8; 4] = *b"SRPV";
@@ -127,14 +131,14 @@ pub fn first_mismatch(expected: &OutputImage, actual: &OutputImage) -> Option<Mi
     }
     differ(
         OutputField::Enables,
-        i32::from(expected.enables),
-        i32::from(actual.enables),
+        i32::from(expected.enables.bits()),
+        i32::from(actual.enables.bits()),
     )
     .or_else(|| {
         differ(
             OutputField::BrakesReleased,
-            i32::from(expected.brakes_released),
-            i32::from(actual.brakes_released),
+            i32::from(expected.brakes_released.bits()),
+            i32::from(actual.brakes_released.bits()),
         )
     })
     .or_else(|| {
@@ -368,14 +372,16 @@ impl<'a> VectorReader<'a> {
         }
         if changed & CHANGED_LIMITS != 0 {
             for axis in 0..LIMIT_AXES {
+                let at = self.pos;
                 let b = self.byte()?;
+                let switches = LimitSwitches::from_bits(b).ok_or(ReplayError::BadFlags(at))?;
                 if let Some(slot) = self.input.limits.get_mut(axis) {
-                    *slot = b;
+                    *slot = switches;
                 }
             }
         }
         if changed & CHANGED_DIGITAL != 0 {
-            self.input.drive_ready = self.byte()?;
+            self.input.drive_ready = Drives::from_bits_retain(self.byte()?);
             let at = self.pos;
             let flags = self.byte()?;
             if flags & !0b111 != 0 {
@@ -400,8 +406,8 @@ impl<'a> VectorReader<'a> {
             }
         }
         if changed & CHANGED_OUTPUT_FLAGS != 0 {
-            self.expected.enables = self.byte()?;
-            self.expected.brakes_released = self.byte()?;
+            self.expected.enables = Drives::from_bits_retain(self.byte()?);
+            self.expected.brakes_released = Drives::from_bits_retain(self.byte()?);
             let at = self.pos;
             let flags = self.byte()?;
             if flags & !0b1 != 0 {
@@ -544,10 +550,12 @@ impl<'a> VectorWriter<'a> {
             }
         }
         if changed & CHANGED_LIMITS != 0 {
-            self.put_all(limits)?;
+            for switches in limits {
+                self.put(switches.bits())?;
+            }
         }
         if changed & CHANGED_DIGITAL != 0 {
-            self.put(*drive_ready)?;
+            self.put(drive_ready.bits())?;
             self.put(digital)?;
         }
         if changed & CHANGED_DAC != 0 {
@@ -557,8 +565,8 @@ impl<'a> VectorWriter<'a> {
             }
         }
         if changed & CHANGED_OUTPUT_FLAGS != 0 {
-            self.put(*enables)?;
-            self.put(*brakes_released)?;
+            self.put(enables.bits())?;
+            self.put(brakes_released.bits())?;
             self.put(u8::from(*feed_watchdog))?;
         }
         self.put_bytes(src_rx)?;
@@ -612,8 +620,21 @@ mod tests {
             -1,
             i as i32,
         ];
-        input.limits = [0, 1, 2, 4, 8, 0, if i.is_multiple_of(3) { 0xF } else { 0 }];
-        input.drive_ready = 0xFF;
+        let axis_switches = if i.is_multiple_of(3) {
+            LimitSwitches::all()
+        } else {
+            LimitSwitches::empty()
+        };
+        input.limits = [
+            LimitSwitches::empty(),
+            LimitSwitches::PRE_POS,
+            LimitSwitches::PRE_NEG,
+            LimitSwitches::FINAL_POS,
+            LimitSwitches::FINAL_NEG,
+            LimitSwitches::empty(),
+            axis_switches,
+        ];
+        input.drive_ready = Drives::all();
         input.estop_ok = i.is_multiple_of(2);
         input.rotation_home = i == 3;
         input.output_fault = i == 7;
@@ -629,7 +650,11 @@ mod tests {
             .unwrap();
         let mut out = OutputImage::safe();
         out.dac_words = [i16::MIN, i16::MAX, i as i16, -(i as i16), 0, 0, 5, -5];
-        out.enables = if i > 2 { 0x3F } else { 0 };
+        out.enables = if i > 2 {
+            Drives::JACKS
+        } else {
+            Drives::empty()
+        };
         out.brakes_released = out.enables;
         out.feed_watchdog = i != 4;
         out.src_tx
@@ -702,6 +727,23 @@ mod tests {
             assert!(r.next_scan().unwrap().is_some());
         }
         assert_eq!(r.next_scan(), Err(ReplayError::TrailingBytes));
+    }
+
+    #[test]
+    fn test_reserved_limit_switch_bits_are_refused() {
+        let mut bytes = encode(1);
+        // Scan 0's limit bytes, one per axis.
+        let limits = [0u8, 1, 2, 4, 8, 0, 0xF];
+        let at = bytes
+            .windows(limits.len())
+            .position(|w| w == limits)
+            .unwrap();
+        bytes[at] = 0x10;
+        let n = bytes.len() - TRAILER_LEN;
+        let crc = FILE_CRC.checksum(&bytes[..n]).to_le_bytes();
+        bytes[n..].copy_from_slice(&crc);
+        let mut r = VectorReader::new(&bytes).unwrap();
+        assert_eq!(r.next_scan(), Err(ReplayError::BadFlags(at)));
     }
 
     #[test]

@@ -9,10 +9,10 @@
 
 use firmware::controller::Controller;
 use firmware::image::{
-    InputImage, OutputImage, ADC_CHANNELS, ADC_FAULT_CODE, DAC_CHANNELS, DRIVES, LIMIT_AXES,
-    LIMIT_FINAL_NEG, LIMIT_FINAL_POS,
+    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, ADC_FAULT_CODE, DAC_CHANNELS,
+    DRIVES, LIMIT_AXES,
 };
-use firmware::interlocks::bits;
+use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
     AscMessage, ErrorCode, FaultAck, FeedCone, Message, PositionCommand, RotationCommand,
@@ -31,15 +31,15 @@ fn hex(s: &str) -> Vec<u8> {
 fn healthy(now_us: u32) -> InputImage {
     let mut img = InputImage::failsafe(now_us);
     img.adc_raw = [0; ADC_CHANNELS];
-    img.limits = [0; LIMIT_AXES];
-    img.drive_ready = 0xFF;
+    img.limits = [LimitSwitches::empty(); LIMIT_AXES];
+    img.drive_ready = Drives::all();
     img.estop_ok = true;
     img.rotation_home = true;
     img
 }
 
 fn is_safe(out: &OutputImage) -> bool {
-    out.enables == 0 && out.brakes_released == 0 && out.dac_words == [0; DAC_CHANNELS]
+    out.enables.is_empty() && out.brakes_released.is_empty() && out.dac_words == [0; DAC_CHANNELS]
 }
 
 /// What the SRC would read from one scan's transmission.
@@ -111,33 +111,31 @@ fn test_reproducer_final_limit_edge_with_ack_in_the_same_scan_is_latched() {
     // Scan 5: the x jack's positive final limit trips, and an acknowledge of everything
     // (seq 104) arrives in the same scan.
     let mut img = healthy(now(5));
-    img.limits[0] = LIMIT_FINAL_POS;
+    img.limits[0] = LimitSwitches::FINAL_POS;
     img.src_rx
         .extend_from_slice(&hex("00 03 03 68 07 FF FF FF FF D9 E2 00"))
         .unwrap();
     let out = c.step(&img).clone();
     assert!(is_safe(&out), "safe state in the scan of the trip: {out:?}");
     assert_eq!(c.mode(), Mode::Fault);
-    assert_ne!(c.interlocks().latched() & bits::FINAL_LIMIT, 0);
+    assert!(c.interlocks().latched().contains(Interlocks::FINAL_LIMIT));
     let (status, acks) = decode_tx(&out);
     assert_eq!(status.mode, Mode::Fault);
-    assert_ne!(status.latched_interlocks & bits::FINAL_LIMIT, 0);
+    assert!(status.latched_interlocks.contains(Interlocks::FINAL_LIMIT));
     assert_eq!(acks.len(), 1);
     assert_eq!(acks[0].acked_seq, 104);
     assert_eq!(acks[0].result, Err(ErrorCode::InterlockActive));
     // The next scan (switch still tripped): the same acknowledge now clears the edge latch,
     // and the directional inhibit keeps the jack off the switch.
     let mut img = healthy(now(6));
-    img.limits[0] = LIMIT_FINAL_POS;
-    SrcMessage::FaultAck(FaultAck {
-        interlock_mask: u32::MAX,
-    })
-    .encode_into(105, &mut img.src_rx)
-    .unwrap();
+    img.limits[0] = LimitSwitches::FINAL_POS;
+    SrcMessage::FaultAck(FaultAck::ALL)
+        .encode_into(105, &mut img.src_rx)
+        .unwrap();
     let out = c.step(&img).clone();
     assert_eq!(decode_tx(&out).1[0].result, Ok(()));
     assert_eq!(c.mode(), Mode::Off);
-    assert_eq!(c.interlocks().latched(), 0);
+    assert!(c.interlocks().latched().is_empty());
 }
 
 /// A safety condition the property test injects.
@@ -154,12 +152,12 @@ enum Trip {
 }
 
 impl Trip {
-    fn bit(self) -> u32 {
+    fn bit(self) -> Interlocks {
         match self {
-            Trip::FinalLimit { .. } => bits::FINAL_LIMIT,
-            Trip::EStop => bits::ESTOP,
-            Trip::DriveReadyLost { .. } => bits::DRIVE_FAULT,
-            Trip::TransducerFault { .. } => bits::XDCR_FAULT,
+            Trip::FinalLimit { .. } => Interlocks::FINAL_LIMIT,
+            Trip::EStop => Interlocks::ESTOP,
+            Trip::DriveReadyLost { .. } => Interlocks::DRIVE_FAULT,
+            Trip::TransducerFault { .. } => Interlocks::XDCR_FAULT,
         }
     }
 
@@ -172,13 +170,15 @@ impl Trip {
         match self {
             Trip::FinalLimit { axis, positive } => {
                 img.limits[axis] = if positive {
-                    LIMIT_FINAL_POS
+                    LimitSwitches::FINAL_POS
                 } else {
-                    LIMIT_FINAL_NEG
+                    LimitSwitches::FINAL_NEG
                 }
             }
             Trip::EStop => img.estop_ok = false,
-            Trip::DriveReadyLost { drive } => img.drive_ready &= !(1 << drive),
+            Trip::DriveReadyLost { drive } => {
+                img.drive_ready &= !Drives::from_bits_retain(1 << drive)
+            }
             Trip::TransducerFault { channel } => img.adc_raw[channel] = ADC_FAULT_CODE,
         }
     }
@@ -268,7 +268,7 @@ proptest! {
             }
         }
         prop_assert_eq!(c.mode(), at_mode);
-        let mask = if mask_all { u32::MAX } else { trip.bit() };
+        let mask = if mask_all { FaultAck::ALL.interlock_mask } else { trip.bit() };
         let ack = move |img: &mut InputImage, p: &mut Peer, with_ack: bool| {
             if with_ack && ack_first {
                 p.send(img, SrcMessage::FaultAck(FaultAck { interlock_mask: mask }));
@@ -286,15 +286,15 @@ proptest! {
             ack(img, p, ack_scan == 0);
         });
         if !trip.trips_in(at_mode) {
-            prop_assert_eq!(c.interlocks().latched(), 0);
+            prop_assert!(c.interlocks().latched().is_empty());
             return Ok(());
         }
         prop_assert!(is_safe(&out), "{:?} in {:?}: outputs {:?}", trip, at_mode, out);
         prop_assert_eq!(c.mode(), Mode::Fault);
-        prop_assert_ne!(c.interlocks().latched() & trip.bit(), 0);
+        prop_assert!(c.interlocks().latched().contains(trip.bit()));
         let (status, acks) = decode_tx(&out);
         prop_assert_eq!(status.mode, Mode::Fault);
-        prop_assert_ne!(status.latched_interlocks & trip.bit(), 0);
+        prop_assert!(status.latched_interlocks.contains(trip.bit()));
         if ack_scan == 0 {
             prop_assert_eq!(acks.len(), 1);
             prop_assert_eq!(acks[0].result, Err(ErrorCode::InterlockActive));
@@ -309,10 +309,10 @@ proptest! {
         });
         let clears = ack_scan == 1 && (!cause_persists || matches!(trip, Trip::FinalLimit { .. }));
         if clears {
-            prop_assert_eq!(c.interlocks().latched(), 0);
+            prop_assert!(c.interlocks().latched().is_empty());
             prop_assert_eq!(c.mode(), Mode::Off);
         } else {
-            prop_assert_ne!(c.interlocks().latched() & trip.bit(), 0);
+            prop_assert!(c.interlocks().latched().contains(trip.bit()));
             prop_assert_eq!(c.mode(), Mode::Fault);
         }
         prop_assert!(is_safe(&out), "off or fault: safe");

@@ -3,8 +3,8 @@
 //! when the controller refuses it; nothing else changes.
 
 use firmware::controller::Controller;
-use firmware::image::{InputImage, OutputImage, ADC_CHANNELS, LIMIT_AXES};
-use firmware::interlocks::bits;
+use firmware::image::{Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, LIMIT_AXES};
+use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
     Ack, ErrorCode, FaultAck, Message, SrcMessage, SrdcDecoder, SrdcMessage, Status, TableMessage,
@@ -34,8 +34,8 @@ impl Bench {
     fn image(&self) -> InputImage {
         let mut img = InputImage::failsafe(5_000 + 20_000 * self.k);
         img.adc_raw = [0; ADC_CHANNELS];
-        img.limits = [0; LIMIT_AXES];
-        img.drive_ready = 0xFF;
+        img.limits = [LimitSwitches::empty(); LIMIT_AXES];
+        img.drive_ready = Drives::all();
         img.estop_ok = true;
         img.rotation_home = true;
         img
@@ -141,7 +141,9 @@ fn test_a_refused_request_cannot_be_replayed_into_acceptance() {
     let mut b = Bench::new();
     // Standby refused while a drive is not ready...
     let standby = frame(SrcMessage::ModeRequest(Mode::Standby), 100);
-    let (_, acks) = b.scan(&standby, |img| img.drive_ready = 0x7F);
+    let (_, acks) = b.scan(&standby, |img| {
+        img.drive_ready = Drives::all() - Drives::ROTATION_B
+    });
     assert_eq!(acks[0].result, Err(ErrorCode::InterlockActive));
     assert_eq!(b.c.mode(), Mode::Off);
     // ...and the same frame arriving again once the drive is ready is stale, not obeyed.
@@ -161,38 +163,37 @@ fn test_refused_fault_acknowledge_clears_nothing() {
     // E-stop and a drive fault together.
     b.scan(&[], |img| {
         img.estop_ok = false;
-        img.drive_ready = 0xFE;
+        img.drive_ready = Drives::all() - Drives::X;
     });
-    assert_eq!(b.c.interlocks().latched(), bits::ESTOP | bits::DRIVE_FAULT);
+    assert_eq!(
+        b.c.interlocks().latched(),
+        Interlocks::ESTOP | Interlocks::DRIVE_FAULT
+    );
     // The drive is back, the e-stop still open: acknowledging both is refused whole.
-    let ack_all = |seq| {
-        frame(
-            SrcMessage::FaultAck(FaultAck {
-                interlock_mask: u32::MAX,
-            }),
-            seq,
-        )
-    };
+    let ack_all = |seq| frame(SrcMessage::FaultAck(FaultAck::ALL), seq);
     let (status, acks) = b.scan(&ack_all(101), |img| img.estop_ok = false);
     assert_eq!(acks[0].result, Err(ErrorCode::InterlockActive));
-    assert_eq!(status.latched_interlocks, bits::ESTOP | bits::DRIVE_FAULT);
+    assert_eq!(
+        status.latched_interlocks,
+        Interlocks::ESTOP | Interlocks::DRIVE_FAULT
+    );
     assert_eq!(status.mode, Mode::Fault);
     // Acknowledging only what is gone works, and leaves the e-stop latched.
     let (status, acks) = b.scan(
         &frame(
             SrcMessage::FaultAck(FaultAck {
-                interlock_mask: bits::DRIVE_FAULT,
+                interlock_mask: Interlocks::DRIVE_FAULT,
             }),
             102,
         ),
         |img| img.estop_ok = false,
     );
     assert_eq!(acks[0].result, Ok(()));
-    assert_eq!(status.latched_interlocks, bits::ESTOP);
+    assert_eq!(status.latched_interlocks, Interlocks::ESTOP);
     assert_eq!(status.mode, Mode::Fault);
     // E-stop closed: acknowledge all, back to off.
     let (status, acks) = b.scan(&ack_all(103), |_| {});
     assert_eq!(acks[0].result, Ok(()));
-    assert_eq!(status.latched_interlocks, 0);
+    assert!(status.latched_interlocks.is_empty());
     assert_eq!(status.mode, Mode::Off);
 }

@@ -7,7 +7,7 @@
 //! stale: re-record them with `cargo run -p srp-tests --example record_vectors`.
 
 use firmware::controller::Controller;
-use firmware::image::{InputImage, OutputImage};
+use firmware::image::{Drives, InputImage, OutputImage};
 use firmware::replay::{self, NoMeter, OutputField, ReplayFailure, ScanLogic, VectorReader};
 use firmware::settings::Settings;
 
@@ -68,16 +68,16 @@ fn coverage(bytes: &[u8]) -> Coverage {
     let mut moved = false;
     while let Some((_, out)) = r.next_scan().unwrap() {
         let driven = out.dac_words[..6].iter().filter(|w| **w != 0).count();
-        if driven == 6 && out.enables & 0x3F == 0x3F {
+        if driven == 6 && out.enables.contains(Drives::JACKS) {
             c.all_six_driven += 1;
         }
-        if driven > 0 && out.enables != 0 {
+        if driven > 0 && !out.enables.is_empty() {
             if c.safe_after_motion > 0 {
                 c.driven_after_safe += 1;
             }
             moved = true;
         }
-        if moved && out.enables == 0 && out.dac_words == [0; 8] {
+        if moved && out.enables.is_empty() && out.dac_words == [0; 8] {
             c.safe_after_motion += 1;
         }
         if !out.src_tx.is_empty() {

@@ -433,10 +433,10 @@ impl Hil {
         self.asc.poll(now_us, el);
         self.src.poll(now_us);
         if self.redownload_pending {
-            let gone = self
-                .src
-                .last_status()
-                .is_some_and(|s| s.flags & firmware::protocol::flags::TABLE_DOWNLOADED == 0);
+            let gone = self.src.last_status().is_some_and(|s| {
+                !s.flags
+                    .contains(firmware::protocol::StatusFlags::TABLE_DOWNLOADED)
+            });
             if let (true, Some(t)) = (gone, &self.table) {
                 // The SRC sees the SRDC came back without its table: download it again.
                 self.src.download_table(t, table_crc(t));

@@ -9,6 +9,7 @@
 use core::convert::Infallible;
 
 use embedded_hal::digital::{ErrorType, InputPin, OutputPin};
+use firmware::image::LimitSwitches;
 
 use crate::harness::SharedHarness;
 
@@ -16,12 +17,12 @@ use crate::harness::SharedHarness;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InputSignal {
     /// A limit switch: `axis` 0..7 (six jacks, rotation), `bit` one of the
-    /// `firmware::image::LIMIT_*` bits. High = circuit closed = not tripped.
+    /// `firmware::image::LimitSwitches`. High = circuit closed = not tripped.
     Limit {
         /// Axis index.
         axis: usize,
-        /// The `LIMIT_*` bit of the switch.
-        bit: u8,
+        /// The switch.
+        bit: LimitSwitches,
     },
     /// Drive-ready contact of drive 0..8. High = ready.
     DriveReady(usize),
@@ -62,9 +63,10 @@ impl MockInput {
     fn level(&self) -> bool {
         let h = self.harness.borrow();
         match self.signal {
-            InputSignal::Limit { axis, bit } => {
-                h.limits_open.get(axis).is_some_and(|&open| open & bit == 0)
-            }
+            InputSignal::Limit { axis, bit } => h
+                .limits_open
+                .get(axis)
+                .is_some_and(|&open| open & bit.bits() == 0),
             InputSignal::DriveReady(d) => d < 8 && (h.drive_ready >> d) & 1 == 1,
             InputSignal::EStop => h.estop_ok,
             InputSignal::RotationHome => h.rotation_home,
@@ -135,7 +137,6 @@ impl OutputPin for MockOutput {
 mod tests {
     use super::*;
     use crate::harness::Harness;
-    use firmware::image::{LIMIT_FINAL_NEG, LIMIT_PRE_POS};
 
     #[test]
     fn normally_closed_inputs_read_high_when_ok() {
@@ -144,14 +145,14 @@ mod tests {
             h.clone(),
             InputSignal::Limit {
                 axis: 3,
-                bit: LIMIT_PRE_POS,
+                bit: LimitSwitches::PRE_POS,
             },
         );
         let mut fin = MockInput::new(
             h.clone(),
             InputSignal::Limit {
                 axis: 3,
-                bit: LIMIT_FINAL_NEG,
+                bit: LimitSwitches::FINAL_NEG,
             },
         );
         let mut estop = MockInput::new(h.clone(), InputSignal::EStop);
@@ -160,7 +161,7 @@ mod tests {
         assert!(estop.is_high().unwrap() && ready.is_high().unwrap());
         {
             let mut hm = h.borrow_mut();
-            hm.limits_open[3] = LIMIT_PRE_POS;
+            hm.limits_open[3] = LimitSwitches::PRE_POS.bits();
             hm.estop_ok = false;
             hm.drive_ready = 0x7F;
         }

@@ -13,6 +13,7 @@
 
 use std::collections::VecDeque;
 
+use firmware::interlocks::Interlocks;
 use firmware::protocol::{
     Ack, FaultAck, Message, Mode, PositionCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status,
     TableChunk, TableMessage, TxSequence, CHUNK_POINTS, DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
@@ -178,8 +179,9 @@ impl SrcSim {
         self.wanted_mode = None;
     }
 
-    /// Queue a fault acknowledge of the interlocks in `mask` (`u32::MAX`: all).
-    pub fn acknowledge(&mut self, mask: u32) {
+    /// Queue a fault acknowledge of the interlocks in `mask` (`FaultAck::ALL.interlock_mask`:
+    /// all).
+    pub fn acknowledge(&mut self, mask: Interlocks) {
         self.queue.push_back(SrcMessage::FaultAck(FaultAck {
             interlock_mask: mask,
         }));
@@ -371,7 +373,7 @@ impl SrcSim {
 mod tests {
     use super::*;
     use crate::serial::{Link, LinkConfig};
-    use firmware::protocol::{Ack, FeedCone, RotationCommand, SrcDecoder};
+    use firmware::protocol::{Ack, FeedCone, RotationCommand, SrcDecoder, StatusFlags};
     use firmware::table::{table_crc, OffsetLimits, OffsetTable, TableStore};
 
     /// A minimal board end: decodes with the firmware's decoder, applies table messages to the
@@ -388,9 +390,9 @@ mod tests {
     fn status(mode: Mode) -> Status {
         Status {
             mode,
-            flags: 0,
-            active_interlocks: 0,
-            latched_interlocks: 0,
+            flags: StatusFlags::empty(),
+            active_interlocks: Interlocks::empty(),
+            latched_interlocks: Interlocks::empty(),
             jack_position_nm: [0; 6],
             jack_error_nm: [0; 6],
             pose_x_nm: 0,

@@ -1,8 +1,6 @@
 //! The full set of board devices of one virtual cabinet, wired to one harness and two links.
 
-use firmware::image::{
-    DRIVES, LIMIT_AXES, LIMIT_FINAL_NEG, LIMIT_FINAL_POS, LIMIT_PRE_NEG, LIMIT_PRE_POS,
-};
+use firmware::image::{LimitSwitches, DRIVES, LIMIT_AXES};
 
 use crate::adc::MockAdc;
 use crate::clock::MockClock;
@@ -12,18 +10,9 @@ use crate::pins::{InputSignal, MockInput, MockOutput, OutputSignal};
 use crate::serial::{SerialPort, SharedLink};
 use crate::watchdog::MockWatchdog;
 
-/// The four limit-switch bits of an axis in the order of the cabinet's pin arrays:
-/// pre +, pre −, final +, final −.
-pub const LIMIT_BITS: [u8; 4] = [
-    LIMIT_PRE_POS,
-    LIMIT_PRE_NEG,
-    LIMIT_FINAL_POS,
-    LIMIT_FINAL_NEG,
-];
-
 /// Every device of the controller board, ready to hand to `firmware::cabinet::Cabinet`.
 pub struct Devices {
-    /// Limit switches per axis (six jacks, rotation), in [`LIMIT_BITS`] order.
+    /// Limit switches per axis (six jacks, rotation), in [`LimitSwitches::PIN_ORDER`].
     pub limits: [[MockInput; 4]; LIMIT_AXES],
     /// Drive-ready contacts (six jacks, rotation A, B).
     pub drive_ready: [MockInput; DRIVES],
@@ -60,7 +49,7 @@ impl Devices {
                         h(),
                         InputSignal::Limit {
                             axis,
-                            bit: LIMIT_BITS[i],
+                            bit: LimitSwitches::PIN_ORDER[i],
                         },
                     )
                 })

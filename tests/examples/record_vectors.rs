@@ -25,7 +25,7 @@
 //!   codes, nothing changes).
 
 use firmware::image::{InputImage, OutputImage};
-use firmware::protocol::Mode;
+use firmware::protocol::{FaultAck, Mode};
 use firmware::replay::VectorWriter;
 use firmware::settings::Settings;
 use hal_mock::hil::{table_from_plant, Hil, HilConfig};
@@ -120,7 +120,7 @@ fn fault_ack() -> Result<Recording, String> {
     while hil.scans() < 250 {
         if !acked && hil.time_s() >= 3.8 {
             acked = true;
-            hil.src.acknowledge(u32::MAX);
+            hil.src.acknowledge(FaultAck::ALL.interlock_mask);
             hil.src.request_mode(Mode::Auto);
         }
         hil.step().map_err(|e| e.to_string())?;
@@ -138,8 +138,8 @@ fn encode(rec: &Recording, verbose: bool) -> Result<Vec<u8>, String> {
             println!(
                 "{n:>4} t {:>10} en {:#04x} brk {:#04x} dac {:?} rx {}+{} tx {}",
                 i.now_us,
-                o.enables,
-                o.brakes_released,
+                o.enables.bits(),
+                o.brakes_released.bits(),
                 o.dac_words,
                 i.src_rx.len(),
                 i.asc_rx.len(),

@@ -31,13 +31,13 @@ fn observer_sees_every_scan_and_the_outputs_reach_the_harness() {
             assert_eq!(i.now_us.wrapping_sub(seen[k - 1].0.now_us), 20_000);
         }
         assert_eq!(
-            (&o.dac_words, o.enables, o.brakes_released),
+            (&o.dac_words, o.enables.bits(), o.brakes_released.bits()),
             (dac, *en, *br),
             "scan {k}"
         );
     }
     // The controller came up: drives enabled and the SRC's frames arrived.
-    assert!(seen.last().unwrap().1.enables != 0);
+    assert!(!seen.last().unwrap().1.enables.is_empty());
     assert!(seen.iter().any(|(i, _)| !i.src_rx.is_empty()));
     assert!(seen.iter().any(|(i, _)| !i.asc_rx.is_empty()));
 }

@@ -34,7 +34,7 @@ pub use src::{
     TableMessage, CHUNK_POINTS, ROTATION_ANGLE_MAX_UDEG, TYPE_FAULT_ACK, TYPE_JOG,
     TYPE_MODE_REQUEST, TYPE_POSITION, TYPE_TABLE_BEGIN, TYPE_TABLE_CHUNK, TYPE_TABLE_COMMIT,
 };
-pub use srdc::{flags, Ack, SrdcMessage, Status, TYPE_ACK, TYPE_STATUS};
+pub use srdc::{Ack, SrdcMessage, Status, StatusFlags, TYPE_ACK, TYPE_STATUS};
 
 use crate::units::{Degrees, Metres};
 use frame::FrameDecoder;

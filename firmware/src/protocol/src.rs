@@ -3,6 +3,7 @@
 use super::wire::{Reader, Writer};
 use super::{ErrorCode, Message, Mode};
 use crate::image::Jack;
+use crate::interlocks::Interlocks;
 use crate::table::{TablePoint, TABLE_MAX_POINTS};
 
 /// Type byte of [`SrcMessage::Position`].
@@ -83,8 +84,16 @@ pub struct PositionCommand {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FaultAck {
-    /// Latched interlock bits to clear (`0xFFFF_FFFF`: all); bits whose condition persists stay.
-    pub interlock_mask: u32,
+    /// Latched interlocks to clear (all or nothing, see [`crate::interlocks`]); on the wire a
+    /// `u32`, reserved bits included (`0xFFFF_FFFF`: all, [`FaultAck::ALL`]).
+    pub interlock_mask: Interlocks,
+}
+
+impl FaultAck {
+    /// Acknowledge everything latched: mask `0xFFFF_FFFF`.
+    pub const ALL: Self = Self {
+        interlock_mask: Interlocks::from_bits_retain(u32::MAX),
+    };
 }
 
 /// The axis a jog moves.
@@ -210,7 +219,7 @@ impl Message for SrcMessage {
                 }
             }
             TYPE_FAULT_ACK => {
-                let interlock_mask = r.u32()?;
+                let interlock_mask = Interlocks::from_bits_retain(r.u32()?);
                 r.finish()?;
                 SrcMessage::FaultAck(FaultAck { interlock_mask })
             }
@@ -287,7 +296,7 @@ impl Message for SrcMessage {
                 }
             }
             SrcMessage::ModeRequest(mode) => w.u8(*mode as u8),
-            SrcMessage::FaultAck(a) => w.u32(a.interlock_mask),
+            SrcMessage::FaultAck(a) => w.u32(a.interlock_mask.bits()),
             SrcMessage::Jog(j) => {
                 let axis = match j.axis {
                     JogAxis::Jack(jack) => jack as u8,

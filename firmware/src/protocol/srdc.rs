@@ -4,38 +4,47 @@
 use super::wire::{Reader, Writer};
 use super::{ErrorCode, Message, Mode, Rejected};
 use crate::image::JACKS;
+use crate::interlocks::Interlocks;
 
 /// Type byte of [`SrdcMessage::Status`].
 pub const TYPE_STATUS: u8 = 0x80;
 /// Type byte of [`SrdcMessage::Ack`].
 pub const TYPE_ACK: u8 = 0x81;
 
-/// Bits of [`Status::flags`]. Bits not listed here are reserved and sent as 0.
-pub mod flags {
-    /// The controller has an elevation estimate (at least one good sample since start).
-    pub const ELEVATION_VALID: u16 = 1 << 0;
-    /// The estimate includes extrapolation by the measured elevation rate.
-    pub const ELEVATION_EXTRAPOLATED: u16 = 1 << 1;
-    /// No good elevation sample for the stale timeout: table offsets are frozen.
-    pub const ELEVATION_STALE: u16 = 1 << 2;
-    /// The active offset table was downloaded (clear: the built-in table from the settings).
-    pub const TABLE_DOWNLOADED: u16 = 1 << 3;
-    /// A table download is in progress (begun, not yet committed).
-    pub const TABLE_LOADING: u16 = 1 << 4;
-    /// No valid position command within the SRC timeout: holding position.
-    pub const SRC_TIMEOUT: u16 = 1 << 5;
-    /// At least one drive is enabled.
-    pub const DRIVES_ENABLED: u16 = 1 << 6;
-    /// At least one brake is released.
-    pub const BRAKES_RELEASED: u16 = 1 << 7;
-    /// Every jack is inside its deadband around its target.
-    pub const IN_POSITION: u16 = 1 << 8;
-    /// The rotation axis is at its target within the rotation accuracy.
-    pub const ROTATION_IN_POSITION: u16 = 1 << 9;
-    /// A position command was accepted since start: `last_position_seq` is valid.
-    pub const POSITION_ACCEPTED: u16 = 1 << 10;
-    /// All defined bits.
-    pub const DEFINED: u16 = (1 << 11) - 1;
+bitflags::bitflags! {
+    /// Bits of [`Status::flags`]. Bits not named here are reserved and sent as 0.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+    pub struct StatusFlags: u16 {
+        /// The controller has an elevation estimate (at least one good sample since start).
+        const ELEVATION_VALID = 1 << 0;
+        /// The estimate includes extrapolation by the measured elevation rate.
+        const ELEVATION_EXTRAPOLATED = 1 << 1;
+        /// No good elevation sample for the stale timeout: table offsets are frozen.
+        const ELEVATION_STALE = 1 << 2;
+        /// The active offset table was downloaded (clear: the built-in table from the settings).
+        const TABLE_DOWNLOADED = 1 << 3;
+        /// A table download is in progress (begun, not yet committed).
+        const TABLE_LOADING = 1 << 4;
+        /// No valid position command within the SRC timeout: holding position.
+        const SRC_TIMEOUT = 1 << 5;
+        /// At least one drive is enabled.
+        const DRIVES_ENABLED = 1 << 6;
+        /// At least one brake is released.
+        const BRAKES_RELEASED = 1 << 7;
+        /// Every jack is inside its deadband around its target.
+        const IN_POSITION = 1 << 8;
+        /// The rotation axis is at its target within the rotation accuracy.
+        const ROTATION_IN_POSITION = 1 << 9;
+        /// A position command was accepted since start: `last_position_seq` is valid.
+        const POSITION_ACCEPTED = 1 << 10;
+    }
+}
+
+#[cfg(feature = "defmt")]
+impl defmt::Format for StatusFlags {
+    fn format(&self, f: defmt::Formatter<'_>) {
+        defmt::write!(f, "StatusFlags({=u16:#x})", self.bits());
+    }
 }
 
 /// The controller's status report.
@@ -47,13 +56,12 @@ pub mod flags {
 pub struct Status {
     /// Operating mode.
     pub mode: Mode,
-    /// [`flags`] bits.
-    pub flags: u16,
-    /// Interlocks whose trip condition is present now (bit assignment: the controller's
-    /// interlock list).
-    pub active_interlocks: u32,
+    /// Status flags.
+    pub flags: StatusFlags,
+    /// Interlocks whose trip condition is present now.
+    pub active_interlocks: Interlocks,
     /// Interlocks latched and awaiting a fault acknowledge.
-    pub latched_interlocks: u32,
+    pub latched_interlocks: Interlocks,
     /// Measured jack positions, [`crate::image::Jack`] order [nm].
     pub jack_position_nm: [i32; JACKS],
     /// Following errors, target − measured, [`crate::image::Jack`] order [nm].
@@ -151,9 +159,9 @@ impl Message for SrdcMessage {
         match msg_type {
             TYPE_STATUS => {
                 let mode = Mode::from_wire(r.u8()?).ok_or(ErrorCode::FieldOutOfRange)?;
-                let flags = r.u16()?;
-                let active_interlocks = r.u32()?;
-                let latched_interlocks = r.u32()?;
+                let flag_bits = r.u16()?;
+                let active_interlocks = Interlocks::from_bits_retain(r.u32()?);
+                let latched_interlocks = Interlocks::from_bits_retain(r.u32()?);
                 let mut jack_position_nm = [0i32; JACKS];
                 for p in &mut jack_position_nm {
                     *p = r.i32()?;
@@ -164,7 +172,7 @@ impl Message for SrdcMessage {
                 }
                 let status = Status {
                     mode,
-                    flags,
+                    flags: StatusFlags::from_bits_retain(flag_bits),
                     active_interlocks,
                     latched_interlocks,
                     jack_position_nm,
@@ -188,7 +196,7 @@ impl Message for SrdcMessage {
                     asc_rx_errors: r.u16()?,
                 };
                 r.finish()?;
-                if flags & !flags::DEFINED != 0 || status.feed > 3 {
+                if StatusFlags::from_bits(flag_bits).is_none() || status.feed > 3 {
                     return Err(ErrorCode::FieldOutOfRange);
                 }
                 Ok(SrdcMessage::Status(status))
@@ -216,9 +224,9 @@ impl Message for SrdcMessage {
         match self {
             SrdcMessage::Status(s) => {
                 w.u8(s.mode as u8)?;
-                w.u16(s.flags)?;
-                w.u32(s.active_interlocks)?;
-                w.u32(s.latched_interlocks)?;
+                w.u16(s.flags.bits())?;
+                w.u32(s.active_interlocks.bits())?;
+                w.u32(s.latched_interlocks.bits())?;
                 for p in s.jack_position_nm {
                     w.i32(p)?;
                 }

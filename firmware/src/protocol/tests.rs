@@ -5,6 +5,7 @@ extern crate std;
 
 use super::*;
 use crate::image::Jack;
+use crate::interlocks::Interlocks;
 use crate::table::{table_crc, TablePoint};
 use proptest::prelude::*;
 use std::prelude::rust_2021::*;
@@ -129,16 +130,16 @@ fn example_points() -> [TablePoint; 3] {
 fn example_status() -> Status {
     Status {
         mode: Mode::Auto,
-        flags: flags::ELEVATION_VALID
-            | flags::ELEVATION_EXTRAPOLATED
-            | flags::TABLE_DOWNLOADED
-            | flags::DRIVES_ENABLED
-            | flags::BRAKES_RELEASED
-            | flags::IN_POSITION
-            | flags::ROTATION_IN_POSITION
-            | flags::POSITION_ACCEPTED,
-        active_interlocks: 0,
-        latched_interlocks: 0,
+        flags: StatusFlags::ELEVATION_VALID
+            | StatusFlags::ELEVATION_EXTRAPOLATED
+            | StatusFlags::TABLE_DOWNLOADED
+            | StatusFlags::DRIVES_ENABLED
+            | StatusFlags::BRAKES_RELEASED
+            | StatusFlags::IN_POSITION
+            | StatusFlags::ROTATION_IN_POSITION
+            | StatusFlags::POSITION_ACCEPTED,
+        active_interlocks: Interlocks::empty(),
+        latched_interlocks: Interlocks::empty(),
         jack_position_nm: [
             1_000_000, -2_000_000, -2_000_000, -1_500_000, -1_500_000, -1_500_000,
         ],
@@ -197,7 +198,7 @@ fn examples() -> Vec<(&'static str, Vec<u8>, &'static str, &'static str)> {
         ),
         (
             "fault-ack",
-            enc(&SrcMessage::FaultAck(FaultAck { interlock_mask: u32::MAX }), 3),
+            enc(&SrcMessage::FaultAck(FaultAck::ALL), 3),
             "03 0300 FFFFFFFF",
             "00 03 03 03 07 FF FF FF FF 63 7E 00",
         ),
@@ -549,14 +550,15 @@ fn field_out_of_range() {
         );
     }
     let mut s = example_status();
-    s.flags = 1 << 15;
+    // A reserved flag bit: the type cannot hold it except as retained raw bits.
+    s.flags = StatusFlags::from_bits_retain(1 << 15);
     assert_eq!(
         decode_one::<SrdcMessage>(&enc(&SrdcMessage::Status(s), 1))
             .unwrap_err()
             .code,
         ErrorCode::FieldOutOfRange
     );
-    s.flags = 0;
+    s.flags = StatusFlags::empty();
     s.feed = 4;
     assert_eq!(
         decode_one::<SrdcMessage>(&enc(&SrdcMessage::Status(s), 1))
@@ -684,7 +686,13 @@ fn largest_frames_fit_a_scan() {
 #[test]
 fn resynchronises_after_garbage_and_cut_frames() {
     let good = enc(&SrcMessage::ModeRequest(Mode::Manual), 10);
-    let next = enc(&SrcMessage::FaultAck(FaultAck { interlock_mask: 3 }), 11);
+    let mask = Interlocks::ESTOP | Interlocks::DRIVE_FAULT;
+    let next = enc(
+        &SrcMessage::FaultAck(FaultAck {
+            interlock_mask: mask,
+        }),
+        11,
+    );
     let mut stream = hex("13 37 FF FE 02 99 41"); // noise without a delimiter
     stream.extend_from_slice(&good);
     stream.extend_from_slice(&good[..6]); // a frame cut off mid-way
@@ -819,49 +827,28 @@ fn protocol_md_tables_match_the_code() {
     codes.insert(0, (0, "—".to_string()));
     assert_eq!(doc_table("| code | name | meaning |"), codes);
 
-    let flag_bits = [
-        (flags::ELEVATION_VALID, "ELEVATION_VALID"),
-        (flags::ELEVATION_EXTRAPOLATED, "ELEVATION_EXTRAPOLATED"),
-        (flags::ELEVATION_STALE, "ELEVATION_STALE"),
-        (flags::TABLE_DOWNLOADED, "TABLE_DOWNLOADED"),
-        (flags::TABLE_LOADING, "TABLE_LOADING"),
-        (flags::SRC_TIMEOUT, "SRC_TIMEOUT"),
-        (flags::DRIVES_ENABLED, "DRIVES_ENABLED"),
-        (flags::BRAKES_RELEASED, "BRAKES_RELEASED"),
-        (flags::IN_POSITION, "IN_POSITION"),
-        (flags::ROTATION_IN_POSITION, "ROTATION_IN_POSITION"),
-        (flags::POSITION_ACCEPTED, "POSITION_ACCEPTED"),
-    ];
-    let expect: Vec<(u32, String)> = flag_bits
-        .iter()
-        .map(|(v, n)| (v.trailing_zeros(), n.to_string()))
-        .collect();
-    assert_eq!(doc_table("| bit | name | set when |"), expect);
-    assert_eq!(flag_bits.iter().fold(0, |a, (v, _)| a | v), flags::DEFINED);
+    // Names and bit numbers from the types themselves: a flag added, renamed or moved in the
+    // code without PROTOCOL.md (or the other way round) fails here.
+    let from_type = |named: &mut dyn Iterator<Item = (&str, u32)>| -> Vec<(u32, String)> {
+        named
+            .map(|(name, bits)| {
+                assert_eq!(bits.count_ones(), 1, "{name} is one bit");
+                (bits.trailing_zeros(), name.to_string())
+            })
+            .collect()
+    };
+    let flags = from_type(
+        &mut StatusFlags::all()
+            .iter_names()
+            .map(|(n, f)| (n, u32::from(f.bits()))),
+    );
+    assert_eq!(doc_table("| bit | name | set when |"), flags);
 
-    use crate::interlocks::bits;
-    let interlocks = [
-        (bits::ESTOP, "ESTOP"),
-        (bits::DRIVE_FAULT, "DRIVE_FAULT"),
-        (bits::XDCR_FAULT, "XDCR_FAULT"),
-        (bits::FINAL_LIMIT, "FINAL_LIMIT"),
-        (bits::FOLLOWING_ERR, "FOLLOWING_ERR"),
-        (bits::SKEW_Y, "SKEW_Y"),
-        (bits::SKEW_Z, "SKEW_Z"),
-        (bits::WATCHDOG, "WATCHDOG"),
-        (bits::SCAN_OVERRUN, "SCAN_OVERRUN"),
-        (bits::PRE_LIMIT, "PRE_LIMIT"),
-        (bits::SOFT_LIMIT, "SOFT_LIMIT"),
-        (bits::SRC_TIMEOUT, "SRC_TIMEOUT"),
-        (bits::ELEV_STALE, "ELEV_STALE"),
-        (bits::OVERRUN, "OVERRUN"),
-        (bits::TARGET_CLAMPED, "TARGET_CLAMPED"),
-    ];
-    let expect: Vec<(u32, String)> = interlocks
-        .iter()
-        .map(|(v, n)| (v.trailing_zeros(), n.to_string()))
-        .collect();
-    assert_eq!(doc_table("| bit | name | trips when | action |"), expect);
+    let interlocks = from_type(&mut Interlocks::all().iter_names().map(|(n, f)| (n, f.bits())));
+    assert_eq!(
+        doc_table("| bit | name | trips when | action |"),
+        interlocks
+    );
 }
 
 /// The exact conversion the division-free ones must match: round half away from zero.

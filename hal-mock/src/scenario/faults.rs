@@ -25,7 +25,8 @@
 use std::time::Instant;
 
 use firmware::image::Jack as FwJack;
-use firmware::interlocks::bits;
+use firmware::interlocks::Interlocks;
+use firmware::protocol::FaultAck;
 use firmware::protocol::{Jog, JogAxis, Mode, SrcMessage};
 use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule, LimitSwitch, JACKS};
 
@@ -58,14 +59,14 @@ pub enum Expect {
     /// A safety interlock (any of these bits) latches within `within_s` of the fault.
     Latch {
         /// Acceptable bits.
-        any_of: u32,
+        any_of: Interlocks,
         /// Detection time limit [s].
         within_s: f64,
     },
     /// A non-latching interlock (any of these bits) becomes active within `within_s`.
     Inhibit {
         /// Acceptable bits.
-        any_of: u32,
+        any_of: Interlocks,
         /// Detection time limit [s].
         within_s: f64,
     },
@@ -100,7 +101,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-estop",
             fault: Fault::EStop,
             expect: Latch {
-                any_of: bits::ESTOP,
+                any_of: Interlocks::ESTOP,
                 within_s: ONE_SCAN_S,
             },
         },
@@ -110,7 +111,7 @@ pub fn cases() -> Vec<FaultCase> {
                 drive: FwJack::Z2.index(),
             },
             expect: Latch {
-                any_of: bits::DRIVE_FAULT,
+                any_of: Interlocks::DRIVE_FAULT,
                 within_s: ONE_SCAN_S,
             },
         },
@@ -118,7 +119,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-transducer-dead",
             fault: Fault::TransducerDead { channel: z1 },
             expect: Latch {
-                any_of: bits::XDCR_FAULT,
+                any_of: Interlocks::XDCR_FAULT,
                 within_s: ONE_SCAN_S,
             },
         },
@@ -126,7 +127,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-transducer-out-of-range",
             fault: Fault::TransducerOutOfRange { channel: y1 },
             expect: Latch {
-                any_of: bits::XDCR_FAULT,
+                any_of: Interlocks::XDCR_FAULT,
                 within_s: ONE_SCAN_S,
             },
         },
@@ -134,7 +135,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-transducer-stuck",
             fault: Fault::TransducerStuck { channel: y1 },
             expect: Latch {
-                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
+                any_of: Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR | Interlocks::SKEW_Y,
                 within_s: 2.0,
             },
         },
@@ -144,7 +145,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-jam",
             fault: Fault::Jam { jack: y1 },
             expect: Latch {
-                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
+                any_of: Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR | Interlocks::SKEW_Y,
                 within_s: 2.0,
             },
         },
@@ -152,7 +153,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-broken-coupling",
             fault: Fault::BrokenCoupling { jack: y1 },
             expect: Latch {
-                any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
+                any_of: Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR | Interlocks::SKEW_Y,
                 within_s: 2.0,
             },
         },
@@ -163,7 +164,7 @@ pub fn cases() -> Vec<FaultCase> {
                 switch: LimitSwitch::FinalPos,
             },
             expect: Latch {
-                any_of: bits::FINAL_LIMIT,
+                any_of: Interlocks::FINAL_LIMIT,
                 within_s: ONE_SCAN_S,
             },
         },
@@ -171,7 +172,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-slow-scan",
             fault: Fault::SlowScan { extra_us: 25_000 },
             expect: Latch {
-                any_of: bits::SCAN_OVERRUN | bits::WATCHDOG,
+                any_of: Interlocks::SCAN_OVERRUN | Interlocks::WATCHDOG,
                 within_s: 0.2,
             },
         },
@@ -179,7 +180,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-src-link-loss",
             fault: Fault::SrcLinkLoss,
             expect: Inhibit {
-                any_of: bits::SRC_TIMEOUT,
+                any_of: Interlocks::SRC_TIMEOUT,
                 within_s: 0.2,
             },
         },
@@ -187,7 +188,7 @@ pub fn cases() -> Vec<FaultCase> {
             name: "fault-elevation-link-loss",
             fault: Fault::ElevationLinkLoss,
             expect: Inhibit {
-                any_of: bits::ELEV_STALE,
+                any_of: Interlocks::ELEV_STALE,
                 within_s: 2.0,
             },
         },
@@ -277,7 +278,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         "mode",
     ]);
     let mut events: Vec<InterlockEvent> = Vec::new();
-    let (mut prev_active, mut prev_latched) = (0u32, 0u32);
+    let (mut prev_active, mut prev_latched) = (Interlocks::empty(), Interlocks::empty());
     let mut first_hit_s: Option<f64> = None;
     // Time of the first scan after the plant began applying the fault.
     let mut onset_s: Option<f64> = None;
@@ -292,18 +293,18 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     let table_crc_before = std::cell::Cell::new(None);
     let rx_errors_at_fault = std::cell::Cell::new(None);
     let table_restarts_at_fault = std::cell::Cell::new(0u64);
-    let mut safety_seen = 0u32;
+    let mut safety_seen = Interlocks::empty();
     let mut first_trip_s: Option<f64> = None;
     let mut powered_while_tripped = 0u64;
     let expected_bits = match case.expect {
         Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
-        Expect::Refuse | Expect::Reset { .. } => 0,
+        Expect::Refuse | Expect::Reset { .. } => Interlocks::empty(),
     };
     while hil.time_s() < END_S {
         let t_scan = hil.time_s();
         if !acked && t_scan >= ACK_AT_S {
             acked = true;
-            hil.src.acknowledge(u32::MAX);
+            hil.src.acknowledge(FaultAck::ALL.interlock_mask);
         }
         if t_scan >= FAULT_AT_S && table_crc_before.get().is_none() {
             table_crc_before.set(Some(hil.controller.table().active().crc()));
@@ -314,25 +315,27 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         hil.step()?;
         let il = hil.controller.interlocks();
         let (active, latched) = (il.active(), il.latched());
-        safety_seen |= latched & bits::SAFETY;
+        safety_seen |= latched & Interlocks::SAFETY;
         for (old, new, up, down) in [
             (prev_active, active, "active", "cleared"),
             (prev_latched, latched, "latched", "acknowledged"),
         ] {
             for b in 0..32 {
                 let m = 1u32 << b;
-                if new & m != old & m {
+                if new.bits() & m != old.bits() & m {
                     events.push(InterlockEvent {
                         t_s: t_scan,
                         name: super::record::interlock_name(b),
-                        event: if new & m != 0 { up } else { down },
+                        event: if new.bits() & m != 0 { up } else { down },
                     });
                 }
             }
         }
         prev_active = active;
         prev_latched = latched;
-        if first_hit_s.is_none() && t_scan >= FAULT_AT_S && (active | latched) & expected_bits != 0
+        if first_hit_s.is_none()
+            && t_scan >= FAULT_AT_S
+            && (active | latched).intersects(expected_bits)
         {
             first_hit_s = Some(t_scan);
         }
@@ -340,10 +343,10 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             let h = hil.harness.borrow();
             let safe =
                 h.dac_words.iter().all(|&w| w == 0) && h.enables == 0 && h.brakes_released == 0;
-            if latched & bits::SAFETY != 0 && !safe {
+            if latched.intersects(Interlocks::SAFETY) && !safe {
                 unsafe_latched_scans += 1;
             }
-            if latched & bits::SAFETY != 0 && h.enables != 0 {
+            if latched.intersects(Interlocks::SAFETY) && h.enables != 0 {
                 enabled_while_tripped += 1;
             }
         }
@@ -387,8 +390,8 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
                 t_scan,
                 ey,
                 ez,
-                f64::from(active),
-                f64::from(latched),
+                f64::from(active.bits()),
+                f64::from(latched.bits()),
                 en,
                 mode,
             ]);
@@ -441,7 +444,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             ));
             checks.push(Check::at_most(
                 "safety interlocks latched",
-                f64::from(safety_seen.count_ones()),
+                f64::from(safety_seen.bits().count_ones()),
                 0.0,
             ));
             checks.push(Check::at_most(
@@ -469,7 +472,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         Expect::Refuse => {
             checks.push(Check::at_most(
                 "safety interlocks latched",
-                f64::from(safety_seen.count_ones()),
+                f64::from(safety_seen.bits().count_ones()),
                 0.0,
             ));
             let s = hil.controller.status();
@@ -514,7 +517,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     ));
     checks.push(Check::at_most(
         "latched interlocks at the end",
-        f64::from(end_latched.count_ones()),
+        f64::from(end_latched.bits().count_ones()),
         0.0,
     ));
     checks.push(Check::at_most(
@@ -556,7 +559,7 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
         .map_err(ScenarioError::Plant)?;
     hil.run_until(2.0, |_| {})?;
     let mut jog_sent = false;
-    let mut safety_seen = 0u32;
+    let mut safety_seen = Interlocks::empty();
     let soft_max = opts.article.positioner.x_travel_max_m;
     let pre = hil
         .plant
@@ -572,7 +575,7 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
             }));
         }
         hil.step()?;
-        safety_seen |= hil.controller.interlocks().latched() & bits::SAFETY;
+        safety_seen |= hil.controller.interlocks().latched() & Interlocks::SAFETY;
         max_x = max_x.max(hil.plant.jack_positions_m()[0]);
     }
     let violations = hil
@@ -592,7 +595,7 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
         Check::at_most("axes past a final limit", violations as f64, 0.0),
         Check::at_most(
             "safety interlocks latched",
-            f64::from(safety_seen.count_ones()),
+            f64::from(safety_seen.bits().count_ones()),
             0.0,
         ),
     ];

@@ -10,6 +10,7 @@
 
 use std::time::Instant;
 
+use firmware::interlocks::Interlocks;
 use firmware::protocol::Mode;
 use firmware::settings::Settings;
 
@@ -60,7 +61,7 @@ pub struct FeedRun {
     /// RMS error while holding [deg].
     pub hold_rms_deg: f64,
     /// Interlock bits seen.
-    pub interlocks_seen: u32,
+    pub interlocks_seen: Interlocks,
     /// Samples (t, angle) for plots.
     pub trace: Vec<(f64, f64)>,
     /// Simulated time [s].
@@ -91,7 +92,7 @@ pub fn run_feed_change(
     hil.src.set_command(c);
     let mut first_direction = 0.0;
     let mut last_outside = t0;
-    let mut interlocks_seen = 0;
+    let mut interlocks_seen = Interlocks::empty();
     let mut trace = Vec::new();
     let target = start + expected;
     while hil.time_s() < t0 + SETTLE_LIMIT_S {
@@ -193,7 +194,7 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
                 ));
                 checks.push(Check::holds(
                     format!("{tag}: no interlock"),
-                    r.interlocks_seen == 0,
+                    r.interlocks_seen.is_empty(),
                 ));
                 hold_on = hold_on.max(r.hold_error_deg);
             } else {
@@ -203,7 +204,7 @@ pub fn feed_change(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Sc
                 "from": from, "to": to, "anti_backlash": ab,
                 "route_deg": r.route_deg, "expected_route_deg": r.expected_route_deg,
                 "settle_s": r.settle_s, "hold_error_max_deg": r.hold_error_deg,
-                "hold_error_rms_deg": r.hold_rms_deg, "interlocks": r.interlocks_seen,
+                "hold_error_rms_deg": r.hold_rms_deg, "interlocks": r.interlocks_seen.bits(),
             }));
             for (t, a) in &r.trace {
                 series.push(vec![

@@ -5,6 +5,7 @@
 //! (absolute position commands, no offset table), waits until it is there and the jacks rest,
 //! then changes the commanded x, y or z. Every scan is recorded.
 
+use firmware::interlocks::Interlocks;
 use firmware::protocol::{Mode, PositionCommand};
 use firmware::settings::Settings;
 use plant_sim::assembly::{AssemblyInputs, JACKS};
@@ -69,7 +70,7 @@ pub struct MoveRun {
     /// The controller reached manual mode before the command.
     pub manual_reached: bool,
     /// Interlock bits active or latched at any scan.
-    pub interlocks_seen: u32,
+    pub interlocks_seen: Interlocks,
     /// Simulated time of the whole run [s].
     pub sim_s: f64,
 }
@@ -170,7 +171,7 @@ pub fn run_move(
         target_m: Vec::new(),
         motor_starts: [0; JACKS],
         manual_reached,
-        interlocks_seen: 0,
+        interlocks_seen: Interlocks::empty(),
         sim_s: 0.0,
     };
     let mut acted_at: Option<u64> = None;

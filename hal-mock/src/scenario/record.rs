@@ -2,6 +2,7 @@
 //! currents, interlock events and a decimated time series.
 
 use firmware::image::DAC_CHANNELS;
+use firmware::interlocks::Interlocks;
 use plant_sim::assembly::{DRIVES, JACKS};
 
 use crate::hil::Hil;
@@ -39,41 +40,19 @@ impl Stat {
     }
 }
 
-/// The controller's interlock bits with their names (`firmware::interlocks::bits`).
-pub const INTERLOCK_NAMES: [(u32, &str); 15] = {
-    use firmware::interlocks::bits::*;
-    [
-        (ESTOP, "ESTOP"),
-        (DRIVE_FAULT, "DRIVE_FAULT"),
-        (XDCR_FAULT, "XDCR_FAULT"),
-        (FINAL_LIMIT, "FINAL_LIMIT"),
-        (FOLLOWING_ERR, "FOLLOWING_ERR"),
-        (SKEW_Y, "SKEW_Y"),
-        (SKEW_Z, "SKEW_Z"),
-        (WATCHDOG, "WATCHDOG"),
-        (SCAN_OVERRUN, "SCAN_OVERRUN"),
-        (PRE_LIMIT, "PRE_LIMIT"),
-        (SOFT_LIMIT, "SOFT_LIMIT"),
-        (SRC_TIMEOUT, "SRC_TIMEOUT"),
-        (ELEV_STALE, "ELEV_STALE"),
-        (OVERRUN, "OVERRUN"),
-        (TARGET_CLAMPED, "TARGET_CLAMPED"),
-    ]
-};
-
-/// Name of interlock bit number `bit` (0..32) as the controller's ICD names it.
+/// Name of interlock bit number `bit` (0..32) as the controller's type names it
+/// ([`Interlocks`]); `BIT<n>` for a reserved bit.
 pub fn interlock_name(bit: u32) -> String {
-    let mask = 1u32.checked_shl(bit).unwrap_or(0);
-    INTERLOCK_NAMES
-        .iter()
-        .find(|(m, _)| *m == mask)
-        .map_or_else(|| format!("BIT{bit}"), |(_, n)| (*n).to_string())
+    Interlocks::from_bits_retain(1u32.checked_shl(bit).unwrap_or(0))
+        .iter_names()
+        .next()
+        .map_or_else(|| format!("BIT{bit}"), |(name, _)| name.to_string())
 }
 
 /// Names of the bits set in `mask`, joined with `|`.
-pub fn interlock_names(mask: u32) -> String {
+pub fn interlock_names(mask: Interlocks) -> String {
     let v: Vec<String> = (0..32)
-        .filter(|b| mask & (1 << b) != 0)
+        .filter(|b| mask.bits() & (1 << b) != 0)
         .map(interlock_name)
         .collect();
     v.join("|")
@@ -97,8 +76,8 @@ pub struct Recorder {
     /// Record every this many scans.
     pub decimate: u64,
     last_dac: [i16; DAC_CHANNELS],
-    last_active: u32,
-    last_latched: u32,
+    last_active: Interlocks,
+    last_latched: Interlocks,
 }
 
 /// Columns of the recorded time series.
@@ -139,17 +118,17 @@ impl Recorder {
             series: TimeSeries::new(&COLUMNS),
             decimate: decimate.max(1),
             last_dac: [0; DAC_CHANNELS],
-            last_active: 0,
-            last_latched: 0,
+            last_active: Interlocks::empty(),
+            last_latched: Interlocks::empty(),
         }
     }
 
-    fn interlock_events(&mut self, t_s: f64, active: u32, latched: u32) {
-        let mut diff = |old: u32, new: u32, up: &'static str, down: &'static str| {
+    fn interlock_events(&mut self, t_s: f64, active: Interlocks, latched: Interlocks) {
+        let mut diff = |old: Interlocks, new: Interlocks, up: &'static str, down: &'static str| {
             for bit in 0..32 {
                 let m = 1u32 << bit;
-                if new & m != old & m {
-                    let event = if new & m != 0 { up } else { down };
+                if new.bits() & m != old.bits() & m {
+                    let event = if new.bits() & m != 0 { up } else { down };
                     self.interlocks.push(InterlockEvent {
                         t_s,
                         name: interlock_name(bit),
@@ -210,7 +189,7 @@ impl Recorder {
             ];
             row.extend_from_slice(&j[..JACKS]);
             row.push(pose.rotation_deg);
-            row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, f64::from(active)]);
+            row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, f64::from(active.bits())]);
             self.series.push(row);
         }
     }

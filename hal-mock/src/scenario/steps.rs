@@ -182,7 +182,7 @@ pub fn steps(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
             ));
             checks.push(Check::holds(
                 format!("{} {size} m, product: no interlock", axis.name()),
-                product.interlocks_seen == 0 && product.manual_reached,
+                product.interlocks_seen.is_empty() && product.manual_reached,
             ));
             table.push(serde_json::json!({
                 "axis": axis.name(),

@@ -117,8 +117,10 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         .filter(|&&v| v)
         .count();
     let status = hil.src.last_status().copied();
-    let table_ok =
-        status.is_some_and(|s| s.flags & firmware::protocol::flags::TABLE_DOWNLOADED != 0);
+    let table_ok = status.is_some_and(|s| {
+        s.flags
+            .contains(firmware::protocol::StatusFlags::TABLE_DOWNLOADED)
+    });
     let rot_err = (hil.plant.pose().rotation_deg - top_angle).abs();
     let feed_settle_s = rot_last_outside_s - feed_change_s;
     let checks = vec![
