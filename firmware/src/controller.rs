@@ -23,23 +23,22 @@ use crate::image::{
     Drives, InputImage, Jack, LimitSwitches, OutputImage, DAC_CHANNELS, JACKS, LIMIT_AXES,
 };
 use crate::interlocks::{
-    either, final_limit_edges, scan_period_q32, switch_inhibit, travel_in_scan_m, Axes,
-    InterlockState, Interlocks, ProgressMonitor, StuckDetector,
+    either, final_limit_edges, switch_inhibit, Axes, InterlockState, Interlocks, ProgressMonitor,
+    StuckDetector,
 };
 use crate::kinematics::{JackPositions, Kinematics, Pose};
 use crate::mode::{self, Mode, Readiness};
 use crate::position_loop::{Inhibit, LoopGains, PositionLoop};
 use crate::protocol::{
-    degrees_to_udeg, metres_to_nm, nm_to_metres, udeg_to_degrees, Ack, AscDecoder, AscMessage,
-    ErrorCode, Jog, JogAxis, Message, PositionCommand, RotationCommand, SrcDecoder, SrcMessage,
-    SrdcMessage, Status, StatusFlags, TxSequence, DEFAULT_RESYNC_AFTER_US, TYPE_POSITION,
+    Ack, AscDecoder, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand,
+    RotationCommand, SrcDecoder, SrcMessage, SrdcMessage, Status, StatusFlags, TxSequence,
+    DEFAULT_RESYNC_AFTER_US, TYPE_POSITION,
 };
 use crate::rotation::{Rotation, RotationGains};
 use crate::settings::{AxisLimits, Settings, SettingsError};
 use crate::stats::CycleStats;
 use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
-use crate::transducer::{jack_position_m, rotation_angle_deg};
-use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
+use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond, ScanPeriod};
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
 /// (121 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). An accepted position
@@ -75,7 +74,7 @@ pub struct JackState {
 impl JackState {
     /// Target − measured [m].
     pub fn error_m(&self) -> Metres {
-        self.target_m.saturating_sub(self.measured_m)
+        self.target_m - self.measured_m
     }
 
     /// The deadband's state: true while moving to the target.
@@ -103,7 +102,7 @@ pub struct Controller {
     rot_gains: RotationGains,
     kin: Kinematics,
     offset_limits: OffsetLimits,
-    period_q32: i64,
+    period: ScanPeriod,
     rot_driven_deg_per_s: DegreesPerSecond,
 
     mode: Mode,
@@ -148,14 +147,14 @@ impl Controller {
     /// A controller in `Off`, with a flat (zero) offset table, or the settings' error.
     pub fn new(settings: Settings) -> Result<Self, SettingsError> {
         settings.validate()?;
-        let gains = LoopGains::new(&settings.position_loop, &settings.dac)
+        let period = settings
+            .position_loop
+            .scan_period()
+            .ok_or(SettingsError::ScanPeriod)?;
+        let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
             .ok_or(SettingsError::DacScaling)?;
-        let rot_gains = RotationGains::new(
-            &settings.rotation,
-            &settings.dac,
-            settings.position_loop.scan_period_us,
-        )
-        .ok_or(SettingsError::RotationPreload)?;
+        let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)
+            .ok_or(SettingsError::RotationPreload)?;
         let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
         let t = &settings.travel;
         Ok(Self {
@@ -168,7 +167,7 @@ impl Controller {
                 z_min: t.z.min_m,
                 z_max: t.z.max_m,
             },
-            period_q32: scan_period_q32(settings.position_loop.scan_period_us),
+            period,
             rot_driven_deg_per_s: settings.rotation.speed_limit_deg_per_s / 40,
             mode: Mode::Off,
             interlocks: InterlockState::default(),
@@ -317,9 +316,9 @@ impl Controller {
             let axis = Axes::jack(jack);
             let limits = travel.for_jack(jack.index());
             j.prev_measured_m = j.measured_m;
-            let reading = jack_position_m(raw).filter(|p| {
-                *p >= limits.min_m.saturating_sub(tol.transducer_margin_m)
-                    && *p <= limits.max_m.saturating_add(tol.transducer_margin_m)
+            let reading = Metres::from_transducer_word(raw).filter(|p| {
+                *p >= limits.min_m - tol.transducer_margin_m
+                    && *p <= limits.max_m + tol.transducer_margin_m
             });
             j.valid = reading.is_some();
             match reading {
@@ -331,11 +330,11 @@ impl Controller {
                 j.target_m = j.measured_m;
             }
             let v = j.pos_loop.speed_m_per_s();
-            let driven = v.saturating_abs() >= tol.driven_speed_m_per_s;
+            let driven = v.abs() >= tol.driven_speed_m_per_s;
             if j.stuck.update(raw, driven, tol.stuck_scans) {
                 self.interlocks.raise(Interlocks::XDCR_FAULT, axis);
             }
-            let step = travel_in_scan_m(v, self.period_q32);
+            let step = self.period.travel(v);
             if j.progress.update(
                 j.prev_measured_m,
                 j.measured_m,
@@ -362,9 +361,8 @@ impl Controller {
             .get(crate::image::ADC_ROTATION)
             .copied()
             .unwrap_or(crate::image::ADC_FAULT_CODE);
-        let reading = rotation_angle_deg(raw).filter(|a| {
-            *a >= r.min_deg.saturating_sub(r.transducer_margin_deg)
-                && *a <= r.max_deg.saturating_add(r.transducer_margin_deg)
+        let reading = Degrees::from_encoder_word(raw).filter(|a| {
+            *a >= r.min_deg - r.transducer_margin_deg && *a <= r.max_deg + r.transducer_margin_deg
         });
         self.rot_valid = reading.is_some();
         match reading {
@@ -378,16 +376,12 @@ impl Controller {
         }
         if input.rotation_home
             && r.home_window_deg > Degrees::ZERO
-            && self
-                .rot_measured_deg
-                .saturating_sub(r.home_deg)
-                .saturating_abs()
-                > r.home_window_deg
+            && (self.rot_measured_deg - r.home_deg).abs() > r.home_window_deg
         {
             self.interlocks
                 .raise(Interlocks::XDCR_FAULT, Axes::ROTATION);
         }
-        let driven = self.rotation.speed_cmd().saturating_abs() >= self.rot_driven_deg_per_s;
+        let driven = self.rotation.speed_cmd().abs() >= self.rot_driven_deg_per_s;
         if self
             .rot_stuck
             .update(raw, driven, self.settings.tolerances.stuck_scans)
@@ -396,11 +390,7 @@ impl Controller {
                 .raise(Interlocks::XDCR_FAULT, Axes::ROTATION);
         }
         if mode::drives_enabled(self.mode)
-            && self
-                .rotation
-                .profile_deg()
-                .saturating_sub(self.rot_measured_deg)
-                .saturating_abs()
+            && (self.rotation.profile_deg() - self.rot_measured_deg).abs()
                 > r.following_tolerance_deg
         {
             self.interlocks
@@ -449,13 +439,12 @@ impl Controller {
     fn check_skew(&mut self) {
         let tol = self.settings.tolerances.skew_m;
         let [_, y1, y2, z1, z2, z3] = &self.jacks;
-        if y1.valid && y2.valid && y1.error_m().saturating_sub(y2.error_m()).saturating_abs() > tol
-        {
+        if y1.valid && y2.valid && (y1.error_m() - y2.error_m()).abs() > tol {
             self.interlocks.raise(Interlocks::SKEW_Y, Axes::Y);
         }
         if z1.valid && z2.valid && z3.valid {
             let (a, b, c) = (z1.error_m(), z2.error_m(), z3.error_m());
-            if a.max(b).max(c).saturating_sub(a.min(b).min(c)) > tol {
+            if a.max(b).max(c) - a.min(b).min(c) > tol {
                 self.interlocks.raise(Interlocks::SKEW_Z, Axes::Z);
             }
         }
@@ -549,7 +538,7 @@ impl Controller {
                     .unwrap_or(Degrees::ZERO),
                 cone.number(),
             ),
-            RotationCommand::AngleUdeg(u) => (udeg_to_degrees(*u), 0),
+            RotationCommand::AngleUdeg(u) => (Degrees::from_udeg(*u), 0),
         }
     }
 
@@ -566,17 +555,16 @@ impl Controller {
             )
         } else {
             (
-                nm_to_metres(cmd.x_nm),
-                nm_to_metres(cmd.y_nm),
-                nm_to_metres(cmd.z_nm),
+                Metres::from_nm(cmd.x_nm),
+                Metres::from_nm(cmd.y_nm),
+                Metres::from_nm(cmd.z_nm),
             )
         };
         if !(t.x.contains(x) && t.y.contains(y) && t.z.contains(z)) {
             return Err(ErrorCode::CommandOutsideTravel);
         }
         if self.mode == Mode::Auto
-            && !(t.y.contains(y.saturating_add(self.offsets.y))
-                && t.z.contains(z.saturating_add(self.offsets.z)))
+            && !(t.y.contains(y + self.offsets.y) && t.z.contains(z + self.offsets.z))
         {
             return Err(ErrorCode::CommandOutsideTravel);
         }
@@ -618,18 +606,13 @@ impl Controller {
         let permille = i32::from(j.speed_permille);
         match j.axis {
             JogAxis::Jack(jack) => {
-                let v = self.gains.speed_limit_m_per_s.saturating_mul_int(permille) / 1000;
+                let v = self.gains.speed_limit_m_per_s * permille / 1000;
                 if let Some(s) = self.jacks.get_mut(jack.index()) {
                     s.jog_m_per_s = v;
                 }
             }
             JogAxis::Rotation => {
-                self.rot_jog = self
-                    .settings
-                    .rotation
-                    .speed_limit_deg_per_s
-                    .saturating_mul_int(permille)
-                    / 1000;
+                self.rot_jog = self.settings.rotation.speed_limit_deg_per_s * permille / 1000;
             }
         }
         self.last_command_us = now;
@@ -703,8 +686,8 @@ impl Controller {
                 if self.command.is_some() && !timed_out {
                     let c = self.command_pose;
                     self.set_pose_targets(Pose {
-                        y_m: c.y_m.saturating_add(self.offsets.y),
-                        z_m: c.z_m.saturating_add(self.offsets.z),
+                        y_m: c.y_m + self.offsets.y,
+                        z_m: c.z_m + self.offsets.z,
                         ..c
                     });
                 }
@@ -729,9 +712,7 @@ impl Controller {
                 continue;
             }
             let l = travel.for_jack(i);
-            let t = j
-                .target_m
-                .saturating_add(travel_in_scan_m(j.jog_m_per_s, self.period_q32))
+            let t = (j.target_m + self.period.travel(j.jog_m_per_s))
                 .max(l.min_m)
                 .min(l.max_m);
             let group = match i {
@@ -742,7 +723,7 @@ impl Controller {
             let within = group.filter(|&k| k != i).all(|k| {
                 self.jacks
                     .get(k)
-                    .is_none_or(|o| o.target_m.saturating_sub(t).saturating_abs() <= tol)
+                    .is_none_or(|o| (o.target_m - t).abs() <= tol)
             });
             if within {
                 if let Some(j) = self.jacks.get_mut(i) {
@@ -842,9 +823,7 @@ impl Controller {
         let start = self.settings.deadband.start_m;
         f.set(
             StatusFlags::IN_POSITION,
-            self.jacks
-                .iter()
-                .all(|j| j.error_m().saturating_abs() <= start),
+            self.jacks.iter().all(|j| j.error_m().abs() <= start),
         );
         f.set(
             StatusFlags::ROTATION_IN_POSITION,
@@ -863,8 +842,8 @@ impl Controller {
         let mut pos = [0i32; JACKS];
         let mut err = [0i32; JACKS];
         for ((p, e), j) in pos.iter_mut().zip(err.iter_mut()).zip(self.jacks.iter()) {
-            *p = metres_to_nm(j.measured_m);
-            *e = metres_to_nm(j.error_m());
+            *p = j.measured_m.to_nm();
+            *e = j.error_m().to_nm();
         }
         Status {
             mode: self.mode,
@@ -873,15 +852,11 @@ impl Controller {
             latched_interlocks: self.interlocks.latched(),
             jack_position_nm: pos,
             jack_error_nm: err,
-            pose_x_nm: metres_to_nm(self.pose.x_m),
-            pose_y_nm: metres_to_nm(self.pose.y_m),
-            pose_z_nm: metres_to_nm(self.pose.z_m),
-            rotation_udeg: degrees_to_udeg(self.rot_measured_deg),
-            rotation_error_udeg: degrees_to_udeg(
-                self.rotation
-                    .target_deg()
-                    .saturating_sub(self.rot_measured_deg),
-            ),
+            pose_x_nm: self.pose.x_m.to_nm(),
+            pose_y_nm: self.pose.y_m.to_nm(),
+            pose_z_nm: self.pose.z_m.to_nm(),
+            rotation_udeg: self.rot_measured_deg.to_udeg(),
+            rotation_error_udeg: (self.rotation.target_deg() - self.rot_measured_deg).to_udeg(),
             feed: self.rotation.feed(),
             elevation_udeg: self.elevation_udeg,
             table_points: u8::try_from(self.table.active().len()).unwrap_or(u8::MAX),

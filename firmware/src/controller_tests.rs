@@ -87,7 +87,7 @@ impl Bench {
         self.img.asc_rx.clear();
         self.img.now_us = self.img.now_us.wrapping_add(T_US);
         self.img.last_exec_us = 150;
-        let g = self.c.gains.counts_per_m_per_s as f64;
+        let g = f64::from(self.c.gains.counts_per_m_per_s.get());
         for i in 0..JACKS {
             if out.enables.contains(Drives::from_bits_retain(1 << i)) {
                 self.pos_m[i] += f64::from(out.dac_words[i]) / g * 0.02 * self.gain[i];
@@ -539,7 +539,7 @@ fn test_elevation_stale_freezes_offsets() {
     b.request_mode(Mode::Auto);
     b.track(100, 20.0, 0.0, 0.0, 0.0, 2);
     let y_at_20 = b.c.offsets().y;
-    assert!((y_at_20.to_num::<f64>() - 0.002).abs() < 1e-6);
+    assert!((y_at_20.to_f64() - 0.002).abs() < 1e-6);
     // Elevation link lost: commands continue, the offsets stay and the flag is raised.
     for _ in 0..30 {
         b.position(0.0, 0.0, 0.0, 2);
@@ -560,7 +560,7 @@ fn test_elevation_stale_freezes_offsets() {
     // A fresh sample at 40°: the offsets follow again.
     b.track(20, 40.0, 0.0, 0.0, 0.0, 2);
     assert!(!b.c.interlocks().active().contains(Interlocks::ELEV_STALE));
-    assert!((b.c.offsets().y.to_num::<f64>() - 0.004).abs() < 1e-6);
+    assert!((b.c.offsets().y.to_f64() - 0.004).abs() < 1e-6);
 }
 
 #[test]
@@ -578,7 +578,7 @@ fn test_manual_jog_moves_one_jack_within_skew_tolerance() {
         b.scan();
         assert_eq!(b.last_ack().result, Ok(()));
     }
-    let t = b.c.jacks()[3].target_m.to_num::<f64>();
+    let t = b.c.jacks()[3].target_m.to_f64();
     assert!((t - 0.001).abs() < 3e-5, "z1 target {t}");
     assert_eq!(b.c.jacks()[4].target_m, Metres::ZERO);
     b.scans(100);
@@ -595,15 +595,15 @@ fn test_manual_jog_moves_one_jack_within_skew_tolerance() {
         }));
         b.scan();
     }
-    let target = b.c.rotation().target_deg().to_num::<f64>();
+    let target = b.c.rotation().target_deg().to_f64();
     assert!((target + 1.0).abs() < 0.05, "1 deg/s for 1 s: {target}");
     // The jog goes on until the SRC timeout (100 ms = 0.1 deg at 1 deg/s), then holds.
     b.scans(10);
-    let held = b.c.rotation().target_deg().to_num::<f64>();
+    let held = b.c.rotation().target_deg().to_f64();
     assert!(held < target && held > target - 0.1 - 0.021, "{held}");
     assert!(b.c.interlocks().active().contains(Interlocks::SRC_TIMEOUT));
     b.scans(10);
-    assert_eq!(b.c.rotation().target_deg().to_num::<f64>(), held);
+    assert_eq!(b.c.rotation().target_deg().to_f64(), held);
 }
 
 #[test]
@@ -641,7 +641,7 @@ fn test_auto_command_plus_offset_beyond_travel_is_refused() {
         "refused: unchanged"
     );
     assert_eq!(
-        b.c.jacks()[1].target_m.to_num::<f64>(),
+        b.c.jacks()[1].target_m.to_f64(),
         (0.12f64 * 16_777_216.0).round() / 16_777_216.0
     );
 }

@@ -20,7 +20,7 @@ pub struct Deadband {
 impl Deadband {
     /// Feed this scan's error; returns true when the loop may drive the jack.
     pub fn update(&mut self, s: &DeadbandSettings, error_m: Metres) -> bool {
-        let e = error_m.saturating_abs();
+        let e = error_m.abs();
         self.moving = if self.moving {
             // The literal article setting (start = stop) stops as soon as |e| ≤ 1.27 mm.
             e >= s.stop_m && !(s.stop_m == s.start_m && e <= s.start_m)
@@ -46,7 +46,7 @@ mod tests {
     use super::*;
 
     fn um(v: i32) -> Metres {
-        Metres::from_num(v) / 1_000_000
+        Metres::from_nm(v * 1_000)
     }
 
     #[test]
@@ -65,7 +65,7 @@ mod tests {
     fn test_default_moves_smallest_article_step() {
         // §V.C: 0.0000254 m steps settle in < 2 s; the default starts on them.
         let mut d = Deadband::default();
-        assert!(d.update(&DeadbandSettings::DEFAULT, Metres::from_num(0.0000254)));
+        assert!(d.update(&DeadbandSettings::DEFAULT, Metres::from_f64(0.0000254)));
     }
 
     #[test]
@@ -74,13 +74,13 @@ mod tests {
         let mut d = Deadband::default();
         for step_m in [0.0000254, 0.000254, 0.001] {
             assert!(
-                !d.update(&s, Metres::from_num(step_m)),
+                !d.update(&s, Metres::from_f64(step_m)),
                 "{step_m} m never moves"
             );
         }
         // The 2.54 mm step moves, and stops as soon as the error is back within 1.27 mm.
-        assert!(d.update(&s, Metres::from_num(0.00254)));
-        assert!(d.update(&s, Metres::from_num(0.0013)));
-        assert!(!d.update(&s, Metres::from_num(0.00127)));
+        assert!(d.update(&s, Metres::from_f64(0.00254)));
+        assert!(d.update(&s, Metres::from_f64(0.0013)));
+        assert!(!d.update(&s, Metres::from_f64(0.00127)));
     }
 }

@@ -25,8 +25,8 @@
 //! [`ElevationTracker::update`] has seen the link stale, the estimate stays stale until a new
 //! good sample arrives, however long the silence.
 
-use crate::protocol::{udeg_to_degrees, ErrorCode, ELEVATION_MAX_UDEG};
-use crate::units::Degrees;
+use crate::protocol::{ErrorCode, ELEVATION_MAX_UDEG};
+use crate::units::{wire::div_million_floor, Degrees};
 
 /// Samples kept for the rate measurement.
 const RING: usize = 4;
@@ -208,7 +208,7 @@ impl ElevationTracker {
             age_us.min(self.cfg.horizon_us)
         };
         // rate · dt / 10⁶, truncated toward zero; |rate| · dt < 2⁶³, division-free.
-        let magnitude = crate::protocol::div_million_floor(
+        let magnitude = div_million_floor(
             u64::from(self.rate_udeg_per_s.unsigned_abs()).saturating_mul(u64::from(dt_us)),
         );
         let magnitude = i64::try_from(magnitude).unwrap_or(i64::MAX);
@@ -222,7 +222,7 @@ impl ElevationTracker {
             .clamp(0, i64::from(ELEVATION_MAX_UDEG));
         let elevation_udeg = i32::try_from(udeg).unwrap_or(newest.udeg);
         Some(ElevationEstimate {
-            elevation: udeg_to_degrees(elevation_udeg),
+            elevation: Degrees::from_udeg(elevation_udeg),
             elevation_udeg,
             rate_udeg_per_s: self.rate_udeg_per_s,
             age_us,

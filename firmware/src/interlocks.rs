@@ -35,7 +35,7 @@
 
 use crate::image::{Drives, Jack, LimitSwitches};
 use crate::position_loop::Inhibit;
-use crate::units::{Metres, MetresPerSecond, Ratio};
+use crate::units::{Metres, Ratio};
 
 bitflags::bitflags! {
     /// Interlock bits (see the module table), as the status frame carries them in
@@ -302,31 +302,19 @@ impl ProgressMonitor {
             self.commanded_m = Metres::ZERO;
         }
         self.count = self.count.saturating_add(1);
-        self.commanded_m = self.commanded_m.saturating_add(step_m);
+        self.commanded_m = self.commanded_m + step_m;
         if self.count < window {
             return false;
         }
         self.count = 0;
-        let made = pos_m.saturating_sub(self.start_m);
-        let wanted = self.commanded_m.saturating_mul(min_progress);
+        let made = pos_m - self.start_m;
+        let wanted = self.commanded_m * min_progress;
         if wanted >= Metres::ZERO {
             made < wanted
         } else {
             made > wanted
         }
     }
-}
-
-/// Travel `v·T` [m] of a speed over one scan, with `T` given as a Q32 fraction of a second
-/// (see [`scan_period_q32`]).
-pub fn travel_in_scan_m(v: MetresPerSecond, period_q32: i64) -> Metres {
-    Metres::from_bits((i64::from(v.to_bits()).saturating_mul(period_q32) >> 32) as i32)
-}
-
-/// The scan period as a Q32 fraction of a second (`T·2³²`, rounded), for `v·T` products
-/// without a division in the scan.
-pub fn scan_period_q32(period_us: u32) -> i64 {
-    ((i64::from(period_us) << 32) + 500_000) / 1_000_000
 }
 
 #[cfg(test)]
@@ -495,19 +483,14 @@ mod tests {
 
     #[test]
     fn test_jam_trips_following_error_and_healthy_jack_does_not() {
-        let t = scan_period_q32(20_000);
-        let v = MetresPerSecond::from_num(0.00127);
-        let step = travel_in_scan_m(v, t);
-        assert!(
-            (step.to_num::<f64>() - 0.0000254).abs() < 6e-8,
-            "within 1 LSB"
-        );
-        let ratio = Ratio::from_num(0.25);
+        let t = crate::units::ScanPeriod::from_us(20_000).unwrap();
+        let step = t.travel(crate::units::MetresPerSecond::lit("0.00127"));
+        let ratio = Ratio::lit("0.25");
         // Healthy at −7 dB (45 % of the command): no trip over many windows.
         let mut m = ProgressMonitor::default();
         let mut pos = Metres::ZERO;
         for _ in 0..200 {
-            let next = pos + step * Ratio::from_num(0.45);
+            let next = pos + step * Ratio::lit("0.45");
             assert!(!m.update(pos, next, true, step, 25, ratio));
             pos = next;
         }

@@ -15,16 +15,16 @@
 //! All fixed point (`I8F24`), saturating.
 
 use crate::settings::Geometry;
-use crate::units::{Metres, Radians};
+use crate::units::{Metres, PerMetre, Radians, Ratio};
 
 /// 1/3 in `I8F24` (error 2⁻²⁵ relative to exact).
-const ONE_THIRD: Metres = Metres::lit("0.333333343");
+const ONE_THIRD: Ratio = Ratio::lit("0.333333343");
 /// 1/2.
-const HALF: Metres = Metres::lit("0.5");
+const HALF: Ratio = Ratio::lit("0.5");
 /// √3/2 (for the z2/z3 lever of a θy tilt).
-const HALF_SQRT3: Metres = Metres::lit("0.866025404");
+const HALF_SQRT3: Ratio = Ratio::lit("0.866025404");
 /// 1/√3.
-const INV_SQRT3: Metres = Metres::lit("0.577350269");
+const INV_SQRT3: Ratio = Ratio::lit("0.577350269");
 
 /// Jack lengths in channel order x, y1, y2, z1, z2, z3 [m].
 pub type JackPositions = [Metres; crate::image::JACKS];
@@ -52,8 +52,8 @@ pub struct Pose {
 pub struct Kinematics {
     radius_m: Metres,
     half_baseline_m: Metres,
-    inv_radius_per_m: Metres,
-    inv_half_baseline_per_m: Metres,
+    inv_radius_per_m: PerMetre,
+    inv_half_baseline_per_m: PerMetre,
 }
 
 impl Kinematics {
@@ -62,25 +62,25 @@ impl Kinematics {
         Some(Self {
             radius_m: g.torus_radius_m,
             half_baseline_m: g.y_jack_half_baseline_m,
-            inv_radius_per_m: Metres::ONE.checked_div(g.torus_radius_m)?,
-            inv_half_baseline_per_m: Metres::ONE.checked_div(g.y_jack_half_baseline_m)?,
+            inv_radius_per_m: g.torus_radius_m.checked_recip()?,
+            inv_half_baseline_per_m: g.y_jack_half_baseline_m.checked_recip()?,
         })
     }
 
     /// Pose → jack lengths.
     pub fn jacks_from_pose(&self, p: &Pose) -> JackPositions {
-        let twist_m = p.twist_z_rad.saturating_mul(self.half_baseline_m);
-        let tx_m = p.tilt_x_rad.saturating_mul(self.radius_m);
-        let ty_m = p.tilt_y_rad.saturating_mul(self.radius_m);
-        let half_tx = tx_m.saturating_mul(HALF);
-        let ty_lever = ty_m.saturating_mul(HALF_SQRT3);
+        let twist_m = p.twist_z_rad * self.half_baseline_m;
+        let tx_m = p.tilt_x_rad * self.radius_m;
+        let ty_m = p.tilt_y_rad * self.radius_m;
+        let half_tx = tx_m * HALF;
+        let ty_lever = ty_m * HALF_SQRT3;
         [
             p.x_m,
-            p.y_m.saturating_add(twist_m),
-            p.y_m.saturating_sub(twist_m),
-            p.z_m.saturating_add(tx_m),
-            p.z_m.saturating_sub(half_tx).saturating_add(ty_lever),
-            p.z_m.saturating_sub(half_tx).saturating_sub(ty_lever),
+            p.y_m + twist_m,
+            p.y_m - twist_m,
+            p.z_m + tx_m,
+            p.z_m - half_tx + ty_lever,
+            p.z_m - half_tx - ty_lever,
         ]
     }
 
@@ -88,24 +88,17 @@ impl Kinematics {
     pub fn pose_from_jacks(&self, j: &JackPositions) -> Pose {
         let [x, y1, y2, z1, z2, z3] = *j;
         // Mean as z1 + mean deviation: exact when the three agree.
-        let z_dev = z2
-            .saturating_sub(z1)
-            .saturating_add(z3.saturating_sub(z1))
-            .saturating_mul(ONE_THIRD);
-        let tx_m = z1
-            .saturating_add(z1)
-            .saturating_sub(z2)
-            .saturating_sub(z3)
-            .saturating_mul(ONE_THIRD);
-        let ty_m = z2.saturating_sub(z3).saturating_mul(INV_SQRT3);
-        let twist_m = y1.saturating_sub(y2).saturating_mul(HALF);
+        let z_dev = ((z2 - z1) + (z3 - z1)) * ONE_THIRD;
+        let tx_m = (z1 + z1 - z2 - z3) * ONE_THIRD;
+        let ty_m = (z2 - z3) * INV_SQRT3;
+        let twist_m = (y1 - y2) * HALF;
         Pose {
             x_m: x,
-            y_m: y1.saturating_add(y2).saturating_mul(HALF),
-            z_m: z1.saturating_add(z_dev),
-            tilt_x_rad: tx_m.saturating_mul(self.inv_radius_per_m),
-            tilt_y_rad: ty_m.saturating_mul(self.inv_radius_per_m),
-            twist_z_rad: twist_m.saturating_mul(self.inv_half_baseline_per_m),
+            y_m: (y1 + y2) * HALF,
+            z_m: z1 + z_dev,
+            tilt_x_rad: tx_m * self.inv_radius_per_m,
+            tilt_y_rad: ty_m * self.inv_radius_per_m,
+            twist_z_rad: twist_m * self.inv_half_baseline_per_m,
         }
     }
 }
@@ -113,13 +106,13 @@ impl Kinematics {
 /// Skew of the y pair (y1 − y2) [m].
 pub fn y_skew_m(j: &JackPositions) -> Metres {
     let [_, y1, y2, _, _, _] = *j;
-    y1.saturating_sub(y2)
+    y1 - y2
 }
 
 /// Skew of the z triple (largest − smallest) [m].
 pub fn z_skew_m(j: &JackPositions) -> Metres {
     let [_, _, _, z1, z2, z3] = *j;
-    z1.max(z2).max(z3).saturating_sub(z1.min(z2).min(z3))
+    z1.max(z2).max(z3) - z1.min(z2).min(z3)
 }
 
 #[cfg(test)]
@@ -132,7 +125,7 @@ mod tests {
     }
 
     fn m(v: f64) -> Metres {
-        Metres::from_num(v)
+        Metres::from_f64(v)
     }
 
     #[test]
@@ -157,30 +150,29 @@ mod tests {
             x_m: m(0.01),
             y_m: m(0.02),
             z_m: m(-0.03),
-            tilt_x_rad: Radians::from_num(0.002),
-            tilt_y_rad: Radians::from_num(-0.0015),
-            twist_z_rad: Radians::from_num(0.001),
+            tilt_x_rad: Radians::from_f64(0.002),
+            tilt_y_rad: Radians::from_f64(-0.0015),
+            twist_z_rad: Radians::from_f64(0.001),
         };
         let j = kin().jacks_from_pose(&p);
         let phi = [90.0f64, 210.0, 330.0];
         for (k, ph) in phi.iter().enumerate() {
             let ph = ph.to_radians();
             let want = -0.03 + 0.002 * r * ph.sin() + 0.0015 * r * ph.cos();
-            let got: f64 = j[3 + k].to_num();
+            let got = j[3 + k].to_f64();
             assert!((got - want).abs() < 2e-7, "z{}: {got} vs {want}", k + 1);
         }
-        assert!((j[1].to_num::<f64>() - (0.02 + 0.001 * r)).abs() < 2e-7);
+        assert!((j[1].to_f64() - (0.02 + 0.001 * r)).abs() < 2e-7);
         let back = kin().pose_from_jacks(&j);
-        for (a, b) in [
-            (back.x_m, p.x_m),
-            (back.y_m, p.y_m),
-            (back.z_m, p.z_m),
-            (back.tilt_x_rad, p.tilt_x_rad),
-            (back.tilt_y_rad, p.tilt_y_rad),
-            (back.twist_z_rad, p.twist_z_rad),
+        for (name, a, b) in [
+            ("x", back.x_m.to_f64(), p.x_m.to_f64()),
+            ("y", back.y_m.to_f64(), p.y_m.to_f64()),
+            ("z", back.z_m.to_f64(), p.z_m.to_f64()),
+            ("tilt x", back.tilt_x_rad.to_f64(), p.tilt_x_rad.to_f64()),
+            ("tilt y", back.tilt_y_rad.to_f64(), p.tilt_y_rad.to_f64()),
+            ("twist z", back.twist_z_rad.to_f64(), p.twist_z_rad.to_f64()),
         ] {
-            let d = (a.to_num::<f64>() - b.to_num::<f64>()).abs();
-            assert!(d < 5e-7, "{a} vs {b}");
+            assert!((a - b).abs() < 5e-7, "{name}: {a} vs {b}");
         }
     }
 

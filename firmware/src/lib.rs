@@ -46,5 +46,4 @@ pub mod rotation;
 pub mod settings;
 pub mod stats;
 pub mod table;
-pub mod transducer;
 pub mod units;

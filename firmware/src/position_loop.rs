@@ -3,7 +3,8 @@
 //! Per scan: `v = Kp·e` (`I8F24` × `I8F24`, saturating, truncated to 2⁻²⁴ m/s), clamped to the
 //! speed limit, its change slew-limited to `accel·T` (Table 1: 0.025 m/s² × 0.02 s = 0.5 mm/s
 //! per scan), then converted to a DAC word with the exact integer gain of
-//! [`DacScaling::counts_per_m_per_s`] (18 643 681 counts per m/s; one count = 0.0536 µm/s).
+//! [`DacScaling::counts_per_m_per_s`] (18 643 681 counts per m/s; one count = 0.0536 µm/s;
+//! [`CountsPerMetrePerSecond::dac_word`]).
 //!
 //! Formats: error and position `I8F24` m (±128 m, 0.0596 µm), speed `I8F24` m/s (±128 m/s,
 //! 0.0596 µm/s = 1.11 DAC counts), gain `I8F24` 1/s. The DAC product `v_bits·G` is an `i64`
@@ -14,7 +15,7 @@
 //! 0.054 µm/s): the speed is within 2 LSB (2·0.0596 µm/s ≈ 0.13 count), the rounding adds ½.
 
 use crate::settings::{DacScaling, LoopSettings};
-use crate::units::{Metres, MetresPerSecond, PerSecond};
+use crate::units::{CountsPerMetrePerSecond, Metres, MetresPerSecond, PerSecond, ScanPeriod};
 
 /// Directions in which motion is forbidden this scan (limit switches, soft limits).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -35,33 +36,25 @@ pub struct LoopGains {
     /// Largest change of the speed demand in one scan [m/s].
     pub speed_step_m_per_s: MetresPerSecond,
     /// DAC counts per m/s.
-    pub counts_per_m_per_s: i64,
+    pub counts_per_m_per_s: CountsPerMetrePerSecond,
 }
 
 impl LoopGains {
-    /// Derive the constants; `None` if the DAC chain is degenerate.
-    pub fn new(l: &LoopSettings, dac: &DacScaling) -> Option<Self> {
-        // accel [m/s²] × T [µs] / 10⁶, rounded, in `I8F24` bits.
-        let step_bits = i64::from(l.accel_limit_m_per_s2.to_bits())
-            .checked_mul(i64::from(l.scan_period_us))?
-            .checked_add(500_000)?
-            / 1_000_000;
+    /// Derive the constants; `None` if the DAC chain is degenerate or the acceleration step
+    /// does not fit.
+    pub fn new(l: &LoopSettings, dac: &DacScaling, period: ScanPeriod) -> Option<Self> {
         Some(Self {
             kp_per_s: l.kp_per_s,
             speed_limit_m_per_s: l.speed_limit_m_per_s,
-            speed_step_m_per_s: MetresPerSecond::from_bits(i32::try_from(step_bits).ok()?),
-            counts_per_m_per_s: i64::from(dac.counts_per_m_per_s()?),
+            // accel × T, rounded from the exact µs count (see `ScanPeriod`).
+            speed_step_m_per_s: period.speed_step_exact(l.accel_limit_m_per_s2)?,
+            counts_per_m_per_s: dac.counts_per_m_per_s()?,
         })
     }
 
     /// DAC word for a speed demand (rounded half up, saturated to ±32767).
     pub fn dac_word(&self, v: MetresPerSecond) -> i16 {
-        let p = i64::from(v.to_bits())
-            .saturating_mul(self.counts_per_m_per_s)
-            .saturating_add(1 << 23)
-            >> 24;
-        // Lossless after the clamp.
-        p.clamp(-32_767, 32_767) as i16
+        self.counts_per_m_per_s.dac_word(v)
     }
 }
 
@@ -83,18 +76,16 @@ impl PositionLoop {
         inhibit: Inhibit,
     ) -> MetresPerSecond {
         let wanted = if drive {
-            error_m
-                .saturating_mul(g.kp_per_s)
+            (error_m * g.kp_per_s)
                 .max(-g.speed_limit_m_per_s)
                 .min(g.speed_limit_m_per_s)
         } else {
             MetresPerSecond::ZERO
         };
-        let dv = wanted
-            .saturating_sub(self.speed_m_per_s)
+        let dv = (wanted - self.speed_m_per_s)
             .max(-g.speed_step_m_per_s)
             .min(g.speed_step_m_per_s);
-        let mut v = self.speed_m_per_s.saturating_add(dv);
+        let mut v = self.speed_m_per_s + dv;
         if (v > MetresPerSecond::ZERO && inhibit.positive)
             || (v < MetresPerSecond::ZERO && inhibit.negative)
         {
@@ -122,7 +113,8 @@ mod tests {
 
     fn gains() -> LoopGains {
         let s = Settings::default();
-        LoopGains::new(&s.position_loop, &s.dac).unwrap()
+        let period = s.position_loop.scan_period().unwrap();
+        LoopGains::new(&s.position_loop, &s.dac, period).unwrap()
     }
 
     /// The same loop in f64 with the exact (unquantised) constants.
@@ -155,8 +147,8 @@ mod tests {
             let t = i as f64 / (n - 1) as f64;
             // Dense near zero: e = ±0.3048·t³.
             let e_f = 0.3048 * (2.0 * t - 1.0).powi(3);
-            let e = Metres::from_num(e_f);
-            let e_q: f64 = e.to_num();
+            let e = Metres::from_f64(e_f);
+            let e_q = e.to_f64();
             let mut lp = PositionLoop::default();
             let mut rf = Reference { v: 0.0 };
             for _ in 0..6 {
@@ -164,7 +156,7 @@ mod tests {
                 let vr = rf.step(e_q);
                 let d = (f64::from(g.dac_word(v)) - exact_counts(vr)).abs();
                 worst = worst.max(d);
-                let dv = (v.to_num::<f64>() - vr).abs();
+                let dv = (v.to_f64() - vr).abs();
                 assert!(dv <= 2.0 * 2f64.powi(-24), "speed {v} vs {vr} at e={e_f}");
             }
         }
@@ -187,16 +179,16 @@ mod tests {
     fn test_speed_demand_ramps_at_accel_limit() {
         let g = gains();
         let mut lp = PositionLoop::default();
-        let e = Metres::from_num(0.05);
+        let e = Metres::from_f64(0.05);
         let v1 = lp.step(&g, e, true, Inhibit::default());
         let v2 = lp.step(&g, e, true, Inhibit::default());
         let v3 = lp.step(&g, e, true, Inhibit::default());
-        assert!((v1.to_num::<f64>() - 0.0005).abs() < 1e-7);
-        assert!((v2.to_num::<f64>() - 0.001).abs() < 1e-7);
+        assert!((v1.to_f64() - 0.0005).abs() < 1e-7);
+        assert!((v2.to_f64() - 0.001).abs() < 1e-7);
         assert_eq!(v3, g.speed_limit_m_per_s);
         // Stopping (deadband) also ramps.
         let v4 = lp.step(&g, e, false, Inhibit::default());
-        assert!((v4.to_num::<f64>() - 0.00077).abs() < 1e-7);
+        assert!((v4.to_f64() - 0.00077).abs() < 1e-7);
     }
 
     #[test]
@@ -208,13 +200,13 @@ mod tests {
             negative: false,
         };
         for _ in 0..5 {
-            lp.step(&g, Metres::from_num(0.01), true, Inhibit::default());
+            lp.step(&g, Metres::from_f64(0.01), true, Inhibit::default());
         }
         assert_eq!(
-            lp.step(&g, Metres::from_num(0.01), true, up),
+            lp.step(&g, Metres::from_f64(0.01), true, up),
             MetresPerSecond::ZERO
         );
-        assert!(lp.step(&g, Metres::from_num(-0.01), true, up) < MetresPerSecond::ZERO);
+        assert!(lp.step(&g, Metres::from_f64(-0.01), true, up) < MetresPerSecond::ZERO);
     }
 
     #[test]
@@ -224,7 +216,7 @@ mod tests {
         for e in [Metres::MAX, Metres::MIN] {
             for _ in 0..5 {
                 let v = lp.step(&g, e, true, Inhibit::default());
-                assert!(v.saturating_abs() <= g.speed_limit_m_per_s);
+                assert!(v.abs() <= g.speed_limit_m_per_s);
             }
         }
         assert_eq!(g.dac_word(MetresPerSecond::MAX), 32_767);

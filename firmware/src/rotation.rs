@@ -24,56 +24,53 @@
 //! same way without bias; in between the bias fades linearly with speed, so the change is
 //! continuous.
 //!
-//! Formats: angles `I16F16` deg (15.3 µdeg), speeds `I16F16` deg/s; `v·T` uses a Q32 scan
-//! period (no division in the scan); the square root is `fixed`'s exact integer square root.
+//! Formats ([`crate::units`]): angles `I16F16` deg (15.3 µdeg), speeds `I16F16` deg/s, the
+//! braking curve in deg²/s²; `v·T` uses the Q32 scan period (no division in the scan); the
+//! square root is `fixed`'s exact integer square root.
 
-use crate::interlocks::scan_period_q32;
 use crate::position_loop::Inhibit;
 use crate::settings::{DacScaling, RotationSettings};
-use crate::units::{Degrees, DegreesPerSecond};
-
-/// 360° in `I16F16` bits.
-const FULL_TURN_BITS: i32 = 360 << 16;
-/// 180° in `I16F16` bits.
-const HALF_TURN_BITS: i32 = 180 << 16;
+use crate::units::{
+    wire::saturate_dac, CountsPerDegreePerSecond, Degrees, DegreesPerSecond,
+    DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Ratio, ScanPeriod, SecondsPerDegree,
+};
 
 /// Constants of the axis, derived once from the settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RotationGains {
     s: RotationSettings,
-    period_q32: i64,
+    period: ScanPeriod,
+    /// `a·T`: the largest change of the profile speed in one scan.
     accel_step: DegreesPerSecond,
-    two_a: DegreesPerSecond,
+    /// `2·a` as the profile can make it (from the quantised `a·T`).
+    two_a: DegreesPerSecondSquared,
+    /// `a·T/2`.
     half_at: DegreesPerSecond,
-    half_at_sq: DegreesPerSecond,
-    inv_fade_span: DegreesPerSecond,
-    counts_per_deg_per_s: DegreesPerSecond,
+    /// `(a·T/2)²`.
+    half_at_sq: DegreesSquaredPerSecondSquared,
+    /// `1 / (preload_zero_above − preload_full_below)`.
+    inv_fade_span: SecondsPerDegree,
+    counts_per_deg_per_s: CountsPerDegreePerSecond,
 }
 
 impl RotationGains {
     /// Derive the constants; `None` if the fade span is empty or the DAC chain degenerate.
-    pub fn new(s: &RotationSettings, dac: &DacScaling, scan_period_us: u32) -> Option<Self> {
-        let period_q32 = scan_period_q32(scan_period_us);
-        let accel_step = times_period(s.accel_deg_per_s2, period_q32);
+    pub fn new(s: &RotationSettings, dac: &DacScaling, period: ScanPeriod) -> Option<Self> {
+        let accel_step = period.speed_step(s.accel_deg_per_s2);
         let half_at = accel_step / 2;
         let span = s
             .preload_zero_above_deg_per_s
             .checked_sub(s.preload_full_below_deg_per_s)?;
-        // Scans per second in I16F16 bits: 2¹⁶·10⁶/T.
-        let per_s = DegreesPerSecond::from_bits(
-            i32::try_from((1_i64 << 16).checked_mul(1_000_000)? / i64::from(scan_period_us.max(1)))
-                .ok()?,
-        );
         Some(Self {
             s: *s,
-            period_q32,
+            period,
             accel_step,
             // 2·a from the quantised per-scan step, so the braking curve matches the
             // deceleration the profile can actually make.
-            two_a: accel_step.checked_mul(per_s)?.checked_mul_int(2)?,
+            two_a: period.rate_of(accel_step)?.checked_mul_int(2)?,
             half_at,
-            half_at_sq: half_at.checked_mul(half_at)?,
-            inv_fade_span: DegreesPerSecond::ONE.checked_div(span)?,
+            half_at_sq: half_at.checked_squared()?,
+            inv_fade_span: span.checked_recip()?,
             counts_per_deg_per_s: dac.counts_per_deg_per_s(s.gear_ratio)?,
         })
     }
@@ -86,45 +83,24 @@ impl RotationGains {
     /// Anti-backlash bias for a profile speed [DAC counts]: full preload at low speed, none
     /// at high speed, linear in between.
     pub fn preload_counts(&self, profile_speed: DegreesPerSecond) -> i16 {
-        let v = profile_speed.saturating_abs();
-        let f = self
-            .s
-            .preload_zero_above_deg_per_s
-            .saturating_sub(v)
-            .saturating_mul(self.inv_fade_span)
-            .max(DegreesPerSecond::ZERO)
-            .min(DegreesPerSecond::ONE);
-        DegreesPerSecond::from_num(self.s.preload_counts)
-            .saturating_mul(f)
-            .saturating_round()
-            .saturating_to_num::<i16>()
+        let v = profile_speed.abs();
+        let f = ((self.s.preload_zero_above_deg_per_s - v) * self.inv_fade_span)
+            .max(Ratio::ZERO)
+            .min(Ratio::ONE);
+        f.of_counts(self.s.preload_counts)
     }
-
-    fn dac_word(&self, v: DegreesPerSecond) -> i32 {
-        v.saturating_mul(self.counts_per_deg_per_s)
-            .saturating_round()
-            .saturating_to_num::<i32>()
-    }
-}
-
-/// `x·T` with `T` as a Q32 fraction of a second.
-fn times_period(x: DegreesPerSecond, period_q32: i64) -> DegreesPerSecond {
-    DegreesPerSecond::from_bits((i64::from(x.to_bits()).saturating_mul(period_q32) >> 32) as i32)
 }
 
 /// The shortest-route target for `goal` (any angle; taken modulo 360°) from `from`, within
 /// `[min, max]`; `None` if neither direction stays in range.
 pub fn route(from: Degrees, goal: Degrees, min: Degrees, max: Degrees) -> Option<Degrees> {
+    let full_turn = Degrees::FULL_TURN.to_bits();
     let raw = goal.to_bits().wrapping_sub(from.to_bits());
-    let mut d = raw.rem_euclid(FULL_TURN_BITS);
-    if d > HALF_TURN_BITS {
-        d -= FULL_TURN_BITS;
+    let mut d = raw.rem_euclid(full_turn);
+    if d > Degrees::HALF_TURN.to_bits() {
+        d -= full_turn;
     }
-    let other = if d > 0 {
-        d - FULL_TURN_BITS
-    } else {
-        d + FULL_TURN_BITS
-    };
+    let other = if d > 0 { d - full_turn } else { d + full_turn };
     [d, other]
         .into_iter()
         .map(|delta| Degrees::from_bits(from.to_bits().saturating_add(delta)))
@@ -169,9 +145,7 @@ impl Rotation {
 
     /// Move the target by `speed·T` (manual jog), clamped to the limits.
     pub fn jog(&mut self, g: &RotationGains, speed: DegreesPerSecond) {
-        self.target_deg = self
-            .target_deg
-            .saturating_add(times_period(speed, g.period_q32))
+        self.target_deg = (self.target_deg + g.period.turn(speed))
             .max(g.s.min_deg)
             .min(g.s.max_deg);
         self.feed = 0;
@@ -198,54 +172,39 @@ impl Rotation {
         inhibit: Inhibit,
     ) -> RotationOutput {
         let s = &g.s;
-        let d = self.target_deg.saturating_sub(self.profile_deg);
+        let d = self.target_deg - self.profile_deg;
         // At rest on target (most scans) the square root is skipped: it would give zero.
         let reach = if d == Degrees::ZERO {
             DegreesPerSecond::ZERO
         } else {
-            d.saturating_abs()
-                .saturating_mul(g.two_a)
-                .saturating_add(g.half_at_sq)
+            ((d.abs() * g.two_a + g.half_at_sq)
                 .checked_sqrt()
                 .unwrap_or(DegreesPerSecond::ZERO)
-                .saturating_sub(g.half_at)
+                - g.half_at)
                 .max(DegreesPerSecond::ZERO)
                 .min(s.speed_limit_deg_per_s)
         };
         let wanted = if d < Degrees::ZERO { -reach } else { reach };
         let v = wanted
-            .max(self.profile_speed.saturating_sub(g.accel_step))
-            .min(self.profile_speed.saturating_add(g.accel_step));
-        self.profile_deg = self
-            .profile_deg
-            .saturating_add(times_period(v, g.period_q32));
+            .max(self.profile_speed - g.accel_step)
+            .min(self.profile_speed + g.accel_step);
+        self.profile_deg = self.profile_deg + g.period.turn(v);
         self.profile_speed = v;
         // Land exactly: the quantised last step of a move leaves a residue below one
         // acceleration step of travel (≤ a·T² = 0.0004 deg); the speed, already within one
         // step of zero, reaches zero in the next scan.
-        let left = self
-            .target_deg
-            .saturating_sub(self.profile_deg)
-            .saturating_abs();
-        if left <= times_period(g.accel_step, g.period_q32) && v.saturating_abs() <= g.accel_step {
+        let left = (self.target_deg - self.profile_deg).abs();
+        if left <= g.period.turn(g.accel_step) && v.abs() <= g.accel_step {
             self.profile_deg = self.target_deg;
         }
 
-        let cmd_max = s
-            .speed_limit_deg_per_s
-            .saturating_add(s.speed_limit_deg_per_s / 4);
-        let mut cmd = self
-            .profile_speed
-            .saturating_add(
-                self.profile_deg
-                    .saturating_sub(measured)
-                    .saturating_mul(s.kp_per_s),
-            )
+        let cmd_max = s.speed_limit_deg_per_s + s.speed_limit_deg_per_s / 4;
+        let mut cmd = (self.profile_speed + (self.profile_deg - measured) * s.kp_per_s)
             // Headroom of a quarter above the speed limit: the rate loop's DC gain is about
             // 0.9 (plant-sim, the article's -1 dB), so a command clamped at the limit itself
             // cannot hold a 4 deg/s profile and the lag grows into FOLLOWING_ERR (HIL
             // feed-change). The profile itself never exceeds the limit.
-            .max(cmd_max.saturating_neg())
+            .max(-cmd_max)
             .min(cmd_max);
         if (cmd > DegreesPerSecond::ZERO && inhibit.positive)
             || (cmd < DegreesPerSecond::ZERO && inhibit.negative)
@@ -253,11 +212,11 @@ impl Rotation {
             cmd = DegreesPerSecond::ZERO;
         }
         self.speed_cmd = cmd;
-        let base = g.dac_word(cmd);
+        let base = g.counts_per_deg_per_s.counts(cmd);
         let bias = i32::from(g.preload_counts(self.profile_speed));
         RotationOutput {
-            dac_a: base.saturating_add(bias).clamp(-32_767, 32_767) as i16,
-            dac_b: base.saturating_sub(bias).clamp(-32_767, 32_767) as i16,
+            dac_a: saturate_dac(i64::from(base.saturating_add(bias))),
+            dac_b: saturate_dac(i64::from(base.saturating_sub(bias))),
             speed_deg_per_s: cmd,
         }
     }
@@ -291,7 +250,7 @@ impl Rotation {
     pub fn in_position(&self, g: &RotationGains, measured: Degrees) -> bool {
         self.profile_deg == self.target_deg
             && self.profile_speed == DegreesPerSecond::ZERO
-            && self.target_deg.saturating_sub(measured).saturating_abs() <= g.s.in_position_deg
+            && (self.target_deg - measured).abs() <= g.s.in_position_deg
     }
 }
 
@@ -302,11 +261,12 @@ mod tests {
 
     fn gains() -> RotationGains {
         let s = Settings::default();
-        RotationGains::new(&s.rotation, &s.dac, s.position_loop.scan_period_us).unwrap()
+        let period = s.position_loop.scan_period().unwrap();
+        RotationGains::new(&s.rotation, &s.dac, period).unwrap()
     }
 
     fn deg(v: f64) -> Degrees {
-        Degrees::from_num(v)
+        Degrees::from_f64(v)
     }
 
     #[test]
@@ -346,7 +306,7 @@ mod tests {
         while !r.in_position(&g, r.profile_deg()) {
             let m = r.profile_deg();
             r.step(&g, m, Inhibit::default());
-            let v: f64 = r.profile_speed().to_num();
+            let v = r.profile_speed().to_f64();
             assert!(v <= 4.0 + 1e-9, "speed {v}");
             assert!(
                 (v - prev_v).abs() <= 0.02 + 1e-4,
@@ -374,13 +334,13 @@ mod tests {
         let g = gains();
         // At rest: A and B opposed by the full preload.
         assert_eq!(g.preload_counts(DegreesPerSecond::ZERO), 1638);
-        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(0.4)), 1638);
-        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(1.2)), 0);
-        assert_eq!(g.preload_counts(DegreesPerSecond::from_num(-3.0)), 0);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(0.4)), 1638);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(1.2)), 0);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(-3.0)), 0);
         // Continuous: no jump larger than the fade slope allows between neighbouring speeds.
         let mut prev = g.preload_counts(DegreesPerSecond::ZERO);
         for i in 1..=2000 {
-            let v = DegreesPerSecond::from_num(f64::from(i) * 0.001);
+            let v = DegreesPerSecond::from_f64(f64::from(i) * 0.001);
             let b = g.preload_counts(v);
             assert!((i32::from(b) - i32::from(prev)).abs() <= 4, "jump at {v}");
             assert!(b <= prev);

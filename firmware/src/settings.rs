@@ -17,8 +17,9 @@
 
 use crate::elevation::ElevationConfig;
 use crate::units::{
-    Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
-    MetresPerSecondSquared, PerSecond, Ratio,
+    CountsPerDegreePerSecond, CountsPerMetrePerSecond, Degrees, DegreesPerSecond,
+    DegreesPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerSecond, Ratio,
+    ScanPeriod,
 };
 
 // ---- Table 1 of the article -------------------------------------------------------------
@@ -119,6 +120,13 @@ pub struct LoopSettings {
     pub scan_period_us: u32,
 }
 
+impl LoopSettings {
+    /// The scan period; `None` unless it is below a second (validation asks 1-100 ms).
+    pub fn scan_period(&self) -> Option<ScanPeriod> {
+        ScanPeriod::from_us(self.scan_period_us)
+    }
+}
+
 /// Hysteresis deadband on the position error of each jack: a stopped jack starts when
 /// `|error| > start_m`; a moving jack stops when `|error| < stop_m`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -166,7 +174,7 @@ impl DacScaling {
     /// DAC counts per deg/s of a rotation drive with `gear_ratio` motor rad per ring rad
     /// (`I16F16`, rounded down): `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)`.
     /// `None` when a factor is zero or it does not fit.
-    pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<DegreesPerSecond> {
+    pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<CountsPerDegreePerSecond> {
         let num = u128::from(gear_ratio)
             .checked_mul(60)?
             .checked_mul(u128::from(self.resolver_mv))?
@@ -179,13 +187,13 @@ impl DacScaling {
         i32::try_from(bits)
             .ok()
             .filter(|&b| b > 0)
-            .map(DegreesPerSecond::from_bits)
+            .map(CountsPerDegreePerSecond::from_bits)
     }
 
     /// DAC counts per m/s of jack speed demand (rounded to the nearest count per m/s):
     /// `Ng·Nj·60·resolver_mV·32768 / (resolver_rpm·dac_mV)`. `None` when a factor is zero or the
     /// result overflows.
-    pub fn counts_per_m_per_s(&self) -> Option<u32> {
+    pub fn counts_per_m_per_s(&self) -> Option<CountsPerMetrePerSecond> {
         let num = u64::from(self.gear_ratio)
             .checked_mul(u64::from(self.jackscrew_rev_per_m))?
             .checked_mul(60)?
@@ -196,7 +204,10 @@ impl DacScaling {
             return None;
         }
         let q = num.checked_add(den / 2)? / den;
-        u32::try_from(q).ok().filter(|&q| q > 0)
+        u32::try_from(q)
+            .ok()
+            .filter(|&q| q > 0)
+            .map(CountsPerMetrePerSecond::new)
     }
 }
 
@@ -252,7 +263,7 @@ pub struct RotationSettings {
     /// In position when the error is within this [deg] (Table 1 accuracy: 0.0022).
     pub in_position_deg: Degrees,
     /// Position-loop gain around the profile [1/s]. *Illustrative*: 5.
-    pub kp_per_s: DegreesPerSecond,
+    pub kp_per_s: PerSecond,
     /// Motor radians per ring radian of each rotation drive (gearbox × pinion/ring).
     /// *Illustrative* (the article gives no figure): 4000 (16:1 × 250:1), the value of the
     /// plant's `assembly.toml`. With the resolver scale of [`DacScaling`] the DAC chain is
@@ -352,7 +363,7 @@ impl Default for Settings {
                 speed_limit_deg_per_s: ROTATION_SPEED_LIMIT_DEG_PER_S,
                 accel_deg_per_s2: ROTATION_ACCEL_DEG_PER_S2,
                 in_position_deg: ROTATION_ACCURACY_DEG,
-                kp_per_s: const { DegreesPerSecond::lit("5") },
+                kp_per_s: const { PerSecond::lit("5") },
                 gear_ratio: 4000,
                 preload_counts: 1638,
                 preload_full_below_deg_per_s: const { DegreesPerSecond::lit("0.5") },
@@ -490,7 +501,7 @@ impl Settings {
             in_range(
                 p.accel_limit_m_per_s2,
                 MetresPerSecondSquared::ZERO,
-                MetresPerSecondSquared::ONE,
+                const { MetresPerSecondSquared::lit("1") },
             ),
             E::AccelLimit,
         )?;
@@ -504,16 +515,17 @@ impl Settings {
             E::Deadband,
         )?;
 
+        // The speed limit is positive here: its count is the largest the loop can write.
         let full_counts = self
             .dac
             .counts_per_m_per_s()
-            .and_then(|c| speed_to_counts(p.speed_limit_m_per_s, c));
+            .map(|g| g.counts(p.speed_limit_m_per_s));
         check(matches!(full_counts, Some(c) if c <= 32_767), E::DacScaling)?;
 
         let t = &self.tolerances;
         check(
             in_range(t.skew_m, Metres::ZERO, const { Metres::lit("0.05") })
-                && t.skew_m > d.start_m.saturating_mul_int(2),
+                && t.skew_m > d.start_m * 2,
             E::SkewTolerance,
         )?;
         check(
@@ -577,22 +589,21 @@ impl Settings {
             E::RotationAccel,
         )?;
         check(
-            in_range(r.in_position_deg, Degrees::ZERO, Degrees::ONE),
+            in_range(
+                r.in_position_deg,
+                Degrees::ZERO,
+                const { Degrees::lit("1") },
+            ),
             E::RotationInPosition,
         )?;
         check(
-            in_range(
-                r.kp_per_s,
-                DegreesPerSecond::ZERO,
-                const { DegreesPerSecond::lit("20") },
-            ),
+            in_range(r.kp_per_s, PerSecond::ZERO, const { PerSecond::lit("20") }),
             E::RotationKp,
         )?;
         let full_rot = self
             .dac
             .counts_per_deg_per_s(r.gear_ratio)
-            .and_then(|g| r.speed_limit_deg_per_s.checked_mul(g))
-            .map(|c| c.to_num::<i32>());
+            .and_then(|g| g.checked_counts_floor(r.speed_limit_deg_per_s));
         check(matches!(full_rot, Some(c) if c <= 32_767), E::RotationDac)?;
         check(
             r.preload_counts >= 0
@@ -632,14 +643,6 @@ fn check(ok: bool, err: SettingsError) -> Result<(), SettingsError> {
     }
 }
 
-/// DAC counts for a speed `v` at `counts_per_m_per_s` (rounded, absolute value); `None` on
-/// overflow. Used by validation only; the scan uses [`crate::position_loop`].
-fn speed_to_counts(v: MetresPerSecond, counts_per_m_per_s: u32) -> Option<i64> {
-    let bits = i64::from(v.to_bits().unsigned_abs());
-    bits.checked_mul(i64::from(counts_per_m_per_s))
-        .map(|p| (p + (1 << 23)) >> 24)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -652,7 +655,8 @@ mod tests {
 
     #[test]
     fn test_dac_chain_matches_resolver_convention() {
-        let c = Settings::default().dac.counts_per_m_per_s().unwrap();
+        let gain = Settings::default().dac.counts_per_m_per_s().unwrap();
+        let c = gain.get();
         // v·Ng·Nj [rad/s] / (3600 r/min per 8 V) · 32768/10, in f64.
         let ng = 16.0;
         let nj = 2.0 * core::f64::consts::PI * 2667.0;
@@ -664,15 +668,15 @@ mod tests {
         );
         assert_eq!(c, 18_643_681);
         // Full speed ≈ 7.23 V.
-        let full = speed_to_counts(SPEED_LIMIT_M_PER_S, c).unwrap();
+        let full = gain.counts(SPEED_LIMIT_M_PER_S);
         let volts = full as f64 * 10.0 / 32768.0;
         assert!((volts - 7.226).abs() < 0.01, "{volts}");
         // Rotation: 4000 motor rad per ring rad, resolver 47.124 rad/s per V.
-        let g: f64 = Settings::default()
+        let g = Settings::default()
             .dac
             .counts_per_deg_per_s(4000)
             .unwrap()
-            .to_num();
+            .to_f64();
         let reference = 4000.0 * core::f64::consts::PI / 180.0 / rad_per_s_per_v * 3276.8;
         assert!((g - reference).abs() < 1e-4, "{g} vs {reference}");
         assert!((4.0 * g * 10.0 / 32768.0 - 5.926).abs() < 0.001);

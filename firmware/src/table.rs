@@ -30,7 +30,7 @@
 
 use crc::{Crc, CRC_32_ISO_HDLC};
 
-use crate::protocol::{nm_to_metres, udeg_to_degrees, ErrorCode, TableChunk, TableMessage};
+use crate::protocol::{ErrorCode, TableChunk, TableMessage};
 use crate::units::{Degrees, Metres};
 
 /// Most points in a table: one per degree from 0 to 90 deg.
@@ -165,9 +165,9 @@ fn push_point(
     limits: &OffsetLimits,
 ) {
     let node = Node {
-        elevation: udeg_to_degrees(p.elevation_udeg),
-        y: nm_to_metres(p.y_nm),
-        z: nm_to_metres(p.z_nm),
+        elevation: Degrees::from_udeg(p.elevation_udeg),
+        y: Metres::from_nm(p.y_nm),
+        z: Metres::from_nm(p.z_nm),
     };
     let error = if !(0..=crate::protocol::ELEVATION_MAX_UDEG).contains(&p.elevation_udeg) {
         Some(ErrorCode::TableElevationOutOfRange)
@@ -500,7 +500,7 @@ mod tests {
     fn reference(t: &OffsetTable, el: f64) -> (f64, f64) {
         let pts: Vec<(f64, f64, f64)> = t
             .points()
-            .map(|(e, o)| (e.to_num(), o.y.to_num(), o.z.to_num()))
+            .map(|(e, o)| (e.to_f64(), o.y.to_f64(), o.z.to_f64()))
             .collect();
         let first = pts[0];
         let last = pts[pts.len() - 1];
@@ -525,10 +525,10 @@ mod tests {
         for bits in (0..=ELEVATION_MAX.to_bits()).step_by(step_bits) {
             let el = Degrees::from_bits(bits);
             let o = t.offsets_at(el).unwrap();
-            let (y, z) = reference(t, el.to_num());
+            let (y, z) = reference(t, el.to_f64());
             worst = worst
-                .max((o.y.to_num::<f64>() - y).abs())
-                .max((o.z.to_num::<f64>() - z).abs());
+                .max((o.y.to_f64() - y).abs())
+                .max((o.z.to_f64() - z).abs());
         }
         worst
     }
@@ -568,9 +568,9 @@ mod tests {
         let mut worst: f64 = 0.0;
         for k in 0..=9000 {
             let el_udeg = k * 10_000;
-            let el = crate::protocol::udeg_to_degrees(el_udeg);
+            let el = Degrees::from_udeg(el_udeg);
             let o = t.offsets_at(el).unwrap();
-            let e = el.to_num::<f64>() * 1e6;
+            let e = el.to_f64() * 1e6;
             let i = (el_udeg / 1_000_000).min(89) as usize;
             let (a, b) = (pts[i], pts[i + 1]);
             let f =
@@ -578,8 +578,8 @@ mod tests {
             let y = (f64::from(a.y_nm) + f * f64::from(b.y_nm - a.y_nm)) * 1e-9;
             let z = (f64::from(a.z_nm) + f * f64::from(b.z_nm - a.z_nm)) * 1e-9;
             worst = worst
-                .max((o.y.to_num::<f64>() - y).abs())
-                .max((o.z.to_num::<f64>() - z).abs());
+                .max((o.y.to_f64() - y).abs())
+                .max((o.z.to_f64() - z).abs());
         }
         std::eprintln!("vs the downloaded nm/µdeg values: worst {worst:e} m");
         assert!(worst < 1e-7, "worst {worst:e} m");
@@ -592,14 +592,14 @@ mod tests {
             p(80_000_000, -500_000, 3_000_000),
         ];
         let t = OffsetTable::new(&pts, &LIMITS).unwrap();
-        let at = |deg: i32| t.offsets_at(Degrees::from_num(deg)).unwrap();
+        let at = |deg: i32| t.offsets_at(Degrees::from_f64(f64::from(deg))).unwrap();
         let first = Offsets {
-            y: crate::protocol::nm_to_metres(1_000_000),
-            z: crate::protocol::nm_to_metres(-2_000_000),
+            y: Metres::from_nm(1_000_000),
+            z: Metres::from_nm(-2_000_000),
         };
         let last = Offsets {
-            y: crate::protocol::nm_to_metres(-500_000),
-            z: crate::protocol::nm_to_metres(3_000_000),
+            y: Metres::from_nm(-500_000),
+            z: Metres::from_nm(3_000_000),
         };
         assert_eq!(at(0), first);
         assert_eq!(at(10), first);
@@ -614,8 +614,8 @@ mod tests {
             Err(ErrorCode::ElevationOutOfRange)
         );
         let mid = at(45);
-        assert!((mid.y.to_num::<f64>() - 0.25e-3).abs() <= LSB_M);
-        assert!((mid.z.to_num::<f64>() - 0.5e-3).abs() <= LSB_M);
+        assert!((mid.y.to_f64() - 0.25e-3).abs() <= LSB_M);
+        assert!((mid.z.to_f64() - 0.5e-3).abs() <= LSB_M);
     }
 
     #[test]
@@ -693,7 +693,7 @@ mod tests {
         assert_eq!(flat.len(), 1);
         assert_eq!(flat.crc(), table_crc(&[p(0, 0, 0)]));
         for deg in [0, 30, 90] {
-            let o = flat.offsets_at(Degrees::from_num(deg)).unwrap();
+            let o = flat.offsets_at(Degrees::from_f64(f64::from(deg))).unwrap();
             assert_eq!((o.y, o.z), (Metres::ZERO, Metres::ZERO));
         }
         let one = OffsetTable::new(&[p(45_000_000, 7_000, -9_000)], &LIMITS).unwrap();

@@ -60,7 +60,7 @@ fn hil(schedule: Option<FaultSchedule>) -> Result<(Hil, Recording), String> {
         .map_err(|e| format!("{e:?}"))?;
     plant.place_at_best_focus();
     let settings = Settings::default();
-    plant.place_rotation_deg(settings.rotation.feeds_deg[1].to_num::<f64>());
+    plant.place_rotation_deg(settings.rotation.feeds_deg[1].to_f64());
     if let Some(s) = schedule {
         plant.set_schedule(s);
     }

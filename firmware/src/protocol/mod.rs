@@ -13,7 +13,7 @@
 //!   Sequence numbers are checked by a [`SequenceGuard`] per link.
 //!
 //! Quantities travel as integers in SI-derived units (nanometres, micro-degrees, microseconds);
-//! [`nm_to_metres`] and friends convert to the controller's fixed-point [`crate::units`].
+//! [`crate::units::wire`] converts them to and from the controller's fixed-point units.
 
 mod asc;
 mod error;
@@ -36,7 +36,6 @@ pub use src::{
 };
 pub use srdc::{Ack, SrdcMessage, Status, StatusFlags, TYPE_ACK, TYPE_STATUS};
 
-use crate::units::{Degrees, Metres};
 use frame::FrameDecoder;
 use wire::Writer;
 
@@ -225,74 +224,6 @@ impl<M: Message> Decoder<M> {
     /// timed out); the framing state is kept.
     pub fn reset_sequence(&mut self) {
         self.guard.reset();
-    }
-}
-
-/// `round(n / d)` for `n < 2⁶⁴` and `d` odd ≥ 3 (so no exact halves), without a 64-bit division
-/// (the Cortex-M4 has none): multiply by `m = ⌊2⁶⁴ / d⌋`, which gives the quotient or one less,
-/// and correct once. Callers pass `m` as a constant.
-const fn div_round_odd(n: u64, d: u64, m: u64) -> u64 {
-    let n = n.wrapping_add(d / 2);
-    // q ≤ n / d, and q > n / d − 1 because n < 2⁶⁴: one correction suffices. q · d ≤ n.
-    let q = ((n as u128 * m as u128) >> 64) as u64;
-    let r = n.wrapping_sub(q.wrapping_mul(d));
-    if r >= d {
-        q.wrapping_add(1)
-    } else {
-        q
-    }
-}
-
-/// 5⁹: nm → 2⁻²⁴ m is × 2²⁴ / 10⁹ = × 2¹⁵ / 5⁹.
-const FIVE_POW_9: u64 = 1_953_125;
-const FIVE_POW_9_RECIPROCAL: u64 = u64::MAX / FIVE_POW_9;
-/// 5⁶: µdeg → 2⁻¹⁶ deg is × 2¹⁶ / 10⁶ = × 2¹⁰ / 5⁶.
-const FIVE_POW_6: u64 = 15_625;
-const FIVE_POW_6_RECIPROCAL: u64 = u64::MAX / FIVE_POW_6;
-
-/// `round(|v| · 2^shift / d)` with the sign of `v`, saturated to i32.
-fn scale_signed(v: i32, shift: u32, d: u64, m: u64) -> i32 {
-    let q = div_round_odd(u64::from(v.unsigned_abs()) << shift, d, m);
-    let q = i64::try_from(q).unwrap_or(i64::MAX);
-    let signed = if v < 0 { -q } else { q };
-    i32::try_from(signed).unwrap_or(if v < 0 { i32::MIN } else { i32::MAX })
-}
-
-/// Nanometres to [`Metres`] (`I8F24`), rounded to nearest (every i32 fits: ±2.147 m).
-/// Division-free (see the crate's instruction budget).
-pub fn nm_to_metres(nm: i32) -> Metres {
-    Metres::from_bits(scale_signed(nm, 15, FIVE_POW_9, FIVE_POW_9_RECIPROCAL))
-}
-
-/// [`Metres`] to nanometres, rounded to nearest; saturates at the i32 range (±2.147 m).
-pub fn metres_to_nm(m: Metres) -> i32 {
-    // nm = bits · 10⁹ / 2²⁴; |bits · 10⁹| < 2⁶¹ fits i64. Adding 2²³ then an arithmetic
-    // shift rounds half up.
-    let nm = (i64::from(m.to_bits()) * 1_000_000_000 + (1 << 23)) >> 24;
-    i32::try_from(nm).unwrap_or(if nm < 0 { i32::MIN } else { i32::MAX })
-}
-
-/// Micro-degrees to [`Degrees`] (`I16F16`), rounded to nearest (every i32 fits).
-/// Division-free.
-pub fn udeg_to_degrees(udeg: i32) -> Degrees {
-    Degrees::from_bits(scale_signed(udeg, 10, FIVE_POW_6, FIVE_POW_6_RECIPROCAL))
-}
-
-/// [`Degrees`] to micro-degrees, rounded to nearest; saturates at the i32 range (±2147 deg).
-pub fn degrees_to_udeg(d: Degrees) -> i32 {
-    let udeg = (i64::from(d.to_bits()) * 1_000_000 + (1 << 15)) >> 16;
-    i32::try_from(udeg).unwrap_or(if udeg < 0 { i32::MIN } else { i32::MAX })
-}
-
-/// `⌊n / 10⁶⌋` without a 64-bit division (same method as [`div_round_odd`]).
-pub(crate) fn div_million_floor(n: u64) -> u64 {
-    const D: u64 = 1_000_000;
-    const M: u64 = u64::MAX / D;
-    let q = ((n as u128 * M as u128) >> 64) as u64;
-    if n.wrapping_sub(q.wrapping_mul(D)) >= D {
-        q.wrapping_add(1)
-    } else {
-        q
     }
 }
 

@@ -50,7 +50,7 @@ impl defmt::Format for StatusFlags {
 /// The controller's status report.
 ///
 /// Positions and errors in nanometres, angles in micro-degrees, times in microseconds; values
-/// beyond the i32 range saturate (see [`super::metres_to_nm`]).
+/// beyond the i32 range saturate (see [`crate::units::wire`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Status {

@@ -709,27 +709,6 @@ fn resynchronises_after_garbage_and_cut_frames() {
     assert!(out.iter().filter(|r| r.is_err()).count() >= 2);
 }
 
-#[test]
-fn conversions() {
-    assert_eq!(nm_to_metres(1_000_000_000), units::Metres::from_num(1));
-    assert_eq!(metres_to_nm(units::Metres::from_num(-1)), -1_000_000_000);
-    assert_eq!(udeg_to_degrees(90_000_000), units::Degrees::from_num(90));
-    assert_eq!(degrees_to_udeg(units::Degrees::from_num(-45)), -45_000_000);
-    assert_eq!(metres_to_nm(units::Metres::MAX), i32::MAX);
-    assert_eq!(degrees_to_udeg(units::Degrees::MIN), i32::MIN);
-    // Round trips through the fixed-point types lose at most half a step.
-    for nm in [-177_800_000, -1, 0, 1, 29, 30, 31, 12_345_678, 127_000_000] {
-        let back = metres_to_nm(nm_to_metres(nm));
-        assert!((back - nm).abs() <= 30, "{nm} -> {back}");
-    }
-    for udeg in [-1, 0, 7, 8, 1_234_567, 89_999_999, 90_000_000] {
-        let back = degrees_to_udeg(udeg_to_degrees(udeg));
-        assert!((back - udeg).abs() <= 8, "{udeg} -> {back}");
-    }
-}
-
-use crate::units;
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -849,65 +828,6 @@ fn protocol_md_tables_match_the_code() {
         doc_table("| bit | name | trips when | action |"),
         interlocks
     );
-}
-
-/// The exact conversion the division-free ones must match: round half away from zero.
-fn reference_scale(v: i32, num: i128, den: i128) -> i32 {
-    let x = i128::from(v) * num;
-    let q = (x.abs() * 2 + den) / (2 * den);
-    let q = if x < 0 { -q } else { q };
-    i32::try_from(q).unwrap()
-}
-
-#[test]
-fn division_free_conversions_are_exact_at_the_edges() {
-    for v in [
-        i32::MIN,
-        i32::MIN + 1,
-        -1_000_000_001,
-        -29,
-        -1,
-        0,
-        1,
-        29,
-        30,
-        31,
-        89,
-        90,
-        1_000_000_000,
-        i32::MAX,
-    ] {
-        assert_eq!(
-            nm_to_metres(v).to_bits(),
-            reference_scale(v, 1 << 24, 1_000_000_000),
-            "nm {v}"
-        );
-        assert_eq!(
-            udeg_to_degrees(v).to_bits(),
-            reference_scale(v, 1 << 16, 1_000_000),
-            "udeg {v}"
-        );
-    }
-    for n in [
-        0u64,
-        1,
-        999_999,
-        1_000_000,
-        1_000_001,
-        u64::MAX / 2,
-        u64::MAX,
-    ] {
-        assert_eq!(div_million_floor(n), n / 1_000_000, "{n}");
-    }
-}
-
-proptest! {
-    #[test]
-    fn division_free_conversions_are_exact(v in any::<i32>(), n in any::<u64>()) {
-        prop_assert_eq!(nm_to_metres(v).to_bits(), reference_scale(v, 1 << 24, 1_000_000_000));
-        prop_assert_eq!(udeg_to_degrees(v).to_bits(), reference_scale(v, 1 << 16, 1_000_000));
-        prop_assert_eq!(div_million_floor(n), n / 1_000_000);
-    }
 }
 
 /// The frame decoder's COBS state machine against the `cobs` crate's, on arbitrary streams:

@@ -252,7 +252,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         })
         .map_err(ScenarioError::Plant)?;
     plant.place_at_best_focus();
-    let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
+    let feed2 = opts.settings.rotation.feeds_deg[1].to_f64();
     plant.place_rotation_deg(feed2);
     plant.set_schedule(
         FaultSchedule::new()
@@ -546,7 +546,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
 /// the pre-limit switch, and nothing may pass a final limit.
 pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError> {
     let wall = Instant::now();
-    let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
+    let feed2 = opts.settings.rotation.feeds_deg[1].to_f64();
     let mut hil = standing_hil(opts, opts.settings, false, feed2, 2, Mode::Manual)?;
     hil.plant
         .set_fault(

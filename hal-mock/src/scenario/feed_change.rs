@@ -79,10 +79,10 @@ pub fn run_feed_change(
     if !anti_backlash {
         settings.rotation.preload_counts = 0;
     }
-    let feed = |n: u8| settings.rotation.feeds_deg[usize::from(n - 1)].to_num::<f64>();
+    let feed = |n: u8| settings.rotation.feeds_deg[usize::from(n - 1)].to_f64();
     let (start, goal) = (feed(from), feed(to));
-    let min = settings.rotation.min_deg.to_num::<f64>();
-    let max = settings.rotation.max_deg.to_num::<f64>();
+    let min = settings.rotation.min_deg.to_f64();
+    let max = settings.rotation.max_deg.to_f64();
     let expected = shortest_route_deg(start, goal, min, max).unwrap_or(f64::NAN);
     let mut hil = standing_hil(opts, settings, false, start, from, Mode::Manual)?;
     hil.run_until(2.0, |_| {})?;

@@ -157,7 +157,7 @@ pub fn run_move(
     profile: CommandProfile,
     duration_s: f64,
 ) -> Result<MoveRun, ScenarioError> {
-    let feed2 = settings.rotation.feeds_deg[1].to_num::<f64>();
+    let feed2 = settings.rotation.feeds_deg[1].to_f64();
     let mut hil = standing_hil(opts, settings, article_drive, feed2, 2, Mode::Manual)?;
     let command = hil.src.command();
     let settle_s = 2.0;
@@ -208,7 +208,7 @@ pub fn run_move(
         // Position after the step that followed scan k0 + n - 1 is the plant at n·T.
         run.t_s.push((hil.scans() - k0 + 1) as f64 * 0.02);
         run.travel_m.push(rel);
-        let target = hil.controller.jacks()[j].target_m.to_num::<f64>();
+        let target = hil.controller.jacks()[j].target_m.to_f64();
         run.target_m.push(target - start[j]);
         let h = hil.harness.borrow();
         for (d, last) in last_dac.iter_mut().enumerate() {

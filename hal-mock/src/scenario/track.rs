@@ -30,7 +30,7 @@ pub const FEED_TOP: u8 = 2;
 
 fn feed_angle_deg(opts: &Options, feed: u8) -> f64 {
     let i = usize::from(feed.saturating_sub(1)).min(2);
-    opts.settings.rotation.feeds_deg[i].to_num::<f64>()
+    opts.settings.rotation.feeds_deg[i].to_f64()
 }
 
 /// Run the track scenario.

@@ -1,0 +1,169 @@
+//! The products and quotients of different units that the controller uses, each with the unit
+//! it yields (the rule: [`crate::units`]).
+
+use core::ops::Mul;
+
+use fixed::types::{I16F16, I8F24};
+
+use super::{
+    Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
+    MetresPerSecond, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
+};
+
+/// `lhs · rhs` for operands of one format: the `fixed` product, saturating.
+macro_rules! product {
+    ($lhs:ident * $rhs:ident = $out:ident, $doc:literal) => {
+        impl Mul<$rhs> for $lhs {
+            type Output = $out;
+            #[doc = $doc]
+            fn mul(self, rhs: $rhs) -> $out {
+                $out(self.0.saturating_mul(rhs.0))
+            }
+        }
+    };
+}
+
+product!(Metres * Ratio = Metres, "A length scaled by a pure number.");
+product!(
+    Metres * PerSecond = MetresPerSecond,
+    "A position error times a loop gain: a speed."
+);
+product!(
+    Metres * PerMetre = Radians,
+    "A lever length over a lever arm: a small angle."
+);
+product!(
+    Radians * Metres = Metres,
+    "A small angle times its lever arm: the arc length."
+);
+product!(
+    Degrees * DegreesPerSecondSquared = DegreesSquaredPerSecondSquared,
+    "A distance times an acceleration: the speed² of the braking curve `v² = 2·a·d`."
+);
+
+impl Mul<PerSecond> for Degrees {
+    type Output = DegreesPerSecond;
+    /// An angle error times a loop gain: an angular rate. Mixed formats (`I16F16` × `I8F24`):
+    /// the exact 64-bit product, truncated toward −∞ to 2⁻¹⁶ deg/s and saturated. For a gain
+    /// that is a multiple of 2⁻¹⁶ 1/s (the default 5 1/s) this is bit for bit the `I16F16`
+    /// product.
+    fn mul(self, k: PerSecond) -> DegreesPerSecond {
+        let p = (i64::from(self.to_bits()) * i64::from(k.to_bits())) >> I8F24::FRAC_NBITS;
+        DegreesPerSecond::from_bits(saturate_i32(p))
+    }
+}
+
+impl Mul<SecondsPerDegree> for DegreesPerSecond {
+    type Output = Ratio;
+    /// A rate times a reciprocal rate: a pure number. Computed as the `I16F16` product
+    /// (truncated toward −∞ to 2⁻¹⁶, saturating at ±32768) and widened exactly, so the result
+    /// has the 2⁻¹⁶ resolution of its operands; beyond ±128 it saturates.
+    fn mul(self, rhs: SecondsPerDegree) -> Ratio {
+        let q16 = self.0.saturating_mul(rhs.0).to_bits();
+        let shift = I8F24::FRAC_NBITS - I16F16::FRAC_NBITS;
+        Ratio::from_bits(saturate_i32(i64::from(q16) << shift))
+    }
+}
+
+impl Metres {
+    /// `1 / self` [1/m], or `None` for zero or a length too short for the format.
+    pub fn checked_recip(self) -> Option<PerMetre> {
+        I8F24::ONE.checked_div(self.0).map(PerMetre)
+    }
+}
+
+impl DegreesPerSecond {
+    /// `1 / self` [s/deg], or `None` for zero or a rate too slow for the format.
+    pub fn checked_recip(self) -> Option<SecondsPerDegree> {
+        I16F16::ONE.checked_div(self.0).map(SecondsPerDegree)
+    }
+
+    /// `self²` [deg²/s²], or `None` if it does not fit.
+    pub fn checked_squared(self) -> Option<DegreesSquaredPerSecondSquared> {
+        self.0
+            .checked_mul(self.0)
+            .map(DegreesSquaredPerSecondSquared)
+    }
+}
+
+impl DegreesSquaredPerSecondSquared {
+    /// `√self` [deg/s] (`fixed`'s exact integer square root, truncated); `None` if negative.
+    pub fn checked_sqrt(self) -> Option<DegreesPerSecond> {
+        self.0.checked_sqrt().map(DegreesPerSecond)
+    }
+}
+
+impl Ratio {
+    /// `counts · self`, rounded to the nearest count (ties away from zero) and saturated to
+    /// `i16`: a DAC bias scaled by a fraction.
+    pub fn of_counts(self, counts: i16) -> i16 {
+        let p = i64::from(counts) * i64::from(self.to_bits());
+        let half = 1i64 << (I8F24::FRAC_NBITS - 1);
+        let rounded = if p < 0 {
+            -((-p + half) >> I8F24::FRAC_NBITS)
+        } else {
+            (p + half) >> I8F24::FRAC_NBITS
+        };
+        i16::try_from(rounded).unwrap_or(if rounded < 0 { i16::MIN } else { i16::MAX })
+    }
+}
+
+/// `v` saturated to the `i32` range.
+fn saturate_i32(v: i64) -> i32 {
+    i32::try_from(v).unwrap_or(if v < 0 { i32::MIN } else { i32::MAX })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn test_rotation_gain_product_is_the_i16f16_product_for_a_q16_gain() {
+        let kp = PerSecond::lit("5");
+        let kp16 = I16F16::lit("5");
+        for bits in [-(1 << 30), -123_457, -1, 0, 1, 7, 65_536, 1 << 27, i32::MAX] {
+            let d = Degrees::from_bits(bits);
+            assert_eq!(
+                (d * kp).to_bits(),
+                I16F16::from_bits(bits).saturating_mul(kp16).to_bits(),
+                "{bits}"
+            );
+        }
+    }
+
+    #[test]
+    fn test_fade_fraction_has_the_q16_product_bits() {
+        let span = DegreesPerSecond::lit("0.5").checked_recip().unwrap();
+        for bits in [-70_000, -1, 0, 1, 16_384, 32_767, 32_768, 40_000, 1 << 24] {
+            let v = DegreesPerSecond::from_bits(bits);
+            let q16 = I16F16::from_bits(bits).saturating_mul(I16F16::from_bits(span.to_bits()));
+            let want = (i64::from(q16.to_bits()) << 8).clamp(i32::MIN.into(), i32::MAX.into());
+            assert_eq!(i64::from((v * span).to_bits()), want, "{bits}");
+        }
+    }
+
+    #[test]
+    fn test_counts_of_a_fraction_round_half_away_from_zero() {
+        let half = Ratio::lit("0.5");
+        assert_eq!(half.of_counts(3), 2);
+        assert_eq!(half.of_counts(-3), -2);
+        assert_eq!(Ratio::ONE.of_counts(1638), 1638);
+        assert_eq!(Ratio::ZERO.of_counts(1638), 0);
+        assert_eq!(Ratio::MAX.of_counts(i16::MAX), i16::MAX);
+        assert_eq!(Ratio::MAX.of_counts(i16::MIN), i16::MIN);
+    }
+
+    #[test]
+    fn test_lever_products() {
+        let r = Metres::lit("1.02");
+        let inv = r.checked_recip().unwrap();
+        let tilt = Metres::lit("0.00204") * inv;
+        assert!((tilt.to_f64() - 0.002).abs() < 1e-7);
+        assert!(((tilt * r).to_f64() - 0.00204).abs() < 1e-7);
+        assert_eq!(Metres::ZERO.checked_recip(), None);
+        assert_eq!(DegreesPerSecond::ZERO.checked_recip(), None);
+        let v2 = DegreesPerSecond::lit("3").checked_squared().unwrap();
+        assert_eq!(v2.checked_sqrt(), Some(DegreesPerSecond::lit("3")));
+        assert_eq!((-v2).checked_sqrt(), None);
+    }
+}
