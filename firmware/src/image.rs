@@ -23,6 +23,8 @@
 //! reads high and means "OK". The image stores the logical meaning (a set [`LimitSwitches`] bit
 //! means the switch is tripped), so a broken wire reads as tripped.
 
+use core::ops::Range;
+
 /// Number of linear jacks (x; y1, y2; z1, z2, z3).
 pub const JACKS: usize = 6;
 /// ADC channels: six jack transducers and the rotation encoder.
@@ -35,8 +37,10 @@ pub const DAC_CHANNELS: usize = 8;
 pub const DAC_ROTATION_A: usize = 6;
 /// DAC channel of rotation drive B.
 pub const DAC_ROTATION_B: usize = 7;
-/// Axes with limit switches: six jacks and the rotation axis (index 6).
+/// Axes with limit switches: six jacks and the rotation axis ([`LIMIT_ROTATION`]).
 pub const LIMIT_AXES: usize = 7;
+/// Limit-switch axis of the rotation.
+pub const LIMIT_ROTATION: usize = 6;
 /// Drives with an enable, a brake and a ready signal: six jacks, rotation A (6), rotation B (7)
 /// ([`Drives`]).
 pub const DRIVES: usize = 8;
@@ -140,6 +144,13 @@ pub enum Jack {
     Z3 = 5,
 }
 
+/// Channels of the x jack.
+pub const X_JACKS: Range<usize> = 0..1;
+/// Channels of the y pair (y1, y2).
+pub const Y_JACKS: Range<usize> = 1..3;
+/// Channels of the z triple (z1, z2, z3).
+pub const Z_JACKS: Range<usize> = 3..6;
+
 impl Jack {
     /// All jacks in channel order.
     pub const ALL: [Jack; JACKS] = [Jack::X, Jack::Y1, Jack::Y2, Jack::Z1, Jack::Z2, Jack::Z3];
@@ -147,6 +158,16 @@ impl Jack {
     /// The jack's channel index (0..6).
     pub const fn index(self) -> usize {
         self as usize
+    }
+
+    /// The channels of the jacks on this jack's axis, itself included: [`X_JACKS`],
+    /// [`Y_JACKS`] or [`Z_JACKS`].
+    pub const fn axis_jacks(self) -> Range<usize> {
+        match self {
+            Jack::X => X_JACKS,
+            Jack::Y1 | Jack::Y2 => Y_JACKS,
+            Jack::Z1 | Jack::Z2 | Jack::Z3 => Z_JACKS,
+        }
     }
 }
 

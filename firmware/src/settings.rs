@@ -16,6 +16,7 @@
 //! ≈ 7.23 V.
 
 use crate::elevation::ElevationConfig;
+use crate::image::Jack;
 use crate::units::{
     CountsPerDegreePerSecond, CountsPerMetrePerSecond, Degrees, DegreesPerSecond,
     DegreesPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerSecond, Ratio,
@@ -84,12 +85,12 @@ pub struct TravelLimits {
 }
 
 impl TravelLimits {
-    /// Limits of the jack with channel index `jack` (0 = x, 1-2 = y, 3-5 = z).
-    pub fn for_jack(&self, jack: usize) -> AxisLimits {
+    /// Limits of a jack: those of its axis.
+    pub fn for_jack(&self, jack: Jack) -> AxisLimits {
         match jack {
-            0 => self.x,
-            1 | 2 => self.y,
-            _ => self.z,
+            Jack::X => self.x,
+            Jack::Y1 | Jack::Y2 => self.y,
+            Jack::Z1 | Jack::Z2 | Jack::Z3 => self.z,
         }
     }
 }

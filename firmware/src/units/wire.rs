@@ -297,8 +297,10 @@ mod tests {
     proptest! {
         #[test]
         fn division_free_conversions_are_exact(v in any::<i32>(), n in any::<u64>()) {
-            prop_assert_eq!(Metres::from_nm(v).to_bits(), reference_scale(v, 1 << 24, 1_000_000_000));
-            prop_assert_eq!(Degrees::from_udeg(v).to_bits(), reference_scale(v, 1 << 16, 1_000_000));
+            let nm = reference_scale(v, 1 << 24, 1_000_000_000);
+            prop_assert_eq!(Metres::from_nm(v).to_bits(), nm);
+            let udeg = reference_scale(v, 1 << 16, 1_000_000);
+            prop_assert_eq!(Degrees::from_udeg(v).to_bits(), udeg);
             prop_assert_eq!(div_million_floor(n), n / 1_000_000);
         }
     }

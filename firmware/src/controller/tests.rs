@@ -3,8 +3,13 @@
 //! two drives) so that closed-loop behaviour can be checked without the full simulator.
 
 use super::*;
-use crate::image::ADC_FAULT_CODE;
-use crate::protocol::{FaultAck, FeedCone, SrdcDecoder, TableChunk, TableMessage, CHUNK_POINTS};
+use crate::image::{Drives, LimitSwitches, ADC_FAULT_CODE, DAC_CHANNELS, LIMIT_AXES};
+use crate::interlocks::{Axes, Interlocks};
+use crate::protocol::{
+    AscMessage, ErrorCode, FaultAck, FeedCone, Jog, JogAxis, Message, PositionCommand,
+    RotationCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status, StatusFlags, TableChunk,
+    TableMessage, CHUNK_POINTS,
+};
 use crate::table::{table_crc, TablePoint};
 
 const T_US: u32 = 20_000;

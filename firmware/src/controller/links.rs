@@ -1,0 +1,224 @@
+//! Scan step 3: the two serial links. The elevation (ASC) link feeds the elevation tracker
+//! and, through the offset table, the offsets; every SRC frame is validated, applied or
+//! refused (a refused frame changes nothing) and answered; then the SRC timeout.
+
+use super::Controller;
+use crate::image::InputImage;
+use crate::interlocks::{Axes, Interlocks};
+use crate::kinematics::Pose;
+use crate::mode::{self, Mode, Readiness};
+use crate::protocol::{
+    Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SrcMessage, TYPE_POSITION,
+};
+use crate::units::Metres;
+
+/// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
+/// (121 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). An accepted position
+/// command has none (the status acknowledges it); more acknowledged SRC frames than this in one
+/// scan are still processed; their acknowledgements are dropped and counted
+/// ([`Controller::acks_dropped`]).
+pub const MAX_ACKS_PER_SCAN: usize = 11;
+
+/// A jog's speed is a signed fraction of the axis' speed limit in thousandths.
+const PERMILLE: i32 = 1000;
+
+impl Controller {
+    /// Elevation samples → tracker → this scan's estimate → table offsets (frozen while the
+    /// estimate is stale).
+    pub(super) fn receive_elevation(&mut self, input: &InputImage) {
+        let now = input.now_us;
+        let mut rest: &[u8] = &input.asc_rx;
+        while !rest.is_empty() {
+            let (used, r) = self.asc.push_bytes(rest, now);
+            rest = rest.get(used..).unwrap_or(&[]);
+            match r {
+                Some(Ok(rx)) => {
+                    let AscMessage::Elevation { elevation_udeg } = rx.message;
+                    if self.tracker.accept(elevation_udeg, now).is_err() {
+                        self.asc_rx_errors = self.asc_rx_errors.wrapping_add(1);
+                    }
+                }
+                Some(Err(_)) => self.asc_rx_errors = self.asc_rx_errors.wrapping_add(1),
+                None => {}
+            }
+        }
+        // Once per scan (it latches staleness; the estimate costs a 64-bit division on the
+        // target, so the status and mode checks reuse it).
+        self.elevation = self.tracker.update(now);
+        if let Some(est) = &self.elevation {
+            if est.is_stale() {
+                // Offsets stay as they were (frozen), flagged.
+                self.interlocks.raise(Interlocks::ELEV_STALE, Axes::empty());
+            } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
+                self.offsets = o;
+                self.elevation_udeg = est.elevation_udeg;
+            }
+        }
+    }
+
+    /// Every SRC frame of the scan, in order: applied or refused, and acknowledged (an
+    /// accepted position command by the status instead).
+    pub(super) fn receive_src(&mut self, input: &InputImage) {
+        let now = input.now_us;
+        let mut rest: &[u8] = &input.src_rx;
+        while !rest.is_empty() {
+            let (used, r) = self.src.push_bytes(rest, now);
+            rest = rest.get(used..).unwrap_or(&[]);
+            if let Some(r) = r {
+                let ack = match r {
+                    Ok(rx) => {
+                        let t = rx.message.msg_type();
+                        let result = self.handle(&rx.message, now);
+                        if result.is_err() {
+                            self.src_rx_errors = self.src_rx_errors.wrapping_add(1);
+                        }
+                        if result.is_ok() && t == TYPE_POSITION {
+                            // Acknowledged implicitly by this scan's status
+                            // (`last_position_seq`, PROTOCOL.md §3): no ack frame.
+                            self.last_position_seq = Some(rx.seq);
+                            continue;
+                        }
+                        Ack {
+                            acked_seq: rx.seq,
+                            acked_type: t,
+                            result,
+                        }
+                    }
+                    Err(rej) => {
+                        self.src_rx_errors = self.src_rx_errors.wrapping_add(1);
+                        Ack::rejected(&rej)
+                    }
+                };
+                if self.acks.push(ack).is_err() {
+                    self.acks_dropped = self.acks_dropped.saturating_add(1);
+                }
+            }
+        }
+    }
+
+    /// True when no valid position command (or jog) arrived within the SRC timeout; raises
+    /// `SRC_TIMEOUT` while a command is held or the axes are driven by the SRC.
+    pub(super) fn check_src_timeout(&mut self, now: u32) -> bool {
+        let timed_out = match self.command {
+            None => true,
+            Some(_) => {
+                now.wrapping_sub(self.last_command_us) > self.settings.timeouts.src_command_us
+            }
+        };
+        if timed_out && (self.command.is_some() || matches!(self.mode, Mode::Manual | Mode::Auto)) {
+            self.interlocks
+                .raise(Interlocks::SRC_TIMEOUT, Axes::empty());
+        }
+        timed_out
+    }
+
+    fn readiness(&self) -> Readiness {
+        let a = self.interlocks.active();
+        Readiness {
+            drives_ready: !a.intersects(Interlocks::DRIVE_FAULT | Interlocks::ESTOP)
+                && self.drives_all_ready,
+            elevation_valid: self.elevation.is_some(),
+        }
+    }
+
+    /// Apply one accepted SRC message; `Err` leaves everything as it was.
+    fn handle(&mut self, msg: &SrcMessage, now: u32) -> Result<(), ErrorCode> {
+        match msg {
+            SrcMessage::Position(cmd) => self.accept_position(cmd, now),
+            SrcMessage::ModeRequest(m) => {
+                let next = mode::request(self.mode, *m, self.readiness())?;
+                self.enter_mode(next);
+                Ok(())
+            }
+            SrcMessage::FaultAck(a) => {
+                // All or nothing: a named bit still present, or tripped in this very scan
+                // (whatever the order of the edge and this frame), refuses the whole acknowledge.
+                let still = self
+                    .interlocks
+                    .acknowledge(a.interlock_mask)
+                    .map_err(|_| ErrorCode::InterlockActive)?;
+                if self.mode == Mode::Fault && still.is_empty() {
+                    self.enter_mode(Mode::Off);
+                }
+                Ok(())
+            }
+            SrcMessage::Jog(j) => self.accept_jog(j, now),
+            SrcMessage::Table(t) => self.table.apply(t, &self.offset_limits),
+        }
+    }
+
+    fn accept_position(&mut self, cmd: &PositionCommand, now: u32) -> Result<(), ErrorCode> {
+        let t = self.settings.travel;
+        // The SRC repeats its command at 50 Hz: reuse the conversions of an unchanged one
+        // (nm → m costs a 64-bit division each on the target).
+        let same = self.command.as_ref() == Some(cmd);
+        let (x, y, z) = if same {
+            (
+                self.command_pose.x_m,
+                self.command_pose.y_m,
+                self.command_pose.z_m,
+            )
+        } else {
+            (
+                Metres::from_nm(cmd.x_nm),
+                Metres::from_nm(cmd.y_nm),
+                Metres::from_nm(cmd.z_nm),
+            )
+        };
+        if !(t.x.contains(x) && t.y.contains(y) && t.z.contains(z)) {
+            return Err(ErrorCode::CommandOutsideTravel);
+        }
+        if self.mode == Mode::Auto
+            && !(t.y.contains(y + self.offsets.y) && t.z.contains(z + self.offsets.z))
+        {
+            return Err(ErrorCode::CommandOutsideTravel);
+        }
+        let rot_changed = self.command.map(|c| c.rotation) != Some(cmd.rotation);
+        let mut pending = None;
+        if rot_changed {
+            let goal = self.rotation.goal(&cmd.rotation);
+            if !self.rotation.reachable(goal.0) {
+                return Err(ErrorCode::CommandOutsideTravel);
+            }
+            pending = Some(goal);
+        }
+        self.command = Some(*cmd);
+        self.command_pose = Pose {
+            x_m: x,
+            y_m: y,
+            z_m: z,
+            ..Pose::default()
+        };
+        self.last_command_us = now;
+        if pending.is_some() {
+            self.rotation.pending = pending;
+        }
+        if self.mode == Mode::Manual && !same {
+            // Manual: an absolute command is applied when it changes (jogs move the targets
+            // in between; the SRC repeating the same command does not undo them).
+            self.set_pose_targets(self.command_pose);
+        }
+        Ok(())
+    }
+
+    fn accept_jog(&mut self, j: &Jog, now: u32) -> Result<(), ErrorCode> {
+        if self.mode != Mode::Manual {
+            return Err(ErrorCode::NotAllowedInMode);
+        }
+        let permille = i32::from(j.speed_permille);
+        match j.axis {
+            JogAxis::Jack(jack) => {
+                let v = self.gains.speed_limit_m_per_s * permille / PERMILLE;
+                if let Some(s) = self.jacks.get_mut(jack.index()) {
+                    s.jog_m_per_s = v;
+                }
+            }
+            JogAxis::Rotation => {
+                self.rotation.jog_deg_per_s =
+                    self.settings.rotation.speed_limit_deg_per_s * permille / PERMILLE;
+            }
+        }
+        self.last_command_us = now;
+        Ok(())
+    }
+}

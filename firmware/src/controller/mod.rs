@@ -1,0 +1,187 @@
+//! The scan: one call of [`Controller::step`] is one 20 ms PLC cycle of pure logic.
+//!
+//! `step` is a deterministic function of (run state, input image): no clock, no hardware, no
+//! floats, no heap. [`crate::cabinet::Cabinet`] reads the devices into the image and writes the
+//! output image back; the target self-test replays recorded images through `step` and compares
+//! every output byte.
+//!
+//! Order within a scan, one room (file) per step:
+//! 1. [`inputs`]: timing (watchdog gap, overrun, cycle statistics);
+//! 2. [`inputs`]: transducers and switches → positions; transducer, following, limit, drive,
+//!    e-stop and skew checks;
+//! 3. [`links`]: the elevation link, then the SRC link: every frame validated and answered (an
+//!    accepted position command by the status, every other frame by an acknowledgement); a
+//!    refused frame changes nothing; the SRC timeout;
+//! 4. mode (here): any latched safety interlock forces `Fault` now;
+//! 5. [`setpoints`] by mode (auto: command + offset table(elevation) → kinematics → jack
+//!    targets; manual: jogs);
+//! 6. [`jacks`]: per jack, deadband → P loop (speed and acceleration limits, directional
+//!    inhibits) → DAC;
+//! 7. [`rotation`]: profile, loop, anti-backlash pair;
+//! 8. [`outputs`]: safe state if required, enables and brakes, the watchdog feed;
+//!    [`status`]: status and acknowledgements to the SRC.
+
+mod inputs;
+mod jacks;
+mod links;
+mod outputs;
+mod rotation;
+mod setpoints;
+mod status;
+
+pub use jacks::JackState;
+pub use links::MAX_ACKS_PER_SCAN;
+
+use crate::elevation::{ElevationEstimate, ElevationTracker};
+use crate::image::{InputImage, OutputImage, JACKS};
+use crate::interlocks::InterlockState;
+use crate::kinematics::{Kinematics, Pose};
+use crate::mode::{self, Mode};
+use crate::position_loop::LoopGains;
+use crate::protocol::{
+    Ack, AscDecoder, PositionCommand, SrcDecoder, TxSequence, DEFAULT_RESYNC_AFTER_US,
+};
+use crate::rotation::RotationGains;
+use crate::settings::{Settings, SettingsError};
+use crate::stats::CycleStats;
+use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
+use crate::units::{Metres, ScanPeriod};
+use rotation::RotationAxis;
+
+/// The SRDC controller: settings, derived constants and all run state.
+#[derive(Debug)]
+pub struct Controller {
+    settings: Settings,
+    gains: LoopGains,
+    kin: Kinematics,
+    offset_limits: OffsetLimits,
+    period: ScanPeriod,
+
+    mode: Mode,
+    interlocks: InterlockState,
+    stats: CycleStats,
+    src: SrcDecoder,
+    asc: AscDecoder,
+    tx_seq: TxSequence,
+    tracker: ElevationTracker,
+    elevation: Option<ElevationEstimate>,
+    table: TableStore,
+
+    first_scan: bool,
+    prev_now_us: u32,
+    overrun_run: u8,
+    jacks: [JackState; JACKS],
+    rotation: RotationAxis,
+    drives_all_ready: bool,
+
+    command: Option<PositionCommand>,
+    command_pose: Pose,
+    last_command_us: u32,
+    offsets: Offsets,
+    elevation_udeg: i32,
+    pose: Pose,
+    src_rx_errors: u16,
+    asc_rx_errors: u16,
+    acks_dropped: u32,
+    last_position_seq: Option<u16>,
+    acks: heapless::Vec<Ack, MAX_ACKS_PER_SCAN>,
+    out: OutputImage,
+}
+
+impl Controller {
+    /// A controller in `Off`, with a flat (zero) offset table, or the settings' error.
+    pub fn new(settings: Settings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let period = settings
+            .position_loop
+            .scan_period()
+            .ok_or(SettingsError::ScanPeriod)?;
+        let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
+            .ok_or(SettingsError::DacScaling)?;
+        let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)
+            .ok_or(SettingsError::RotationPreload)?;
+        let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
+        let t = &settings.travel;
+        Ok(Self {
+            gains,
+            kin,
+            offset_limits: OffsetLimits {
+                y_min: t.y.min_m,
+                y_max: t.y.max_m,
+                z_min: t.z.min_m,
+                z_max: t.z.max_m,
+            },
+            period,
+            mode: Mode::Off,
+            interlocks: InterlockState::default(),
+            stats: CycleStats::default(),
+            src: SrcDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            asc: AscDecoder::new(DEFAULT_RESYNC_AFTER_US),
+            tx_seq: TxSequence::starting_at(0),
+            tracker: ElevationTracker::new(settings.elevation),
+            elevation: None,
+            table: TableStore::new(OffsetTable::flat()),
+            first_scan: true,
+            prev_now_us: 0,
+            overrun_run: 0,
+            jacks: [JackState::default(); JACKS],
+            rotation: RotationAxis::new(rot_gains),
+            drives_all_ready: false,
+            command: None,
+            command_pose: Pose::default(),
+            last_command_us: 0,
+            offsets: Offsets {
+                y: Metres::ZERO,
+                z: Metres::ZERO,
+            },
+            elevation_udeg: 0,
+            pose: Pose::default(),
+            src_rx_errors: 0,
+            asc_rx_errors: 0,
+            acks_dropped: 0,
+            last_position_seq: None,
+            acks: heapless::Vec::new(),
+            out: OutputImage::safe(),
+            settings,
+        })
+    }
+
+    /// One scan (see the module docs for the order).
+    pub fn step(&mut self, input: &InputImage) -> &OutputImage {
+        self.out.src_tx.clear();
+        self.acks.clear();
+        self.interlocks.begin_scan();
+
+        // 1-2. Inputs.
+        self.check_timing(input);
+        self.read_jacks(input);
+        self.read_rotation(input);
+        self.check_cabinet(input);
+        self.check_skew();
+
+        // 3. Links.
+        self.receive_elevation(input);
+        self.receive_src(input);
+        let timed_out = self.check_src_timeout(input.now_us);
+
+        // 4. Mode.
+        if self.interlocks.safe_state_required() {
+            self.mode = Mode::Fault;
+        }
+        let enabled = mode::drives_enabled(self.mode);
+
+        // 5-7. Setpoints, jacks, rotation.
+        self.update_setpoints(timed_out);
+        self.run_jacks(enabled);
+        let (rot_a, rot_b) = self.run_rotation(enabled);
+
+        // 8. Outputs and status.
+        self.write_outputs(enabled, rot_a, rot_b);
+        self.send_status();
+        self.first_scan = false;
+        &self.out
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,125 @@
+//! Scan step 5, and the mode changes that reset them: where each jack should be. Off and
+//! fault follow the measured positions, standby holds, manual applies absolute commands and
+//! jogs, auto tracks command + offset table; the measured pose is computed here too.
+
+use super::Controller;
+use crate::image::{Jack, JACKS};
+use crate::interlocks::{Axes, Interlocks};
+use crate::kinematics::{JackPositions, Pose};
+use crate::mode::{self, Mode};
+use crate::units::{DegreesPerSecond, Metres, MetresPerSecond};
+
+impl Controller {
+    /// Enter `next` (already allowed by [`mode::request`] or an acknowledge): targets and
+    /// loops restart from where the axes are when the drives are enabled, jogs stop, a
+    /// rotation command waits for auto.
+    pub(super) fn enter_mode(&mut self, next: Mode) {
+        let was = mode::drives_enabled(self.mode);
+        if mode::drives_enabled(next) && !was {
+            for j in self.jacks.iter_mut() {
+                j.target_m = j.measured_m;
+                j.stop();
+            }
+            self.rotation.profile.hold_at(self.rotation.measured_deg);
+        }
+        if next == Mode::Standby && was {
+            for j in self.jacks.iter_mut() {
+                j.target_m = j.measured_m;
+            }
+        }
+        match next {
+            Mode::Auto => {
+                self.rotation.pending = self.command.map(|c| self.rotation.goal(&c.rotation));
+            }
+            Mode::Manual => self.rotation.pending = None,
+            _ => {}
+        }
+        for j in self.jacks.iter_mut() {
+            j.jog_m_per_s = MetresPerSecond::ZERO;
+        }
+        self.rotation.jog_deg_per_s = DegreesPerSecond::ZERO;
+        self.mode = next;
+    }
+
+    /// The jack targets of a pose, each clamped to its travel (`TARGET_CLAMPED` if one was).
+    pub(super) fn set_pose_targets(&mut self, p: Pose) {
+        let targets = self.kin.jacks_from_pose(&p);
+        let travel = self.settings.travel;
+        let mut clamped = false;
+        for ((j, t), jack) in self.jacks.iter_mut().zip(targets.iter()).zip(Jack::ALL) {
+            let l = travel.for_jack(jack);
+            let c = (*t).max(l.min_m).min(l.max_m);
+            clamped |= c != *t;
+            j.target_m = c;
+        }
+        if clamped {
+            self.interlocks
+                .raise(Interlocks::TARGET_CLAMPED, Axes::empty());
+        }
+    }
+
+    /// Step 5: this scan's targets by mode, then the measured pose.
+    pub(super) fn update_setpoints(&mut self, timed_out: bool) {
+        match self.mode {
+            Mode::Off | Mode::Fault => {
+                for j in self.jacks.iter_mut() {
+                    j.target_m = j.measured_m;
+                }
+            }
+            Mode::Standby => {}
+            Mode::Manual => {
+                if timed_out {
+                    for j in self.jacks.iter_mut() {
+                        j.jog_m_per_s = MetresPerSecond::ZERO;
+                    }
+                    self.rotation.jog_deg_per_s = DegreesPerSecond::ZERO;
+                }
+                self.jog_targets();
+            }
+            Mode::Auto => {
+                if self.command.is_some() && !timed_out {
+                    let c = self.command_pose;
+                    self.set_pose_targets(Pose {
+                        y_m: c.y_m + self.offsets.y,
+                        z_m: c.z_m + self.offsets.z,
+                        ..c
+                    });
+                }
+                // Timed out: targets held where they are.
+            }
+        }
+        let mut measured: JackPositions = [Metres::ZERO; JACKS];
+        for (m, j) in measured.iter_mut().zip(self.jacks.iter()) {
+            *m = j.measured_m;
+        }
+        self.pose = self.kin.pose_from_jacks(&measured);
+    }
+
+    /// Manual jogs move the targets by `v·T`, within travel, and never so far that the
+    /// commanded skew of an axis exceeds the skew tolerance.
+    fn jog_targets(&mut self) {
+        let travel = self.settings.travel;
+        let tol = self.settings.tolerances.skew_m;
+        for jack in Jack::ALL {
+            let i = jack.index();
+            let Some(j) = self.jacks.get(i) else { continue };
+            if j.jog_m_per_s == MetresPerSecond::ZERO {
+                continue;
+            }
+            let l = travel.for_jack(jack);
+            let t = (j.target_m + self.period.travel(j.jog_m_per_s))
+                .max(l.min_m)
+                .min(l.max_m);
+            let within = jack.axis_jacks().filter(|&k| k != i).all(|k| {
+                self.jacks
+                    .get(k)
+                    .is_none_or(|o| (o.target_m - t).abs() <= tol)
+            });
+            if within {
+                if let Some(j) = self.jacks.get_mut(i) {
+                    j.target_m = t;
+                }
+            }
+        }
+    }
+}
