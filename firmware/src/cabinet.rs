@@ -380,13 +380,18 @@ mod tests {
         }
     }
 
-    /// Advances 100 µs per reading.
+    /// Advances 100 µs per reading, unless `stopped` (a dead time base).
     #[derive(Debug, Default)]
-    struct Clock(u32);
+    struct Clock {
+        now_us: u32,
+        stopped: bool,
+    }
     impl MonotonicClock for Clock {
         fn now_us(&mut self) -> u32 {
-            self.0 = self.0.wrapping_add(100);
-            self.0
+            if !self.stopped {
+                self.now_us = self.now_us.wrapping_add(100);
+            }
+            self.now_us
         }
     }
     #[derive(Debug, Default)]
@@ -434,6 +439,24 @@ mod tests {
             Clock::default(),
             Dog::default(),
         )
+    }
+
+    #[test]
+    fn test_a_stopped_clock_starves_the_watchdog() {
+        let mut cab = healthy();
+        let mut c = Controller::new(Settings::default()).unwrap();
+        assert!(cab.scan(&mut c).watchdog_fed);
+        cab.clock.stopped = true;
+        // The clock stopped at the end of that scan: the next one still starts later than it
+        // did, and is fed; from then on every scan has the same time stamp and is not.
+        assert!(cab.scan(&mut c).watchdog_fed);
+        for _ in 0..3 {
+            assert!(!cab.scan(&mut c).watchdog_fed);
+        }
+        assert_eq!(cab.watchdog.0, 2);
+        cab.clock.stopped = false;
+        assert!(cab.scan(&mut c).watchdog_fed);
+        assert_eq!(cab.watchdog.0, 3);
     }
 
     #[test]

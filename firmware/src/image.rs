@@ -227,7 +227,9 @@ pub struct OutputImage {
     pub enables: Drives,
     /// Drives whose brake is released (clear = brake set, fail-safe).
     pub brakes_released: Drives,
-    /// Feed the watchdog this scan (false when the logic found itself unhealthy).
+    /// Feed the watchdog this scan: false when the controller's self-check failed (the scan
+    /// clock did not advance since the previous scan: a dead time base), so that the hardware
+    /// watchdog resets the board.
     pub feed_watchdog: bool,
     /// Bytes to send to the SRC (status and acknowledgements, already framed).
     pub src_tx: heapless::Vec<u8, LINK_BYTES>,

@@ -13,8 +13,8 @@ use crate::settings::AxisLimits;
 use crate::units::{Degrees, Metres};
 
 impl Controller {
-    /// Step 1: the gap since the previous scan (watchdog) and the previous scan's execution
-    /// time (overrun, cycle statistics).
+    /// Step 1: the gap since the previous scan (watchdog, a stalled clock) and the previous
+    /// scan's execution time (overrun, cycle statistics).
     pub(super) fn check_timing(&mut self, input: &InputImage) {
         let period = self.settings.position_loop.scan_period_us;
         if !self.first_scan {
@@ -22,6 +22,13 @@ impl Controller {
             if gap > self.settings.timeouts.watchdog_us {
                 self.interlocks.raise(Interlocks::WATCHDOG, Axes::CABINET);
             }
+            // The self-check behind the watchdog feed: scans come a period apart, so a time
+            // stamp equal to the previous one means a dead time base. The gap check above
+            // cannot see it (the gap is 0), and every timeout of the controller (SRC command,
+            // elevation staleness, sequence resync) would freeze; the scan withholds the feed
+            // so that the hardware watchdog resets the board (one stale reading alone is
+            // shorter than the watchdog's timeout and changes nothing).
+            self.clock_stalled = gap == 0;
             if self.stats.record(input.last_exec_us, period) {
                 self.interlocks.raise(Interlocks::OVERRUN, Axes::empty());
                 self.overrun_run = self.overrun_run.saturating_add(1);

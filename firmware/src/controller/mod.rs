@@ -6,7 +6,7 @@
 //! every output byte.
 //!
 //! Order within a scan, one room (file) per step:
-//! 1. [`inputs`]: timing (watchdog gap, overrun, cycle statistics);
+//! 1. [`inputs`]: timing (watchdog gap, a stalled clock, overrun, cycle statistics);
 //! 2. [`inputs`]: transducers and switches → positions; transducer, following, limit, drive,
 //!    e-stop and skew checks;
 //! 3. [`links`]: the elevation link, then the SRC link: every frame validated and answered (an
@@ -18,7 +18,8 @@
 //! 6. [`jacks`]: per jack, deadband → P loop (speed and acceleration limits, directional
 //!    inhibits) → DAC;
 //! 7. [`rotation`]: profile, loop, anti-backlash pair;
-//! 8. [`outputs`]: safe state if required, enables and brakes, the watchdog feed;
+//! 8. [`outputs`]: safe state if required, enables and brakes, the watchdog feed (withheld
+//!    when the self-check failed);
 //!    [`status`]: status and acknowledgements to the SRC.
 
 mod inputs;
@@ -69,6 +70,8 @@ pub struct Controller {
 
     first_scan: bool,
     prev_now_us: u32,
+    /// This scan's time stamp equals the previous one's: the time base is dead.
+    clock_stalled: bool,
     overrun_run: u8,
     jacks: [JackState; JACKS],
     rotation: RotationAxis,
@@ -123,6 +126,7 @@ impl Controller {
             table: TableStore::new(OffsetTable::flat()),
             first_scan: true,
             prev_now_us: 0,
+            clock_stalled: false,
             overrun_run: 0,
             jacks: [JackState::default(); JACKS],
             rotation: RotationAxis::new(rot_gains),

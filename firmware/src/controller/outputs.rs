@@ -1,6 +1,7 @@
 //! Scan step 8, first half: the output image. The safe state (rate 0, drives disabled, brakes
 //! set) whenever the drives are not enabled or a safety interlock requires it; otherwise every
-//! DAC word, enable and brake release.
+//! DAC word, enable and brake release. The watchdog is fed unless the scan's self-check failed
+//! (the scan clock did not advance since the previous scan: see `inputs`).
 
 use super::Controller;
 use crate::image::{Drives, DAC_CHANNELS, DAC_ROTATION_A, DAC_ROTATION_B};
@@ -30,6 +31,6 @@ impl Controller {
             self.out.enables = Drives::all();
             self.out.brakes_released = Drives::all();
         }
-        self.out.feed_watchdog = true;
+        self.out.feed_watchdog = !self.clock_stalled;
     }
 }

@@ -483,6 +483,32 @@ fn test_watchdog_gap_and_overruns() {
 }
 
 #[test]
+fn test_watchdog_feed_withheld_exactly_when_the_scan_clock_stands_still() {
+    let mut b = Bench::new(Settings::default());
+    // The first scan has no predecessor to compare with: fed.
+    assert!(b.c.step(&b.img).feed_watchdog);
+    // Gaps between consecutive time stamps, a dead clock (0) among them; a gap of 2³² − 1
+    // wraps to just before the previous stamp, and is an advance all the same.
+    let gaps = [T_US, 0, 0, 0, T_US, 1, 0, T_US, 100_000, 0, u32::MAX, T_US];
+    for (k, gap) in gaps.into_iter().enumerate() {
+        b.img.now_us = b.img.now_us.wrapping_add(gap);
+        let out = b.c.step(&b.img).clone();
+        assert_eq!(out.feed_watchdog, gap != 0, "scan {k}, gap {gap} µs");
+    }
+    // In auto, with the drives enabled: the same, and the outputs are not touched by it.
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Auto);
+    let out = b.track(5, 30.0, 0.01, 0.0, 0.0, 2);
+    assert!(out.feed_watchdog && !out.enables.is_empty());
+    b.img.now_us = b.img.now_us.wrapping_sub(T_US);
+    let stalled = b.c.step(&b.img).clone();
+    assert!(!stalled.feed_watchdog);
+    assert_eq!(stalled.enables, Drives::all());
+}
+
+#[test]
 fn test_rotation_feed_change_takes_shortest_way_and_lands() {
     let mut b = Bench::new(Settings::default());
     b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
