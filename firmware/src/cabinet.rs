@@ -44,9 +44,9 @@ pub struct CabinetPins<I, O> {
 /// What one scan did, for the caller (HIL runner, target main loop).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ScanReport {
-    /// Clock at the start of the scan [µs].
+    /// Clock at the start of the scan \[µs].
     pub start_us: u32,
-    /// Execution time of this scan, read → write → watchdog [µs].
+    /// Execution time of this scan, read → write → watchdog \[µs].
     pub exec_us: u32,
     /// The ADC transaction failed (all channels read as the fault code).
     pub adc_error: bool,

@@ -31,7 +31,7 @@ use crate::units::{wire::div_million_floor, Degrees};
 /// Samples kept for the rate measurement.
 const RING: usize = 4;
 /// Samples closer together than this (same scan) replace each other instead of adding a
-/// rate baseline [µs].
+/// rate baseline \[µs].
 const MIN_SEPARATION_US: u32 = 10_000;
 
 /// The tracker's bounds.
@@ -40,13 +40,13 @@ const MIN_SEPARATION_US: u32 = 10_000;
 pub struct ElevationConfig {
     /// Largest |rate| used for extrapolation [µdeg/s].
     pub max_rate_udeg_per_s: i32,
-    /// Extrapolation stops this long after the newest sample [µs].
+    /// Extrapolation stops this long after the newest sample \[µs].
     pub horizon_us: u32,
-    /// The estimate is stale this long after the newest sample [µs].
+    /// The estimate is stale this long after the newest sample \[µs].
     pub stale_after_us: u32,
-    /// Shortest sample span a rate is measured over [µs].
+    /// Shortest sample span a rate is measured over \[µs].
     pub rate_baseline_min_us: u32,
-    /// Longest sample span a rate is measured over [µs].
+    /// Longest sample span a rate is measured over \[µs].
     pub rate_baseline_max_us: u32,
 }
 
@@ -88,7 +88,7 @@ pub struct ElevationEstimate {
     pub elevation_udeg: i32,
     /// The measured (bounded) rate used [µdeg/s].
     pub rate_udeg_per_s: i32,
-    /// Time since the newest good sample [µs].
+    /// Time since the newest good sample \[µs].
     pub age_us: u32,
     /// Tracking, held or stale.
     pub state: ElevationState,
@@ -248,7 +248,7 @@ mod tests {
 
     /// Runs a 20 Hz sampled elevation `truth(t_s)` through the tracker at 50 Hz, starting at
     /// clock value `t0`; each sample is stamped with the clock of the first scan after it was
-    /// taken. Returns (scan time since start [s], true elevation [µdeg], estimate).
+    /// taken. Returns (scan time since start \[s], true elevation \[µdeg], estimate).
     fn run(
         t0: u32,
         seconds: f64,

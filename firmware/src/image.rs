@@ -176,7 +176,7 @@ impl Jack {
 pub struct InputImage {
     /// The monotonic clock at the start of the scan [µs, wrapping].
     pub now_us: u32,
-    /// Execution time of the previous scan as measured by the scan wrapper [µs]; part of the
+    /// Execution time of the previous scan as measured by the scan wrapper \[µs]; part of the
     /// image so that cycle statistics replay deterministically.
     pub last_exec_us: u32,
     /// Raw ADC words, sign-extended from 24 bit ([`ADC_FAULT_CODE`] = invalid).

@@ -26,24 +26,24 @@ const HALF_SQRT3: Ratio = Ratio::lit("0.866025404");
 /// 1/√3.
 const INV_SQRT3: Ratio = Ratio::lit("0.577350269");
 
-/// Jack lengths in channel order x, y1, y2, z1, z2, z3 [m].
+/// Jack lengths in channel order x, y1, y2, z1, z2, z3 \[m].
 pub type JackPositions = [Metres; crate::image::JACKS];
 
 /// A subreflector pose. Commands set the translations; the tilts and twist of a command are
 /// held at zero, and the measured ones are what skew looks like in pose terms.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Pose {
-    /// Lateral x [m].
+    /// Lateral x \[m].
     pub x_m: Metres,
-    /// Lateral y [m].
+    /// Lateral y \[m].
     pub y_m: Metres,
-    /// Axial z [m].
+    /// Axial z \[m].
     pub z_m: Metres,
-    /// Tilt about x [rad].
+    /// Tilt about x \[rad].
     pub tilt_x_rad: Radians,
-    /// Tilt about y [rad].
+    /// Tilt about y \[rad].
     pub tilt_y_rad: Radians,
-    /// Twist about z [rad] (of the jack frame, not the feed rotation).
+    /// Twist about z \[rad] (of the jack frame, not the feed rotation).
     pub twist_z_rad: Radians,
 }
 
@@ -103,13 +103,13 @@ impl Kinematics {
     }
 }
 
-/// Skew of the y pair (y1 − y2) [m].
+/// Skew of the y pair (y1 − y2) \[m].
 pub fn y_skew_m(j: &JackPositions) -> Metres {
     let [_, y1, y2, _, _, _] = *j;
     y1 - y2
 }
 
-/// Skew of the z triple (largest − smallest) [m].
+/// Skew of the z triple (largest − smallest) \[m].
 pub fn z_skew_m(j: &JackPositions) -> Metres {
     let [_, _, _, z1, z2, z3] = *j;
     z1.max(z2).max(z3) - z1.min(z2).min(z3)

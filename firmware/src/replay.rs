@@ -21,8 +21,8 @@
 //! ```text
 //! changed u8          bit 0 ADC words, bit 1 limit switches, bit 2 digital inputs,
 //!                     bit 3 DAC words, bit 4 output flags; bits 5-7 must be 0
-//! now_us              uvar: wrapping difference to the previous record's now_us [µs]
-//! last_exec_us        uvar [µs]
+//! now_us              uvar: wrapping difference to the previous record's now_us \[µs]
+//! last_exec_us        uvar \[µs]
 //! if bit 0: 7 × svar  ADC word minus the previous one (24-bit words, sign-extended)
 //! if bit 1: 7 × u8    limit switches per axis (`LimitSwitches`; bits 4-7 must be 0)
 //! if bit 2: u8 drive_ready (`Drives`), u8 (bit 0 estop_ok, bit 1 rotation_home,
@@ -48,9 +48,9 @@ use crate::image::{
 pub const MAGIC: [u8; 4] = *b"SRPV";
 /// Format version written and accepted.
 pub const VERSION: u8 = 1;
-/// Header length [bytes].
+/// Header length \[bytes].
 pub const HEADER_LEN: usize = 8;
-/// Trailer (CRC) length [bytes].
+/// Trailer (CRC) length \[bytes].
 pub const TRAILER_LEN: usize = 4;
 
 const CHANGED_ADC: u8 = 1 << 0;

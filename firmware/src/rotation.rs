@@ -221,12 +221,12 @@ impl Rotation {
         }
     }
 
-    /// The target angle [deg].
+    /// The target angle \[deg].
     pub fn target_deg(&self) -> Degrees {
         self.target_deg
     }
 
-    /// The profile (reference) angle [deg].
+    /// The profile (reference) angle \[deg].
     pub fn profile_deg(&self) -> Degrees {
         self.profile_deg
     }

@@ -49,12 +49,12 @@ pub const LINEAR_ACCURACY_M: Metres = Metres::lit("0.00005");
 /// The article's deadband (§II): the SRDC drives only when the error exceeds 0.00127 m.
 pub const ARTICLE_DEADBAND_M: Metres = Metres::lit("0.00127");
 
-/// Travel range of one axis [m].
+/// Travel range of one axis \[m].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AxisLimits {
-    /// Lowest allowed position [m].
+    /// Lowest allowed position \[m].
     pub min_m: Metres,
-    /// Highest allowed position [m].
+    /// Highest allowed position \[m].
     pub max_m: Metres,
 }
 
@@ -99,10 +99,10 @@ impl TravelLimits {
 /// [`crate::kinematics`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Geometry {
-    /// Radius of the circle of the three z jacks [m]: half the 2.04 m torus diameter (Table 1).
+    /// Radius of the circle of the three z jacks \[m]: half the 2.04 m torus diameter (Table 1).
     /// The z jacks sit at azimuths 90°, 210° and 330° (120° apart, z1 on the +y axis).
     pub torus_radius_m: Metres,
-    /// Half the distance between the two y jacks, which act along y at x = ±this [m].
+    /// Half the distance between the two y jacks, which act along y at x = ±this \[m].
     /// *Illustrative* (the article gives no figure): the torus radius.
     pub y_jack_half_baseline_m: Metres,
 }
@@ -117,7 +117,7 @@ pub struct LoopSettings {
     /// Limit on the change of the speed demand [m/s²] (Table 1: 0.025); per scan the demand
     /// changes by at most this times the scan period.
     pub accel_limit_m_per_s2: MetresPerSecondSquared,
-    /// Scan period [µs] (§V.C: 0.02 s).
+    /// Scan period \[µs] (§V.C: 0.02 s).
     pub scan_period_us: u32,
 }
 
@@ -132,9 +132,9 @@ impl LoopSettings {
 /// `|error| > start_m`; a moving jack stops when `|error| < stop_m`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DeadbandSettings {
-    /// Start threshold [m].
+    /// Start threshold \[m].
     pub start_m: Metres,
-    /// Stop threshold [m] (≤ `start_m`).
+    /// Stop threshold \[m] (≤ `start_m`).
     pub stop_m: Metres,
 }
 
@@ -165,9 +165,9 @@ pub struct DacScaling {
     pub jackscrew_rev_per_m: u32,
     /// Resolver scale: this motor speed [r/min] ... (§IV.E: 3600)
     pub resolver_rpm: u32,
-    /// ... gives this feedback voltage [mV] (§IV.E: 8000).
+    /// ... gives this feedback voltage \[mV] (§IV.E: 8000).
     pub resolver_mv: u32,
-    /// DAC full scale [mV] at word ±32768 (±10 V).
+    /// DAC full scale \[mV] at word ±32768 (±10 V).
     pub dac_full_scale_mv: u32,
 }
 
@@ -215,12 +215,12 @@ impl DacScaling {
 /// Tolerances of the jack interlocks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tolerances {
-    /// Largest allowed skew between the jacks of one axis beyond the commanded skew [m]
+    /// Largest allowed skew between the jacks of one axis beyond the commanded skew \[m]
     /// (y1 − y2; max − min of z1..z3). *Illustrative*: 1 mm, 20× the accuracy, far inside what
     /// the universal joints would have to absorb.
     pub skew_m: Metres,
     /// A transducer reading further than this outside the soft travel limits is out of range
-    /// (a broken or shorted transducer) [m]. *Illustrative*: 20 mm, beyond the final limits.
+    /// (a broken or shorted transducer) \[m]. *Illustrative*: 20 mm, beyond the final limits.
     pub transducer_margin_m: Metres,
     /// A jack counts as driven when its speed demand is at least this [m/s]. *Illustrative*:
     /// 0.1 mm/s, 2 µm = 20 transducer LSBs per scan.
@@ -228,7 +228,7 @@ pub struct Tolerances {
     /// A reading that does not change for this many consecutive driven scans is a stuck
     /// transducer (0.5 s at 20 ms).
     pub stuck_scans: u16,
-    /// Following-error window [scans]: over this many consecutive driven scans the measured
+    /// Following-error window \[scans]: over this many consecutive driven scans the measured
     /// travel must reach `following_min_progress` of the commanded travel (0.5 s at 20 ms).
     pub following_window_scans: u16,
     /// Least fraction of the commanded travel a driven jack must make over one window.
@@ -239,10 +239,10 @@ pub struct Tolerances {
 /// Time limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Timeouts {
-    /// No valid SRC command for this long [µs] raises `SRC_TIMEOUT` and holds position
+    /// No valid SRC command for this long \[µs] raises `SRC_TIMEOUT` and holds position
     /// (five missed 50 Hz commands: 100 ms).
     pub src_command_us: u32,
-    /// A gap between two scans longer than this [µs] trips `WATCHDOG` (three periods: 60 ms).
+    /// A gap between two scans longer than this \[µs] trips `WATCHDOG` (three periods: 60 ms).
     pub watchdog_us: u32,
     /// This many consecutive overrunning scans trip the latched `SCAN_OVERRUN` fault.
     pub overrun_trip_scans: u8,
@@ -251,17 +251,17 @@ pub struct Timeouts {
 /// The rotation axis and its dual-drive anti-backlash pair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RotationSettings {
-    /// The three feed-cone positions [deg]. *Illustrative*: −120°, 0°, +120°.
+    /// The three feed-cone positions \[deg]. *Illustrative*: −120°, 0°, +120°.
     pub feeds_deg: [Degrees; 3],
-    /// Lowest allowed angle [deg]. *Illustrative*: −185° (cable wrap of just over a turn).
+    /// Lowest allowed angle \[deg]. *Illustrative*: −185° (cable wrap of just over a turn).
     pub min_deg: Degrees,
-    /// Highest allowed angle [deg]. *Illustrative*: +185°.
+    /// Highest allowed angle \[deg]. *Illustrative*: +185°.
     pub max_deg: Degrees,
     /// Speed limit [deg/s] (Table 1: 4).
     pub speed_limit_deg_per_s: DegreesPerSecond,
     /// Acceleration of the trapezoidal profile [deg/s²] (Table 1: 1).
     pub accel_deg_per_s2: DegreesPerSecondSquared,
-    /// In position when the error is within this [deg] (Table 1 accuracy: 0.0022).
+    /// In position when the error is within this \[deg] (Table 1 accuracy: 0.0022).
     pub in_position_deg: Degrees,
     /// Position-loop gain around the profile [1/s]. *Illustrative*: 5.
     pub kp_per_s: PerSecond,
@@ -279,13 +279,13 @@ pub struct RotationSettings {
     /// No preload above this profile speed [deg/s] (linear, continuous fade in between).
     /// *Illustrative*: 1.0.
     pub preload_zero_above_deg_per_s: DegreesPerSecond,
-    /// Largest allowed |profile − measured| [deg]. *Illustrative*: 2°.
+    /// Largest allowed |profile − measured| \[deg]. *Illustrative*: 2°.
     pub following_tolerance_deg: Degrees,
-    /// An encoder reading further than this outside the axis limits is out of range [deg].
+    /// An encoder reading further than this outside the axis limits is out of range \[deg].
     pub transducer_margin_deg: Degrees,
-    /// Angle at which the home switch is actuated [deg].
+    /// Angle at which the home switch is actuated \[deg].
     pub home_deg: Degrees,
-    /// With the home switch actuated the encoder must read within this of `home_deg` [deg];
+    /// With the home switch actuated the encoder must read within this of `home_deg` \[deg];
     /// zero disables the check.
     pub home_window_deg: Degrees,
 }

@@ -59,7 +59,7 @@ impl CycleStats {
         over
     }
 
-    /// Shortest scan [µs] (0 before the first measurement).
+    /// Shortest scan \[µs] (0 before the first measurement).
     pub fn min_us(&self) -> u32 {
         if self.scans == 0 {
             0
@@ -68,12 +68,12 @@ impl CycleStats {
         }
     }
 
-    /// Longest scan [µs].
+    /// Longest scan \[µs].
     pub fn max_us(&self) -> u32 {
         self.max_us
     }
 
-    /// Mean scan [µs] (of the last complete block; of all scans before the first block ends).
+    /// Mean scan \[µs] (of the last complete block; of all scans before the first block ends).
     pub fn mean_us(&self) -> u32 {
         self.mean_us
     }

@@ -48,11 +48,11 @@ pub static TABLE_CRC: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct TablePoint {
-    /// Antenna elevation, 0..=90 000 000 [µdeg].
+    /// Antenna elevation, 0..=90 000 000 \[µdeg].
     pub elevation_udeg: i32,
-    /// Lateral (y) offset at that elevation [nm].
+    /// Lateral (y) offset at that elevation \[nm].
     pub y_nm: i32,
-    /// Axial (z) offset at that elevation [nm].
+    /// Axial (z) offset at that elevation \[nm].
     pub z_nm: i32,
 }
 
@@ -82,13 +82,13 @@ pub fn table_crc(points: &[TablePoint]) -> u32 {
 /// Range every table offset must lie in (inclusive), normally the axis travel limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OffsetLimits {
-    /// Lowest y offset [m].
+    /// Lowest y offset \[m].
     pub y_min: Metres,
-    /// Highest y offset [m].
+    /// Highest y offset \[m].
     pub y_max: Metres,
-    /// Lowest z offset [m].
+    /// Lowest z offset \[m].
     pub z_min: Metres,
-    /// Highest z offset [m].
+    /// Highest z offset \[m].
     pub z_max: Metres,
 }
 
@@ -109,9 +109,9 @@ impl OffsetLimits {
 /// Interpolated offsets at one elevation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Offsets {
-    /// Lateral (y) offset [m].
+    /// Lateral (y) offset \[m].
     pub y: Metres,
-    /// Axial (z) offset [m].
+    /// Axial (z) offset \[m].
     pub z: Metres,
 }
 

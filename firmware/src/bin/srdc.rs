@@ -11,9 +11,9 @@
 //!   The unbound devices answer with errors, which the cabinet turns into fault inputs
 //!   (every transducer reads the fault code, every switch reads tripped, no drive ready,
 //!   output writes fail): the controller runs its real scan and keeps the outputs in the safe
-//!   state. On a real board, replace [`board`] with the board HAL's types (any
+//!   state. On a real board, replace `board` with the board HAL's types (any
 //!   `embedded-hal` 1.0 pins, `SpiDevice`s and `embedded-hal-nb` serial ports) and set
-//!   [`board::CORE_CLOCK_HZ`]; nothing else changes.
+//!   `board::CORE_CLOCK_HZ`; nothing else changes.
 //!
 //! State: the controller and the cabinet live in `main`'s frame, which never returns (no
 //! `static mut`, no `unsafe`); `scripts/budgets.sh` measures that frame and the scan's stack

@@ -11,11 +11,11 @@ use crate::units::{Metres, MetresPerSecond};
 /// Run state of one linear jack.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct JackState {
-    /// Measured position [m] (held at the last good value while the transducer is faulty).
+    /// Measured position \[m] (held at the last good value while the transducer is faulty).
     pub measured_m: Metres,
-    /// Measured position of the previous scan [m].
+    /// Measured position of the previous scan \[m].
     pub prev_measured_m: Metres,
-    /// Target [m].
+    /// Target \[m].
     pub target_m: Metres,
     /// Transducer reading valid this scan.
     pub valid: bool,
@@ -33,7 +33,7 @@ pub struct JackState {
 }
 
 impl JackState {
-    /// Target − measured [m].
+    /// Target − measured \[m].
     pub fn error_m(&self) -> Metres {
         self.target_m - self.measured_m
     }

@@ -6,21 +6,21 @@
 //! every output byte.
 //!
 //! Order within a scan, one room (file) per step:
-//! 1. [`inputs`]: timing (watchdog gap, a stalled clock, overrun, cycle statistics);
-//! 2. [`inputs`]: transducers and switches → positions; transducer, following, limit, drive,
+//! 1. `inputs`: timing (watchdog gap, a stalled clock, overrun, cycle statistics);
+//! 2. `inputs`: transducers and switches → positions; transducer, following, limit, drive,
 //!    e-stop and skew checks;
-//! 3. [`links`]: the elevation link, then the SRC link: every frame validated and answered (an
+//! 3. `links`: the elevation link, then the SRC link: every frame validated and answered (an
 //!    accepted position command by the status, every other frame by an acknowledgement); a
 //!    refused frame changes nothing; the SRC timeout;
 //! 4. mode (here): any latched safety interlock forces `Fault` now;
-//! 5. [`setpoints`] by mode (auto: command + offset table(elevation) → kinematics → jack
+//! 5. `setpoints` by mode (auto: command + offset table(elevation) → kinematics → jack
 //!    targets; manual: jogs);
-//! 6. [`jacks`]: per jack, deadband → P loop (speed and acceleration limits, directional
+//! 6. `jacks`: per jack, deadband → P loop (speed and acceleration limits, directional
 //!    inhibits) → DAC;
-//! 7. [`rotation`]: profile, loop, anti-backlash pair;
-//! 8. [`outputs`]: safe state if required, enables and brakes, the watchdog feed (withheld
+//! 7. `rotation`: profile, loop, anti-backlash pair;
+//! 8. `outputs`: safe state if required, enables and brakes, the watchdog feed (withheld
 //!    when the self-check failed);
-//!    [`status`]: status and acknowledgements to the SRC.
+//!    `status`: status and acknowledgements to the SRC.
 
 mod inputs;
 mod jacks;

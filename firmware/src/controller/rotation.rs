@@ -25,7 +25,7 @@ pub(super) struct RotationAxis {
     pub(super) driven_deg_per_s: DegreesPerSecond,
     /// Profile, loop and anti-backlash pair.
     pub(super) profile: Rotation,
-    /// Measured angle [deg] (held at the last good value while the encoder is faulty).
+    /// Measured angle \[deg] (held at the last good value while the encoder is faulty).
     pub(super) measured_deg: Degrees,
     /// Encoder reading valid this scan.
     pub(super) valid: bool,

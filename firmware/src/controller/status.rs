@@ -137,7 +137,7 @@ impl Controller {
         &self.rotation.profile
     }
 
-    /// Measured rotation angle [deg].
+    /// Measured rotation angle \[deg].
     pub fn rotation_deg(&self) -> Degrees {
         self.rotation.measured_deg
     }
@@ -147,7 +147,7 @@ impl Controller {
         &self.table
     }
 
-    /// The table offsets in use [m].
+    /// The table offsets in use \[m].
     pub fn offsets(&self) -> Offsets {
         self.offsets
     }

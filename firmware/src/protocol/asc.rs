@@ -10,9 +10,9 @@ pub const TYPE_ELEVATION: u8 = 0x20;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum AscMessage {
-    /// 0x20: elevation angle from the antenna's encoders, 0..=90 deg [µdeg].
+    /// 0x20: elevation angle from the antenna's encoders, 0..=90 deg \[µdeg].
     Elevation {
-        /// The elevation [µdeg], 0..=90 000 000.
+        /// The elevation \[µdeg], 0..=90 000 000.
         elevation_udeg: i32,
     },
 }

@@ -1,7 +1,7 @@
 //! Framing shared by every link: `0x00, COBS(payload), 0x00`, payload
 //! `[type u8][seq u16 LE][body][CRC-16 LE]`.
 //!
-//! COBS (stuffed by [`Writer`] in one pass with the CRC, un-stuffed by [`FrameDecoder`]; the
+//! COBS (stuffed by [`Writer`] in one pass with the CRC, un-stuffed by `FrameDecoder`; the
 //! tests check both against the `cobs` crate and a reference) removes every 0x00 from the
 //! payload, so 0x00 marks frame boundaries only: after line noise, a lost byte or an oversized
 //! frame the decoder is back in step at the next delimiter. The leading delimiter costs a byte
@@ -13,14 +13,18 @@ use crc::{Crc, CRC_16_IBM_3740};
 use super::wire::{crc16, Writer};
 use super::ErrorCode;
 
-/// Largest decoded payload (type, sequence, body and CRC) any link carries [bytes].
+/// Largest decoded payload (type, sequence, body and CRC) any link carries \[bytes].
 pub const MAX_PAYLOAD: usize = 128;
-/// Header (type u8, sequence u16) plus trailing CRC-16 [bytes].
+/// Header (type u8, sequence u16) plus trailing CRC-16 \[bytes].
 pub const OVERHEAD: usize = 5;
-/// Largest message body [bytes].
+/// Largest message body \[bytes].
 pub const MAX_BODY: usize = MAX_PAYLOAD - OVERHEAD;
-/// Largest frame on the wire, both delimiters included [bytes].
-pub const MAX_FRAME: usize = cobs::max_encoding_length(MAX_PAYLOAD) + 2;
+/// COBS code bytes of a payload of at most [`MAX_PAYLOAD`] bytes: one per started block of
+/// 254 data bytes (the `cobs` crate's `max_encoding_overhead`; a test checks it against the
+/// crate).
+const COBS_OVERHEAD: usize = MAX_PAYLOAD.div_ceil(254);
+/// Largest frame on the wire, both delimiters included \[bytes].
+pub const MAX_FRAME: usize = MAX_PAYLOAD + COBS_OVERHEAD + 2;
 
 /// The frame CRC: CRC-16/IBM-3740 (a.k.a. CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, not
 /// reflected, xorout 0; check value 0x29B1 over `"123456789"`), computed over type, sequence

@@ -39,7 +39,7 @@ pub use srdc::{Ack, SrdcMessage, Status, StatusFlags, TYPE_ACK, TYPE_STATUS};
 use frame::FrameDecoder;
 use wire::Writer;
 
-/// Elevation range accepted anywhere in the protocol: 0 to 90 deg [µdeg].
+/// Elevation range accepted anywhere in the protocol: 0 to 90 deg \[µdeg].
 pub const ELEVATION_MAX_UDEG: i32 = 90_000_000;
 
 /// The controller's operating mode as it travels on the wire.

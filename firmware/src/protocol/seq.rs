@@ -16,7 +16,7 @@
 
 use super::ErrorCode;
 
-/// Default silence after which any sequence number is accepted again [µs].
+/// Default silence after which any sequence number is accepted again \[µs].
 pub const DEFAULT_RESYNC_AFTER_US: u32 = 1_000_000;
 
 /// Largest forward step that is accepted (half the sequence space minus one).

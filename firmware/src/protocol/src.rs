@@ -25,7 +25,7 @@ pub const TYPE_TABLE_COMMIT: u8 = 0x12;
 /// converted, validated and CRC'd in the scan that receives it, about 230 target instructions
 /// per point, so it bounds the worst scan (PROTOCOL.md §8); a 91-point table is 46 chunks.
 pub const CHUNK_POINTS: usize = 2;
-/// Rotation angles are `0 ≤ angle < 360 deg` [µdeg].
+/// Rotation angles are `0 ≤ angle < 360 deg` \[µdeg].
 pub const ROTATION_ANGLE_MAX_UDEG: i32 = 360_000_000;
 /// Jog speed range: ±1000 ‰ of the axis' maximum speed.
 pub const JOG_SPEED_MAX_PERMILLE: i16 = 1000;
@@ -62,7 +62,7 @@ impl FeedCone {
 pub enum RotationCommand {
     /// Face this feed cone (its angle comes from the controller's settings).
     Feed(FeedCone),
-    /// Go to this angle, `0 ≤ angle < 360 deg` [µdeg].
+    /// Go to this angle, `0 ≤ angle < 360 deg` \[µdeg].
     AngleUdeg(i32),
 }
 
@@ -70,11 +70,11 @@ pub enum RotationCommand {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PositionCommand {
-    /// Subreflector x [nm].
+    /// Subreflector x \[nm].
     pub x_nm: i32,
-    /// Subreflector y [nm] (in auto mode the table's y offset is added by the controller).
+    /// Subreflector y \[nm] (in auto mode the table's y offset is added by the controller).
     pub y_nm: i32,
-    /// Subreflector z [nm] (in auto mode the table's z offset is added by the controller).
+    /// Subreflector z \[nm] (in auto mode the table's z offset is added by the controller).
     pub z_nm: i32,
     /// Rotation about z.
     pub rotation: RotationCommand,

@@ -62,33 +62,33 @@ pub struct Status {
     pub active_interlocks: Interlocks,
     /// Interlocks latched and awaiting a fault acknowledge.
     pub latched_interlocks: Interlocks,
-    /// Measured jack positions, [`crate::image::Jack`] order [nm].
+    /// Measured jack positions, [`crate::image::Jack`] order \[nm].
     pub jack_position_nm: [i32; JACKS],
-    /// Following errors, target − measured, [`crate::image::Jack`] order [nm].
+    /// Following errors, target − measured, [`crate::image::Jack`] order \[nm].
     pub jack_error_nm: [i32; JACKS],
-    /// Overall subreflector x from the jack positions [nm].
+    /// Overall subreflector x from the jack positions \[nm].
     pub pose_x_nm: i32,
-    /// Overall subreflector y [nm].
+    /// Overall subreflector y \[nm].
     pub pose_y_nm: i32,
-    /// Overall subreflector z [nm].
+    /// Overall subreflector z \[nm].
     pub pose_z_nm: i32,
-    /// Measured rotation angle [µdeg].
+    /// Measured rotation angle \[µdeg].
     pub rotation_udeg: i32,
-    /// Rotation target − measured [µdeg].
+    /// Rotation target − measured \[µdeg].
     pub rotation_error_udeg: i32,
     /// Selected feed cone 1..=3, or 0 when the rotation target is a free angle.
     pub feed: u8,
-    /// Elevation the offsets were computed for this scan [µdeg].
+    /// Elevation the offsets were computed for this scan \[µdeg].
     pub elevation_udeg: i32,
     /// Points in the active offset table.
     pub table_points: u8,
     /// CRC-32/ISO-HDLC of the active offset table (same definition as the download's).
     pub table_crc: u32,
-    /// Shortest scan execution time since start [µs].
+    /// Shortest scan execution time since start \[µs].
     pub exec_min_us: u32,
-    /// Longest scan execution time since start [µs].
+    /// Longest scan execution time since start \[µs].
     pub exec_max_us: u32,
-    /// Mean scan execution time [µs].
+    /// Mean scan execution time \[µs].
     pub exec_mean_us: u32,
     /// Scans that overran the 20 ms period.
     pub overrun_count: u32,
@@ -96,7 +96,7 @@ pub struct Status {
     /// controller then refused).
     pub last_src_seq: u16,
     /// Sequence number of the last position command accepted and applied (valid with
-    /// [`flags::POSITION_ACCEPTED`]): the implicit acknowledgement of position commands.
+    /// [`StatusFlags::POSITION_ACCEPTED`]): the implicit acknowledgement of position commands.
     pub last_position_seq: u16,
     /// Refused SRC frames since start (wrapping).
     pub src_rx_errors: u16,

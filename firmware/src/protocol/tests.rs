@@ -830,6 +830,12 @@ fn protocol_md_tables_match_the_code() {
     );
 }
 
+#[test]
+fn max_frame_is_the_cobs_crate_bound_plus_two_delimiters() {
+    assert_eq!(MAX_FRAME, cobs::max_encoding_length(MAX_PAYLOAD) + 2);
+    assert_eq!(MAX_FRAME, 131);
+}
+
 /// The frame decoder's COBS state machine against the `cobs` crate's, on arbitrary streams:
 /// same frame boundaries, same payloads, same framing errors.
 fn cobs_crate_events(stream: &[u8]) -> Vec<Result<Vec<u8>, ()>> {

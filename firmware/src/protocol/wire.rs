@@ -67,7 +67,7 @@ impl<'a> Reader<'a> {
 /// Writes one whole frame, `0x00 | COBS(type | seq | body | CRC-16) | 0x00`, in a single pass:
 /// each field is added to the CRC and stuffed straight into its place in the caller's buffer
 /// (no payload buffer, no second copy). Running out of room is [`ErrorCode::BufferFull`],
-/// reported by [`Writer::finish`] (field methods return `Ok` and only count).
+/// reported by `Writer::finish` (field methods return `Ok` and only count).
 ///
 /// COBS here: the code byte of each block is reserved where the block begins and patched when
 /// it ends (at a 0x00 of the payload, or at the end). A 4-byte field without a zero byte is

@@ -38,7 +38,7 @@ impl ScanPeriod {
         Some(Self { us, q32 })
     }
 
-    /// The period [µs].
+    /// The period \[µs].
     pub const fn us(self) -> u32 {
         self.us
     }
