@@ -678,6 +678,13 @@ mod tests {
 
     extern crate std;
 
+    /// Rewrites the CRC trailer of an edited file, so that only the edit is wrong.
+    fn reseal(bytes: &mut [u8]) {
+        let n = bytes.len() - TRAILER_LEN;
+        let crc = FILE_CRC.checksum(&bytes[..n]).to_le_bytes();
+        bytes[n..].copy_from_slice(&crc);
+    }
+
     #[test]
     fn test_round_trip_every_field() {
         let bytes = encode(12);
@@ -719,9 +726,7 @@ mod tests {
         // A header that announces fewer scans than recorded leaves trailing bytes.
         let mut bytes = encode(4);
         bytes[6] = 3;
-        let n = bytes.len() - TRAILER_LEN;
-        let crc = FILE_CRC.checksum(&bytes[..n]).to_le_bytes();
-        bytes[n..].copy_from_slice(&crc);
+        reseal(&mut bytes);
         let mut r = VectorReader::new(&bytes).unwrap();
         for _ in 0..3 {
             assert!(r.next_scan().unwrap().is_some());
@@ -739,9 +744,7 @@ mod tests {
             .position(|w| w == limits)
             .unwrap();
         bytes[at] = 0x10;
-        let n = bytes.len() - TRAILER_LEN;
-        let crc = FILE_CRC.checksum(&bytes[..n]).to_le_bytes();
-        bytes[n..].copy_from_slice(&crc);
+        reseal(&mut bytes);
         let mut r = VectorReader::new(&bytes).unwrap();
         assert_eq!(r.next_scan(), Err(ReplayError::BadFlags(at)));
     }
