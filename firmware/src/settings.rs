@@ -16,9 +16,11 @@
 //! ≈ 7.23 V.
 
 use crate::elevation::ElevationConfig;
+use crate::image::Jack;
 use crate::units::{
-    Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
-    MetresPerSecondSquared, PerSecond, Ratio,
+    CountsPerDegreePerSecond, CountsPerMetrePerSecond, Degrees, DegreesPerSecond,
+    DegreesPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerSecond, Ratio,
+    ScanPeriod,
 };
 
 // ---- Table 1 of the article -------------------------------------------------------------
@@ -47,12 +49,12 @@ pub const LINEAR_ACCURACY_M: Metres = Metres::lit("0.00005");
 /// The article's deadband (§II): the SRDC drives only when the error exceeds 0.00127 m.
 pub const ARTICLE_DEADBAND_M: Metres = Metres::lit("0.00127");
 
-/// Travel range of one axis [m].
+/// Travel range of one axis \[m].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AxisLimits {
-    /// Lowest allowed position [m].
+    /// Lowest allowed position \[m].
     pub min_m: Metres,
-    /// Highest allowed position [m].
+    /// Highest allowed position \[m].
     pub max_m: Metres,
 }
 
@@ -83,12 +85,12 @@ pub struct TravelLimits {
 }
 
 impl TravelLimits {
-    /// Limits of the jack with channel index `jack` (0 = x, 1-2 = y, 3-5 = z).
-    pub fn for_jack(&self, jack: usize) -> AxisLimits {
+    /// Limits of a jack: those of its axis.
+    pub fn for_jack(&self, jack: Jack) -> AxisLimits {
         match jack {
-            0 => self.x,
-            1 | 2 => self.y,
-            _ => self.z,
+            Jack::X => self.x,
+            Jack::Y1 | Jack::Y2 => self.y,
+            Jack::Z1 | Jack::Z2 | Jack::Z3 => self.z,
         }
     }
 }
@@ -97,10 +99,10 @@ impl TravelLimits {
 /// [`crate::kinematics`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Geometry {
-    /// Radius of the circle of the three z jacks [m]: half the 2.04 m torus diameter (Table 1).
+    /// Radius of the circle of the three z jacks \[m]: half the 2.04 m torus diameter (Table 1).
     /// The z jacks sit at azimuths 90°, 210° and 330° (120° apart, z1 on the +y axis).
     pub torus_radius_m: Metres,
-    /// Half the distance between the two y jacks, which act along y at x = ±this [m].
+    /// Half the distance between the two y jacks, which act along y at x = ±this \[m].
     /// *Illustrative* (the article gives no figure): the torus radius.
     pub y_jack_half_baseline_m: Metres,
 }
@@ -115,17 +117,24 @@ pub struct LoopSettings {
     /// Limit on the change of the speed demand [m/s²] (Table 1: 0.025); per scan the demand
     /// changes by at most this times the scan period.
     pub accel_limit_m_per_s2: MetresPerSecondSquared,
-    /// Scan period [µs] (§V.C: 0.02 s).
+    /// Scan period \[µs] (§V.C: 0.02 s).
     pub scan_period_us: u32,
+}
+
+impl LoopSettings {
+    /// The scan period; `None` unless it is below a second (validation asks 1-100 ms).
+    pub fn scan_period(&self) -> Option<ScanPeriod> {
+        ScanPeriod::from_us(self.scan_period_us)
+    }
 }
 
 /// Hysteresis deadband on the position error of each jack: a stopped jack starts when
 /// `|error| > start_m`; a moving jack stops when `|error| < stop_m`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DeadbandSettings {
-    /// Start threshold [m].
+    /// Start threshold \[m].
     pub start_m: Metres,
-    /// Stop threshold [m] (≤ `start_m`).
+    /// Stop threshold \[m] (≤ `start_m`).
     pub stop_m: Metres,
 }
 
@@ -156,9 +165,9 @@ pub struct DacScaling {
     pub jackscrew_rev_per_m: u32,
     /// Resolver scale: this motor speed [r/min] ... (§IV.E: 3600)
     pub resolver_rpm: u32,
-    /// ... gives this feedback voltage [mV] (§IV.E: 8000).
+    /// ... gives this feedback voltage \[mV] (§IV.E: 8000).
     pub resolver_mv: u32,
-    /// DAC full scale [mV] at word ±32768 (±10 V).
+    /// DAC full scale \[mV] at word ±32768 (±10 V).
     pub dac_full_scale_mv: u32,
 }
 
@@ -166,7 +175,7 @@ impl DacScaling {
     /// DAC counts per deg/s of a rotation drive with `gear_ratio` motor rad per ring rad
     /// (`I16F16`, rounded down): `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)`.
     /// `None` when a factor is zero or it does not fit.
-    pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<DegreesPerSecond> {
+    pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<CountsPerDegreePerSecond> {
         let num = u128::from(gear_ratio)
             .checked_mul(60)?
             .checked_mul(u128::from(self.resolver_mv))?
@@ -179,13 +188,13 @@ impl DacScaling {
         i32::try_from(bits)
             .ok()
             .filter(|&b| b > 0)
-            .map(DegreesPerSecond::from_bits)
+            .map(CountsPerDegreePerSecond::from_bits)
     }
 
     /// DAC counts per m/s of jack speed demand (rounded to the nearest count per m/s):
     /// `Ng·Nj·60·resolver_mV·32768 / (resolver_rpm·dac_mV)`. `None` when a factor is zero or the
     /// result overflows.
-    pub fn counts_per_m_per_s(&self) -> Option<u32> {
+    pub fn counts_per_m_per_s(&self) -> Option<CountsPerMetrePerSecond> {
         let num = u64::from(self.gear_ratio)
             .checked_mul(u64::from(self.jackscrew_rev_per_m))?
             .checked_mul(60)?
@@ -196,19 +205,22 @@ impl DacScaling {
             return None;
         }
         let q = num.checked_add(den / 2)? / den;
-        u32::try_from(q).ok().filter(|&q| q > 0)
+        u32::try_from(q)
+            .ok()
+            .filter(|&q| q > 0)
+            .map(CountsPerMetrePerSecond::new)
     }
 }
 
 /// Tolerances of the jack interlocks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tolerances {
-    /// Largest allowed skew between the jacks of one axis beyond the commanded skew [m]
+    /// Largest allowed skew between the jacks of one axis beyond the commanded skew \[m]
     /// (y1 − y2; max − min of z1..z3). *Illustrative*: 1 mm, 20× the accuracy, far inside what
     /// the universal joints would have to absorb.
     pub skew_m: Metres,
     /// A transducer reading further than this outside the soft travel limits is out of range
-    /// (a broken or shorted transducer) [m]. *Illustrative*: 20 mm, beyond the final limits.
+    /// (a broken or shorted transducer) \[m]. *Illustrative*: 20 mm, beyond the final limits.
     pub transducer_margin_m: Metres,
     /// A jack counts as driven when its speed demand is at least this [m/s]. *Illustrative*:
     /// 0.1 mm/s, 2 µm = 20 transducer LSBs per scan.
@@ -216,7 +228,7 @@ pub struct Tolerances {
     /// A reading that does not change for this many consecutive driven scans is a stuck
     /// transducer (0.5 s at 20 ms).
     pub stuck_scans: u16,
-    /// Following-error window [scans]: over this many consecutive driven scans the measured
+    /// Following-error window \[scans]: over this many consecutive driven scans the measured
     /// travel must reach `following_min_progress` of the commanded travel (0.5 s at 20 ms).
     pub following_window_scans: u16,
     /// Least fraction of the commanded travel a driven jack must make over one window.
@@ -227,10 +239,10 @@ pub struct Tolerances {
 /// Time limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Timeouts {
-    /// No valid SRC command for this long [µs] raises `SRC_TIMEOUT` and holds position
+    /// No valid SRC command for this long \[µs] raises `SRC_TIMEOUT` and holds position
     /// (five missed 50 Hz commands: 100 ms).
     pub src_command_us: u32,
-    /// A gap between two scans longer than this [µs] trips `WATCHDOG` (three periods: 60 ms).
+    /// A gap between two scans longer than this \[µs] trips `WATCHDOG` (three periods: 60 ms).
     pub watchdog_us: u32,
     /// This many consecutive overrunning scans trip the latched `SCAN_OVERRUN` fault.
     pub overrun_trip_scans: u8,
@@ -239,20 +251,20 @@ pub struct Timeouts {
 /// The rotation axis and its dual-drive anti-backlash pair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RotationSettings {
-    /// The three feed-cone positions [deg]. *Illustrative*: −120°, 0°, +120°.
+    /// The three feed-cone positions \[deg]. *Illustrative*: −120°, 0°, +120°.
     pub feeds_deg: [Degrees; 3],
-    /// Lowest allowed angle [deg]. *Illustrative*: −185° (cable wrap of just over a turn).
+    /// Lowest allowed angle \[deg]. *Illustrative*: −185° (cable wrap of just over a turn).
     pub min_deg: Degrees,
-    /// Highest allowed angle [deg]. *Illustrative*: +185°.
+    /// Highest allowed angle \[deg]. *Illustrative*: +185°.
     pub max_deg: Degrees,
     /// Speed limit [deg/s] (Table 1: 4).
     pub speed_limit_deg_per_s: DegreesPerSecond,
     /// Acceleration of the trapezoidal profile [deg/s²] (Table 1: 1).
     pub accel_deg_per_s2: DegreesPerSecondSquared,
-    /// In position when the error is within this [deg] (Table 1 accuracy: 0.0022).
+    /// In position when the error is within this \[deg] (Table 1 accuracy: 0.0022).
     pub in_position_deg: Degrees,
     /// Position-loop gain around the profile [1/s]. *Illustrative*: 5.
-    pub kp_per_s: DegreesPerSecond,
+    pub kp_per_s: PerSecond,
     /// Motor radians per ring radian of each rotation drive (gearbox × pinion/ring).
     /// *Illustrative* (the article gives no figure): 4000 (16:1 × 250:1), the value of the
     /// plant's `assembly.toml`. With the resolver scale of [`DacScaling`] the DAC chain is
@@ -267,13 +279,13 @@ pub struct RotationSettings {
     /// No preload above this profile speed [deg/s] (linear, continuous fade in between).
     /// *Illustrative*: 1.0.
     pub preload_zero_above_deg_per_s: DegreesPerSecond,
-    /// Largest allowed |profile − measured| [deg]. *Illustrative*: 2°.
+    /// Largest allowed |profile − measured| \[deg]. *Illustrative*: 2°.
     pub following_tolerance_deg: Degrees,
-    /// An encoder reading further than this outside the axis limits is out of range [deg].
+    /// An encoder reading further than this outside the axis limits is out of range \[deg].
     pub transducer_margin_deg: Degrees,
-    /// Angle at which the home switch is actuated [deg].
+    /// Angle at which the home switch is actuated \[deg].
     pub home_deg: Degrees,
-    /// With the home switch actuated the encoder must read within this of `home_deg` [deg];
+    /// With the home switch actuated the encoder must read within this of `home_deg` \[deg];
     /// zero disables the check.
     pub home_window_deg: Degrees,
 }
@@ -352,7 +364,7 @@ impl Default for Settings {
                 speed_limit_deg_per_s: ROTATION_SPEED_LIMIT_DEG_PER_S,
                 accel_deg_per_s2: ROTATION_ACCEL_DEG_PER_S2,
                 in_position_deg: ROTATION_ACCURACY_DEG,
-                kp_per_s: const { DegreesPerSecond::lit("5") },
+                kp_per_s: const { PerSecond::lit("5") },
                 gear_ratio: 4000,
                 preload_counts: 1638,
                 preload_full_below_deg_per_s: const { DegreesPerSecond::lit("0.5") },
@@ -490,7 +502,7 @@ impl Settings {
             in_range(
                 p.accel_limit_m_per_s2,
                 MetresPerSecondSquared::ZERO,
-                MetresPerSecondSquared::ONE,
+                const { MetresPerSecondSquared::lit("1") },
             ),
             E::AccelLimit,
         )?;
@@ -504,16 +516,17 @@ impl Settings {
             E::Deadband,
         )?;
 
+        // The speed limit is positive here: its count is the largest the loop can write.
         let full_counts = self
             .dac
             .counts_per_m_per_s()
-            .and_then(|c| speed_to_counts(p.speed_limit_m_per_s, c));
+            .map(|g| g.counts(p.speed_limit_m_per_s));
         check(matches!(full_counts, Some(c) if c <= 32_767), E::DacScaling)?;
 
         let t = &self.tolerances;
         check(
             in_range(t.skew_m, Metres::ZERO, const { Metres::lit("0.05") })
-                && t.skew_m > d.start_m.saturating_mul_int(2),
+                && t.skew_m > d.start_m * 2,
             E::SkewTolerance,
         )?;
         check(
@@ -577,22 +590,21 @@ impl Settings {
             E::RotationAccel,
         )?;
         check(
-            in_range(r.in_position_deg, Degrees::ZERO, Degrees::ONE),
+            in_range(
+                r.in_position_deg,
+                Degrees::ZERO,
+                const { Degrees::lit("1") },
+            ),
             E::RotationInPosition,
         )?;
         check(
-            in_range(
-                r.kp_per_s,
-                DegreesPerSecond::ZERO,
-                const { DegreesPerSecond::lit("20") },
-            ),
+            in_range(r.kp_per_s, PerSecond::ZERO, const { PerSecond::lit("20") }),
             E::RotationKp,
         )?;
         let full_rot = self
             .dac
             .counts_per_deg_per_s(r.gear_ratio)
-            .and_then(|g| r.speed_limit_deg_per_s.checked_mul(g))
-            .map(|c| c.to_num::<i32>());
+            .and_then(|g| g.checked_counts_floor(r.speed_limit_deg_per_s));
         check(matches!(full_rot, Some(c) if c <= 32_767), E::RotationDac)?;
         check(
             r.preload_counts >= 0
@@ -632,14 +644,6 @@ fn check(ok: bool, err: SettingsError) -> Result<(), SettingsError> {
     }
 }
 
-/// DAC counts for a speed `v` at `counts_per_m_per_s` (rounded, absolute value); `None` on
-/// overflow. Used by validation only; the scan uses [`crate::position_loop`].
-fn speed_to_counts(v: MetresPerSecond, counts_per_m_per_s: u32) -> Option<i64> {
-    let bits = i64::from(v.to_bits().unsigned_abs());
-    bits.checked_mul(i64::from(counts_per_m_per_s))
-        .map(|p| (p + (1 << 23)) >> 24)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -652,7 +656,8 @@ mod tests {
 
     #[test]
     fn test_dac_chain_matches_resolver_convention() {
-        let c = Settings::default().dac.counts_per_m_per_s().unwrap();
+        let gain = Settings::default().dac.counts_per_m_per_s().unwrap();
+        let c = gain.get();
         // v·Ng·Nj [rad/s] / (3600 r/min per 8 V) · 32768/10, in f64.
         let ng = 16.0;
         let nj = 2.0 * core::f64::consts::PI * 2667.0;
@@ -664,15 +669,15 @@ mod tests {
         );
         assert_eq!(c, 18_643_681);
         // Full speed ≈ 7.23 V.
-        let full = speed_to_counts(SPEED_LIMIT_M_PER_S, c).unwrap();
+        let full = gain.counts(SPEED_LIMIT_M_PER_S);
         let volts = full as f64 * 10.0 / 32768.0;
         assert!((volts - 7.226).abs() < 0.01, "{volts}");
         // Rotation: 4000 motor rad per ring rad, resolver 47.124 rad/s per V.
-        let g: f64 = Settings::default()
+        let g = Settings::default()
             .dac
             .counts_per_deg_per_s(4000)
             .unwrap()
-            .to_num();
+            .to_f64();
         let reference = 4000.0 * core::f64::consts::PI / 180.0 / rad_per_s_per_v * 3276.8;
         assert!((g - reference).abs() < 1e-4, "{g} vs {reference}");
         assert!((4.0 * g * 10.0 / 32768.0 - 5.926).abs() < 0.001);

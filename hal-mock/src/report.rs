@@ -286,7 +286,9 @@ impl Resolution {
                 }
             }
             Resolution::Mode => mode_name(v).to_string(),
-            Resolution::Interlocks => crate::scenario::record::interlock_names(v as u32),
+            Resolution::Interlocks => crate::scenario::record::interlock_names(
+                firmware::interlocks::Interlocks::from_bits_retain(v as u32),
+            ),
             Resolution::Drives => {
                 let mask = v as u32;
                 let names: Vec<&str> = DRIVE_NAMES

@@ -16,6 +16,7 @@
 
 use std::collections::VecDeque;
 
+use firmware::interlocks::Interlocks;
 use firmware::protocol::{
     Ack, FaultAck, Message, Mode, PositionCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status,
     TableChunk, TableMessage, TxSequence, CHUNK_POINTS, DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
@@ -58,8 +59,8 @@ pub fn table_from_csv(text: &str) -> Result<Vec<TablePoint>, CsvError> {
         )));
     }
     let l = OffsetLimits::TABLE_1;
-    let (ymin, ymax) = (l.y_min.to_num::<f64>(), l.y_max.to_num::<f64>());
-    let (zmin, zmax) = (l.z_min.to_num::<f64>(), l.z_max.to_num::<f64>());
+    let (ymin, ymax) = (l.y_min.to_f64(), l.y_max.to_f64());
+    let (zmin, zmax) = (l.z_min.to_f64(), l.z_max.to_f64());
     let mut points: Vec<TablePoint> = Vec::with_capacity(t.rows.len());
     for (line, row) in &t.rows {
         let (el, y_m, z_m) = (row[0], row[1] * sy, row[2] * sz);
@@ -257,8 +258,9 @@ impl SrcSim {
         self.wanted_mode = None;
     }
 
-    /// Queue a fault acknowledge of the interlocks in `mask` (`u32::MAX`: all).
-    pub fn acknowledge(&mut self, mask: u32) {
+    /// Queue a fault acknowledge of the interlocks in `mask` (`FaultAck::ALL.interlock_mask`:
+    /// all).
+    pub fn acknowledge(&mut self, mask: Interlocks) {
         self.queue.push_back(SrcMessage::FaultAck(FaultAck {
             interlock_mask: mask,
         }));
@@ -450,7 +452,7 @@ impl SrcSim {
 mod tests {
     use super::*;
     use crate::serial::{Link, LinkConfig};
-    use firmware::protocol::{Ack, FeedCone, RotationCommand, SrcDecoder};
+    use firmware::protocol::{Ack, FeedCone, RotationCommand, SrcDecoder, StatusFlags};
     use firmware::table::{table_crc, OffsetLimits, OffsetTable, TableStore};
 
     /// A minimal board end: decodes with the firmware's decoder, applies table messages to the
@@ -467,9 +469,9 @@ mod tests {
     fn status(mode: Mode) -> Status {
         Status {
             mode,
-            flags: 0,
-            active_interlocks: 0,
-            latched_interlocks: 0,
+            flags: StatusFlags::empty(),
+            active_interlocks: Interlocks::empty(),
+            latched_interlocks: Interlocks::empty(),
             jack_position_nm: [0; 6],
             jack_error_nm: [0; 6],
             pose_x_nm: 0,

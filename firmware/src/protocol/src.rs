@@ -3,6 +3,7 @@
 use super::wire::{Reader, Writer};
 use super::{ErrorCode, Message, Mode};
 use crate::image::Jack;
+use crate::interlocks::Interlocks;
 use crate::table::{TablePoint, TABLE_MAX_POINTS};
 
 /// Type byte of [`SrcMessage::Position`].
@@ -24,7 +25,7 @@ pub const TYPE_TABLE_COMMIT: u8 = 0x12;
 /// converted, validated and CRC'd in the scan that receives it, about 230 target instructions
 /// per point, so it bounds the worst scan (PROTOCOL.md §8); a 91-point table is 46 chunks.
 pub const CHUNK_POINTS: usize = 2;
-/// Rotation angles are `0 ≤ angle < 360 deg` [µdeg].
+/// Rotation angles are `0 ≤ angle < 360 deg` \[µdeg].
 pub const ROTATION_ANGLE_MAX_UDEG: i32 = 360_000_000;
 /// Jog speed range: ±1000 ‰ of the axis' maximum speed.
 pub const JOG_SPEED_MAX_PERMILLE: i16 = 1000;
@@ -61,7 +62,7 @@ impl FeedCone {
 pub enum RotationCommand {
     /// Face this feed cone (its angle comes from the controller's settings).
     Feed(FeedCone),
-    /// Go to this angle, `0 ≤ angle < 360 deg` [µdeg].
+    /// Go to this angle, `0 ≤ angle < 360 deg` \[µdeg].
     AngleUdeg(i32),
 }
 
@@ -69,11 +70,11 @@ pub enum RotationCommand {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PositionCommand {
-    /// Subreflector x [nm].
+    /// Subreflector x \[nm].
     pub x_nm: i32,
-    /// Subreflector y [nm] (in auto mode the table's y offset is added by the controller).
+    /// Subreflector y \[nm] (in auto mode the table's y offset is added by the controller).
     pub y_nm: i32,
-    /// Subreflector z [nm] (in auto mode the table's z offset is added by the controller).
+    /// Subreflector z \[nm] (in auto mode the table's z offset is added by the controller).
     pub z_nm: i32,
     /// Rotation about z.
     pub rotation: RotationCommand,
@@ -83,8 +84,16 @@ pub struct PositionCommand {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FaultAck {
-    /// Latched interlock bits to clear (`0xFFFF_FFFF`: all); bits whose condition persists stay.
-    pub interlock_mask: u32,
+    /// Latched interlocks to clear (all or nothing, see [`crate::interlocks`]); on the wire a
+    /// `u32`, reserved bits included (`0xFFFF_FFFF`: all, [`FaultAck::ALL`]).
+    pub interlock_mask: Interlocks,
+}
+
+impl FaultAck {
+    /// Acknowledge everything latched: mask `0xFFFF_FFFF`.
+    pub const ALL: Self = Self {
+        interlock_mask: Interlocks::from_bits_retain(u32::MAX),
+    };
 }
 
 /// The axis a jog moves.
@@ -210,7 +219,7 @@ impl Message for SrcMessage {
                 }
             }
             TYPE_FAULT_ACK => {
-                let interlock_mask = r.u32()?;
+                let interlock_mask = Interlocks::from_bits_retain(r.u32()?);
                 r.finish()?;
                 SrcMessage::FaultAck(FaultAck { interlock_mask })
             }
@@ -287,7 +296,7 @@ impl Message for SrcMessage {
                 }
             }
             SrcMessage::ModeRequest(mode) => w.u8(*mode as u8),
-            SrcMessage::FaultAck(a) => w.u32(a.interlock_mask),
+            SrcMessage::FaultAck(a) => w.u32(a.interlock_mask.bits()),
             SrcMessage::Jog(j) => {
                 let axis = match j.axis {
                     JogAxis::Jack(jack) => jack as u8,

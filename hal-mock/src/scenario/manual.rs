@@ -5,6 +5,7 @@
 //! (absolute position commands, no offset table), waits until it is there and the jacks rest,
 //! then changes the commanded x, y or z. Every scan is recorded.
 
+use firmware::interlocks::Interlocks;
 use firmware::protocol::{Mode, PositionCommand};
 use firmware::settings::Settings;
 use plant_sim::assembly::{AssemblyInputs, JACKS};
@@ -69,7 +70,7 @@ pub struct MoveRun {
     /// The controller reached manual mode before the command.
     pub manual_reached: bool,
     /// Interlock bits active or latched at any scan.
-    pub interlocks_seen: u32,
+    pub interlocks_seen: Interlocks,
     /// Simulated time of the whole run [s].
     pub sim_s: f64,
 }
@@ -156,7 +157,7 @@ pub fn run_move(
     profile: CommandProfile,
     duration_s: f64,
 ) -> Result<MoveRun, ScenarioError> {
-    let feed2 = settings.rotation.feeds_deg[1].to_num::<f64>();
+    let feed2 = settings.rotation.feeds_deg[1].to_f64();
     let mut hil = standing_hil(opts, settings, article_drive, feed2, 2, Mode::Manual)?;
     let command = hil.src.command();
     let settle_s = 2.0;
@@ -170,7 +171,7 @@ pub fn run_move(
         target_m: Vec::new(),
         motor_starts: [0; JACKS],
         manual_reached,
-        interlocks_seen: 0,
+        interlocks_seen: Interlocks::empty(),
         sim_s: 0.0,
     };
     let mut acted_at: Option<u64> = None;
@@ -207,7 +208,7 @@ pub fn run_move(
         // Position after the step that followed scan k0 + n - 1 is the plant at n·T.
         run.t_s.push((hil.scans() - k0 + 1) as f64 * 0.02);
         run.travel_m.push(rel);
-        let target = hil.controller.jacks()[j].target_m.to_num::<f64>();
+        let target = hil.controller.jacks()[j].target_m.to_f64();
         run.target_m.push(target - start[j]);
         let h = hil.harness.borrow();
         for (d, last) in last_dac.iter_mut().enumerate() {

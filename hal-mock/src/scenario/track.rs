@@ -42,7 +42,7 @@ pub const FEED_SETTLE_MARGIN_S: f64 = 26.0;
 
 fn feed_angle_deg(opts: &Options, feed: u8) -> f64 {
     let i = usize::from(feed.saturating_sub(1)).min(2);
-    opts.settings.rotation.feeds_deg[i].to_num::<f64>()
+    opts.settings.rotation.feeds_deg[i].to_f64()
 }
 
 /// Run the default track scenario (the built-in pass, stretched to `opts.duration_s` if set).
@@ -145,20 +145,22 @@ pub fn track_pass(
         .filter(|&&v| v)
         .count();
     let status = hil.src.last_status().copied();
-    let table_ok =
-        status.is_some_and(|s| s.flags & firmware::protocol::flags::TABLE_DOWNLOADED != 0);
+    let table_ok = status.is_some_and(|s| {
+        s.flags
+            .contains(firmware::protocol::StatusFlags::TABLE_DOWNLOADED)
+    });
     let rot_err = (hil.plant.pose().rotation_deg - top_angle).abs();
     let feed_settle_s = rot_last_outside_s - feed_change_s;
     let route_deg = shortest_route_deg(
         start_angle,
         top_angle,
-        opts.settings.rotation.min_deg.to_num::<f64>(),
-        opts.settings.rotation.max_deg.to_num::<f64>(),
+        opts.settings.rotation.min_deg.to_f64(),
+        opts.settings.rotation.max_deg.to_f64(),
     )
     .unwrap_or(0.0)
     .abs();
-    let v = opts.settings.rotation.speed_limit_deg_per_s.to_num::<f64>();
-    let a = opts.settings.rotation.accel_deg_per_s2.to_num::<f64>();
+    let v = opts.settings.rotation.speed_limit_deg_per_s.to_f64();
+    let a = opts.settings.rotation.accel_deg_per_s2.to_f64();
     let least_s = if route_deg > 0.0 {
         route_deg / v + v / a
     } else {
