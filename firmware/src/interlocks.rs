@@ -12,7 +12,7 @@
 //! | 0 | `ESTOP` | e-stop loop open | safe state, latched |
 //! | 1 | `DRIVE_FAULT` | drive-ready lost (any mode but off), or a HAL write failed | safe, latched |
 //! | 2 | `XDCR_FAULT` | ADC fault code; reading beyond travel ± margin; reading frozen for `stuck_scans` while driven (jack: speed demand ≥ `driven_speed_m_per_s`; rotation: ≥ 1/40 of its speed limit, 0.1 deg/s); rotation encoder off its home window while the home switch is actuated | safe, latched |
-//! | 3 | `FINAL_LIMIT` | a final-limit switch trips (rising edge) | safe, latched; after the acknowledge, motion away from the switch only |
+//! | 3 | `FINAL_LIMIT` | a final-limit switch trips: latched on its rising edge, active while it is held | safe, latched; acknowledgeable from the scan after the edge even while held; then motion away from the switch only |
 //! | 4 | `FOLLOWING_ERR` | jack: over a window of driven scans the travel is below a fraction of the commanded travel; rotation: \|profile − angle\| above tolerance | safe, latched |
 //! | 5 | `SKEW_Y` | \|(y1 − y2) − commanded (y1 − y2)\| above tolerance | safe, latched |
 //! | 6 | `SKEW_Z` | spread of z1..z3 errors above tolerance | safe, latched |
