@@ -17,7 +17,7 @@ if ! command -v arm-none-eabi-objdump >/dev/null; then
         || { apt-get update -qq && apt-get install -y -qq --no-install-recommends binutils-arm-none-eabi >/dev/null; }
 fi
 dir="${CARGO_TARGET_DIR:-$root/target}/panic-report"
-scripts/cargo-target.sh build -p firmware --bins --release --features panic-report \
+scripts/cargo-target.sh build -p srdc --bins --release --features panic-report \
     --target-dir "$dir"
 report=budgets/panic-paths.txt
 {
@@ -42,8 +42,8 @@ report=budgets/panic-paths.txt
                 }' |
             while IFS=$'\t' read -r addr fn callee; do
                 chain="$(arm-none-eabi-addr2line -i -e "$elf" "0x$addr" |
-                    sed -E 's|^.*/(firmware/src/)|\1|; s|^.*/registry/src/[^/]+/||; s|^/rustc/[0-9a-f]+/||' |
-                    awk 'NR == 1 || /^firmware\/src\// { printf "%s%s", (n++ ? " <- " : ""), $0 }')"
+                    sed -E 's#^.*/((firmware|srdc|boards/[^/]+)/src/)#\1#; s|^.*/registry/src/[^/]+/||; s|^/rustc/[0-9a-f]+/||' |
+                    awk 'NR == 1 || /^(firmware|srdc|boards\/[^\/]+)\/src\// { printf "%s%s", (n++ ? " <- " : ""), $0 }')"
                 echo "$bin: $fn -> $callee | $chain"
             done | sed -E 's/::h[0-9a-f]{16}//g' | sort -u
     done

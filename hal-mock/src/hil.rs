@@ -12,6 +12,10 @@
 //! 6. the DAC words, enables and brakes go into the plant, which advances to the next scan
 //!    (20 ms, or the scan's execution time if it overran), and the sensors are sampled.
 //!
+//! Step 2 runs on this host's controller (hardware-in-the-loop), or, with a [`Target`] set, on
+//! a processor of its own that is handed the devices' words and whose writes are applied to the
+//! same devices (processor-in-the-loop, [`crate::pil`]); every other step is the same code.
+//!
 //! Faults that concern the cabinet rather than the physics (link loss, corruption, a bad table
 //! download, a slow scan) are flags in the assembly's [`FaultSet`](plant_sim::assembly::FaultSet); the runner turns them into
 //! link states, SRC behaviour and simulated execution time here.
@@ -19,7 +23,7 @@
 use firmware::cabinet::{Cabinet, CabinetPins, ScanReport};
 use firmware::controller::Controller;
 use firmware::image::{InputImage, OutputImage, ADC_ROTATION, DAC_CHANNELS};
-use firmware::protocol::{Mode, PositionCommand, RotationCommand};
+use firmware::protocol::{Mode, PositionCommand, RotationCommand, Status};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::{table_crc, TablePoint};
 use plant_sim::assembly::{Assembly, AssemblyInputs, SensorSample};
@@ -61,6 +65,30 @@ pub const NOMINAL_EXEC_US: u32 = 200;
 /// A per-scan hook: it sees every scan's input and output image (for recording replay vectors,
 /// or for checks that look inside a scan).
 pub type Observer = Box<dyn FnMut(&InputImage, &OutputImage)>;
+
+/// A processor that runs the firmware's scan instead of this host's controller (PIL).
+pub trait Target {
+    /// Runs one scan on the target: it reads the words `cabinet`'s devices give now and its
+    /// writes are applied to the same devices, as `Cabinet::scan` on the host would do.
+    fn scan(&mut self, cabinet: &mut VirtualCabinet) -> Result<TargetScan, HilError>;
+
+    /// The board was reset by its watchdog: the target starts again from its reset vector.
+    fn restart(&mut self) -> Result<(), HilError>;
+
+    /// Ends the run; returns the target's own figures for the report.
+    fn finish(&mut self) -> Result<Vec<(String, serde_json::Value)>, HilError>;
+}
+
+/// What a [`Target`] reports of one scan.
+#[derive(Clone, Debug)]
+pub struct TargetScan {
+    /// The cabinet's report, in the target's clock.
+    pub report: ScanReport,
+    /// The bytes the target sent to the SRC this scan.
+    pub src_tx: Vec<u8>,
+    /// The status the target sent this scan (its mode and interlocks), if one decoded.
+    pub status: Option<Status>,
+}
 
 /// How a HIL run is set up.
 #[derive(Clone, Debug)]
@@ -110,6 +138,8 @@ pub enum HilError {
     Settings(SettingsError),
     /// The plant refused an input.
     Plant(plant_sim::assembly::AssemblyError),
+    /// The target (PIL) failed: what happened, with its last output.
+    Target(String),
 }
 
 impl std::fmt::Display for HilError {
@@ -117,6 +147,7 @@ impl std::fmt::Display for HilError {
         match self {
             HilError::Settings(e) => write!(f, "controller settings refused: {e:?}"),
             HilError::Plant(e) => write!(f, "plant refused an input: {e:?}"),
+            HilError::Target(why) => write!(f, "target: {why}"),
         }
     }
 }
@@ -230,6 +261,9 @@ pub struct Hil {
     reboots: u64,
     /// A reboot happened; the SRC downloads the table again once the status shows it gone.
     redownload_pending: bool,
+    /// The processor that runs the scan, if not this host's controller.
+    target: Option<Box<dyn Target>>,
+    last_target_scan: Option<TargetScan>,
 }
 
 impl Hil {
@@ -296,7 +330,62 @@ impl Hil {
             boot_until_us: None,
             reboots: 0,
             redownload_pending: false,
+            target: None,
+            last_target_scan: None,
         })
+    }
+
+    /// Runs the scans on `target` from now on instead of this host's controller (which then
+    /// stays as built and unused: read the mode and interlocks with [`Hil::mode`] and
+    /// [`Hil::interlocks`]). The observer is not called for a target's scans.
+    pub fn set_target(&mut self, target: Box<dyn Target>) {
+        self.target = Some(target);
+    }
+
+    /// Ends the target's run and returns its figures (none without a target).
+    pub fn finish_target(&mut self) -> Result<Vec<(String, serde_json::Value)>, HilError> {
+        match self.target.as_mut() {
+            Some(t) => t.finish(),
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// The controller's mode after the last scan: the host controller's, or the one the
+    /// target reported in its status (off before its first).
+    pub fn mode(&self) -> Mode {
+        match &self.target {
+            None => self.controller.mode(),
+            Some(_) => self
+                .last_target_scan
+                .as_ref()
+                .and_then(|s| s.status)
+                .map_or(Mode::Off, |s| s.mode),
+        }
+    }
+
+    /// The interlocks after the last scan, `(active, latched)`, from the host controller or
+    /// from the target's status.
+    pub fn interlocks(&self) -> (u32, u32) {
+        match &self.target {
+            None => {
+                let il = self.controller.interlocks();
+                (il.active(), il.latched())
+            }
+            Some(_) => self
+                .last_target_scan
+                .as_ref()
+                .and_then(|s| s.status)
+                .map_or((0, 0), |s| (s.active_interlocks, s.latched_interlocks)),
+        }
+    }
+
+    /// The bytes the board sent to the SRC in the last scan (status and acknowledgements).
+    pub fn last_src_tx(&self) -> &[u8] {
+        match (&self.target, &self.last_target_scan) {
+            (None, _) => &self.controller.output().src_tx,
+            (Some(_), Some(s)) => &s.src_tx,
+            (Some(_), None) => &[],
+        }
     }
 
     /// Install a per-scan observer.
@@ -349,6 +438,10 @@ impl Hil {
     /// watchdog re-armed and its relay closed.
     fn boot(&mut self, now_us: u64) -> Result<(), HilError> {
         self.controller = Controller::new(self.settings).map_err(HilError::Settings)?;
+        if let Some(t) = self.target.as_mut() {
+            t.restart()?;
+            self.last_target_scan = None;
+        }
         let mut h = self.harness.borrow_mut();
         h.watchdog_tripped = false;
         h.watchdog_last_feed_us = now_us;
@@ -421,10 +514,21 @@ impl Hil {
         }
         let running = self.boot_until_us.is_none();
         if running {
-            let report = self.cabinet.scan(&mut self.controller);
-            if let Some(obs) = self.observer.as_mut() {
-                obs(self.cabinet.input_image(), self.controller.output());
-            }
+            let report = match self.target.as_mut() {
+                None => {
+                    let report = self.cabinet.scan(&mut self.controller);
+                    if let Some(obs) = self.observer.as_mut() {
+                        obs(self.cabinet.input_image(), self.controller.output());
+                    }
+                    report
+                }
+                Some(t) => {
+                    let s = t.scan(&mut self.cabinet)?;
+                    let report = s.report;
+                    self.last_target_scan = Some(s);
+                    report
+                }
+            };
             self.last_report = Some(report);
             self.scans += 1;
         }

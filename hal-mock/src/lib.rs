@@ -12,6 +12,7 @@ pub mod cputime;
 pub mod dac;
 pub mod harness;
 pub mod hil;
+pub mod pil;
 pub mod pins;
 pub mod profile;
 pub mod report;

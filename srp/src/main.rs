@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod cli_error;
 mod paper;
+mod pil;
 mod plot;
 mod scenarios;
 mod step;
@@ -31,6 +32,8 @@ enum Command {
     Step(step::Args),
     /// Hardware-in-the-loop: a realistic antenna pass with the firmware in the loop (main job).
     Track(scenarios::TrackArgs),
+    /// Processor-in-the-loop: the same pass with the release `srdc` image under QEMU.
+    Pil(pil::Args),
     /// HIL: the article's four steps per axis, and the single-jack check against plant-sim.
     Steps(scenarios::ScenarioArgs),
     /// HIL: the article's 1.27 mm deadband against the default on small steps and a ramp.
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Paper(args) => paper::run(args),
         Command::Step(args) => step::run(args),
         Command::Track(args) => scenarios::run_track(args),
+        Command::Pil(args) => pil::run(args),
         Command::Steps(args) => scenarios::run_named("steps", args),
         Command::Deadband(args) => scenarios::run_named("deadband", args),
         Command::FeedChange(args) => scenarios::run_named("feed-change", args),

@@ -299,11 +299,22 @@ fn run_outcomes(
 
 /// Run `srp track`.
 pub fn run_track(args: TrackArgs) -> Result<ExitCode, CliError> {
+    run_track_on(args, "track", None)
+}
+
+/// Run the track pass with the scans on `target` (`srp pil`) or on this host's controller,
+/// reported under `name` (output folder `out/<name>/` by default).
+pub(crate) fn run_track_on(
+    args: TrackArgs,
+    name: &str,
+    target: Option<Box<dyn hal_mock::hil::Target>>,
+) -> Result<ExitCode, CliError> {
     let opts = options(&args.common, args.duration)?;
-    let mut bar = Bar::new("track", args.common.json);
-    let o = scenario::track::track(&opts, &mut |f| bar.update(f)).map_err(scenario_error)?;
+    let mut bar = Bar::new(name, args.common.json);
+    let o =
+        scenario::track::track_on(&opts, &mut |f| bar.update(f), target).map_err(scenario_error)?;
     bar.finish();
-    run_outcomes("track", &args.common, vec![o])
+    run_outcomes(name, &args.common, vec![o])
 }
 
 /// The scenario groups `srp scenarios` runs, in order.

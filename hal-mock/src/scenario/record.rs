@@ -187,8 +187,7 @@ impl Recorder {
         for (p, i) in self.peak_current_a.iter_mut().zip(plant.motor_currents_a()) {
             *p = p.max(i.abs());
         }
-        let il = hil.controller.interlocks();
-        let (active, latched) = (il.active(), il.latched());
+        let (active, latched) = hil.interlocks();
         if active != self.last_active || latched != self.last_latched {
             self.interlock_events(t_s, active, latched);
         }
@@ -197,7 +196,7 @@ impl Recorder {
             let pose = plant.pose();
             let j = plant.jack_positions_m();
             let i = plant.motor_currents_a();
-            let mode = f64::from(hil.controller.mode() as u8);
+            let mode = f64::from(hil.mode() as u8);
             let mut row = vec![
                 t_s,
                 plant.inputs().elevation_deg,

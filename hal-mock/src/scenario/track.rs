@@ -14,7 +14,7 @@ use firmware::protocol::Mode;
 
 use super::record::Recorder;
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
-use crate::hil::{table_from_plant, Hil, HilConfig};
+use crate::hil::{table_from_plant, Hil, HilConfig, Target};
 use crate::profile::PassProfile;
 use crate::report::Check;
 
@@ -35,6 +35,16 @@ fn feed_angle_deg(opts: &Options, feed: u8) -> f64 {
 
 /// Run the track scenario.
 pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, ScenarioError> {
+    track_on(opts, progress, None)
+}
+
+/// Run the track scenario with the scans on `target` (processor-in-the-loop) instead of this
+/// host's controller when one is given; its own figures join the outcome's.
+pub fn track_on(
+    opts: &Options,
+    progress: Progress<'_>,
+    target: Option<Box<dyn Target>>,
+) -> Result<Outcome, ScenarioError> {
     let profile = match opts.duration_s {
         None => PassProfile::TRACK,
         Some(d) => PassProfile::TRACK.stretched_to(d).ok_or_else(|| {
@@ -70,6 +80,9 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         ..HilConfig::tracking(opts.settings, Some(table), FEED_START)
     };
     let mut hil = Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t)))?;
+    if let Some(t) = target {
+        hil.set_target(t);
+    }
 
     let wall = Instant::now();
     let cpu0 = crate::cputime::thread_cpu_s();
@@ -88,7 +101,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
             c.rotation = Hil::feed_command(FEED_TOP);
             hil.src.set_command(c);
         }
-        let mode = Some(hil.controller.mode());
+        let mode = Some(hil.mode());
         if mode == Some(Mode::Auto) && auto_at_s.is_none() {
             auto_at_s = Some(t);
         }
@@ -109,6 +122,7 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
     progress(1.0);
     let wall_s = wall.elapsed().as_secs_f64();
     let cpu_s = crate::cputime::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
+    let target_figures = hil.finish_target()?;
 
     let violations = hil
         .plant
@@ -175,6 +189,9 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
         .figure("src_retries", hil.src.stats().retries)
         .figure("exec_max_us", status.map_or(0, |s| s.exec_max_us))
         .figure("overruns", status.map_or(0, |s| s.overrun_count));
+    for (k, v) in target_figures {
+        out = out.figure(&k, v);
+    }
     out.interlocks = rec.interlocks.clone();
     out.plots = track_plots(&rec.series);
     out.series.push(("track".into(), rec.series));

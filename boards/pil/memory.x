@@ -1,10 +1,8 @@
-/* Memory map of QEMU's mps2-an386 (Arm MPS2 FPGA image AN386, Cortex-M4F).
+/* Memory map of QEMU's mps2-an386 (Arm MPS2 FPGA image AN386, Cortex-M4F), the PIL board.
  * FLASH: the 4 MiB SSRAM1 that QEMU loads the image into; 512K declared.
  * RAM:   the 4 MiB SSRAM2/3 at 0x2000_0000; 128K declared.
  * The firmware budget (budgets/budgets.txt) is much smaller: flash <= 48 KiB,
- * static RAM <= 8 KiB, stack <= 2 KiB, so the same image fits a small part.
- * For a real board, replace this file with the board's map (e.g. STM32F4:
- * FLASH ORIGIN = 0x08000000). */
+ * static RAM <= 8 KiB, stack <= 2 KiB, so the same image fits a small part. */
 MEMORY
 {
   FLASH : ORIGIN = 0x00000000, LENGTH = 512K

@@ -20,9 +20,12 @@ mod support;
 const VECTORS: &[(&str, &[u8])] = &[
     (
         "startup_track",
-        include_bytes!("../../vectors/startup_track.bin"),
+        include_bytes!("../../../firmware/vectors/startup_track.bin"),
     ),
-    ("fault_ack", include_bytes!("../../vectors/fault_ack.bin")),
+    (
+        "fault_ack",
+        include_bytes!("../../../firmware/vectors/fault_ack.bin"),
+    ),
 ];
 
 #[cfg(target_os = "none")]

@@ -1,0 +1,262 @@
+//! The board on the target: the exchange with the host over two semihosting FIFOs, the scan
+//! timing figures and the stack meter.
+//!
+//! The host creates the FIFOs `pil.in` (host → target) and `pil.out` (target → host) in
+//! QEMU's working directory and holds them open before QEMU starts, so opening them here does
+//! not block. Per scan: [`Hooks::before_scan`] blocks in a semihosting read until the host's
+//! frame is complete (QEMU's virtual clock does not advance meanwhile under `-icount`), and
+//! [`Hooks::after_scan`] writes the answer. End of file on `pil.in` (the host went away) or a
+//! frame that does not decode ends the run with a failure exit; [`HostFrame::Stop`] ends it
+//! with the [`Final`] figures and a success exit; [`HostFrame::Reset`] resets the core
+//! (`SYSRESETREQ`), as the board's watchdog would.
+
+use core::cell::RefCell;
+
+use cortex_m::peripheral::{SCB, SYST};
+use cortex_m_semihosting::{debug, hio};
+use firmware::cabinet::ScanReport;
+
+use crate::devices::{Devices, Exchange};
+use crate::frame::{
+    payload_len, Final, Hello, HostCommand, TargetFrame, FORMAT_VERSION, IMAGE_NAME_BYTES,
+    MAX_FRAME,
+};
+use crate::semihosting::{HostFile, READ_BINARY, WRITE_BINARY};
+use crate::stack::StackMeter;
+
+/// SysTick clock of QEMU's mps2-an386 [Hz] (the 25 MHz FPGA system clock).
+pub const CORE_CLOCK_HZ: u32 = 25_000_000;
+
+/// `cortex_m::asm::delay(CALIB_CYCLES)` runs `1 + CALIB_CYCLES / 2` iterations of a
+/// two-instruction loop.
+const CALIB_CYCLES: u32 = 20_000;
+const CALIB_INSTRUCTIONS: u32 = 2 * (1 + CALIB_CYCLES / 2);
+
+/// Everything the image needs from the board.
+pub struct Board {
+    /// The cabinet's devices.
+    pub devices: Devices<'static>,
+    /// What the board does around each scan.
+    pub hooks: Hooks,
+    /// SysTick clock [Hz].
+    pub core_clock_hz: u32,
+}
+
+/// Brings the board up: the exchange buffer and the link to the host. Without a PIL host
+/// (the FIFOs cannot be opened) the run ends at once with a failure exit and a console line.
+/// The watchdog is the host's (its harness times the feeds), so the timeout is not used here.
+pub fn take(_watchdog_timeout_us: u32) -> Option<Board> {
+    let exchange: &'static RefCell<Exchange> =
+        cortex_m::singleton!(: RefCell<Exchange> = RefCell::new(Exchange::new()))?;
+    let link = match (
+        HostFile::open(c"pil.in", READ_BINARY),
+        HostFile::open(c"pil.out", WRITE_BINARY),
+    ) {
+        (Ok(rx), Ok(tx)) => Link { rx, tx },
+        _ => {
+            halt("cannot open pil.in / pil.out in QEMU's working directory: run me with `srp pil`")
+        }
+    };
+    Some(Board {
+        devices: Devices::new(exchange),
+        hooks: Hooks {
+            exchange,
+            link,
+            stack: None,
+            scans: 0,
+            scan_start: 0,
+            buf: [0; MAX_FRAME],
+            rx_len: 0,
+        },
+        core_clock_hz: CORE_CLOCK_HZ,
+    })
+}
+
+struct Link {
+    rx: HostFile,
+    tx: HostFile,
+}
+
+/// The exchange with the host around each scan.
+pub struct Hooks {
+    exchange: &'static RefCell<Exchange>,
+    link: Link,
+    stack: Option<StackMeter>,
+    scans: u32,
+    /// SysTick count when the scan began.
+    scan_start: u32,
+    /// Frames in and out (never both at once: receive, scan, answer).
+    buf: [u8; MAX_FRAME],
+    /// Bytes received into `buf` and not yet taken as a frame.
+    rx_len: usize,
+}
+
+/// One line `pil: <parts…>` on the semihosting console (QEMU's stdout), best effort. Plain
+/// strings, no formatting machinery: `core::fmt` would cost kilobytes of flash.
+fn say(parts: &[&str]) {
+    if let Ok(mut out) = hio::hstdout() {
+        for p in ["pil: "].iter().chain(parts).chain(&["\n"]) {
+            let _ = out.write_all(p.as_bytes());
+        }
+    }
+}
+
+/// Start-up failed: says why and ends the run (QEMU exits with a failure status, so the host
+/// sees it at once instead of waiting for a greeting).
+pub fn halt(why: &str) -> ! {
+    say(&[why]);
+    exit(false)
+}
+
+/// Ends the run (QEMU exits with the status).
+fn exit(ok: bool) -> ! {
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+/// SysTick ticks from `start` to now (less than one reload period).
+fn ticks_since(start: u32) -> u32 {
+    let now = SYST::get_current();
+    let period = SYST::get_reload().wrapping_add(1);
+    if start >= now {
+        start - now
+    } else {
+        start.wrapping_add(period).wrapping_sub(now)
+    }
+}
+
+impl Hooks {
+    /// Before the first scan (the scan timer runs): paints the stack for the scan measurement,
+    /// calibrates SysTick ticks per instruction and greets the host as `image` (name and
+    /// version).
+    #[inline(never)]
+    pub fn start(&mut self, image: &str) {
+        self.stack = Some(StackMeter::at_loop_start());
+        let t0 = SYST::get_current();
+        cortex_m::asm::delay(CALIB_CYCLES);
+        let calib_ticks = ticks_since(t0);
+        let mut name = heapless::Vec::<u8, IMAGE_NAME_BYTES>::new();
+        for part in [image, " (pil, mps2-an386)"] {
+            let _ = name.extend_from_slice(part.as_bytes());
+        }
+        self.send(&TargetFrame::Hello(Hello {
+            version: FORMAT_VERSION,
+            core_clock_hz: CORE_CLOCK_HZ,
+            calib_ticks,
+            calib_instructions: CALIB_INSTRUCTIONS,
+            image: name,
+        }));
+    }
+
+    /// After the 20 ms tick: waits for the host's frame of this scan and puts it in place.
+    /// (Not inlined, like [`Hooks::after_scan`]: its temporaries then live on the scan's stack
+    /// only while it runs, not in `main`'s frame for ever.)
+    #[inline(never)]
+    pub fn before_scan(&mut self) {
+        let end = match self.receive() {
+            Ok(end) => end,
+            Err(why) => {
+                say(&[why, "; stopping"]);
+                exit(false)
+            }
+        };
+        let command = match (self.exchange.try_borrow_mut(), self.buf.get(2..end)) {
+            (Ok(mut ex), Some(payload)) => ex.receive(payload),
+            _ => exit(false),
+        };
+        match command {
+            Ok(HostCommand::Scan) => {}
+            Ok(HostCommand::Stop) => {
+                let stack = self.stack.unwrap_or_else(StackMeter::at_loop_start);
+                let fin = Final {
+                    scans: self.scans,
+                    stack_main_frame_bytes: stack.main_frame_bytes(),
+                    stack_startup_bytes: stack.startup_bytes(),
+                    stack_scan_bytes: stack.scan_bytes(),
+                };
+                self.send(&TargetFrame::Final(fin));
+                exit(true)
+            }
+            Ok(HostCommand::Reset) => SCB::sys_reset(),
+            Err(_) => {
+                say(&["a frame from the host does not decode; stopping"]);
+                exit(false)
+            }
+        }
+        self.scan_start = SYST::get_current();
+    }
+
+    /// After `Cabinet::scan`: answers the host with what the scan wrote.
+    #[inline(never)]
+    pub fn after_scan(&mut self, report: &ScanReport) {
+        let ticks = ticks_since(self.scan_start);
+        self.scans = self.scans.wrapping_add(1);
+        let encoded = match self.exchange.try_borrow_mut() {
+            Ok(mut ex) => {
+                let out = ex.outputs_mut();
+                out.report = *report;
+                out.ticks = ticks;
+                out.encode(&mut self.buf)
+            }
+            Err(_) => exit(false),
+        };
+        match encoded {
+            Ok(n) => self.write(n),
+            Err(_) => {
+                say(&["cannot encode the answer"]);
+                exit(false)
+            }
+        }
+    }
+
+    fn send(&mut self, frame: &TargetFrame) {
+        match frame.encode(&mut self.buf) {
+            Ok(n) => self.write(n),
+            Err(_) => {
+                say(&["cannot encode a frame"]);
+                exit(false)
+            }
+        }
+    }
+
+    fn write(&mut self, n: usize) {
+        let ok = self
+            .buf
+            .get(..n)
+            .is_some_and(|b| self.link.tx.write_all(b).is_ok());
+        if !ok {
+            say(&["the host stopped reading pil.out"]);
+            exit(false)
+        }
+    }
+
+    /// Reads until a whole frame from the host is in `buf`; returns where its payload ends
+    /// (it starts after the two length bytes).
+    fn receive(&mut self) -> Result<usize, &'static str> {
+        loop {
+            if let (true, Some(&[lo, hi])) = (self.rx_len >= 2, self.buf.get(..2)) {
+                let end = 2 + payload_len([lo, hi]).map_err(|_| "bad frame length")?;
+                // Lockstep: the host waits for each answer, so nothing follows a frame (and
+                // the buffer is about to carry the answer).
+                if self.rx_len > end {
+                    return Err("the host sent ahead of the answer");
+                }
+                if self.rx_len == end {
+                    self.rx_len = 0;
+                    return Ok(end);
+                }
+            }
+            let free = self.buf.get_mut(self.rx_len..).ok_or("receive buffer")?;
+            match self.link.rx.read(free) {
+                Ok(0) | Err(_) => return Err("end of pil.in (the host went away)"),
+                Ok(n) => self.rx_len += n,
+            }
+        }
+    }
+}
