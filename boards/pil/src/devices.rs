@@ -1,9 +1,9 @@
 //! The cabinet's devices on the PIL board: the firmware's HAL traits over the scan's frame.
 //!
-//! Every device holds a reference to one [`Exchange`]: the [`Inputs`] the host sent for the
-//! scan in progress and the [`Outputs`] the scan has written so far. The board's transport
-//! puts a received frame in with [`Exchange::receive`] before `Cabinet::scan` and sends
-//! [`Exchange::outputs`] after it, so the cabinet and the controller run unchanged.
+//! Every device reaches one [`Exchange`] through an [`Access`]: the [`Inputs`] the host sent
+//! for the scan in progress and the [`Outputs`] the scan has written so far. The board's
+//! transport puts a received frame in with [`Exchange::receive`] before `Cabinet::scan` and
+//! sends [`Exchange::outputs`] after it, so the cabinet and the controller run unchanged.
 //!
 //! What each device does:
 //! - **ADC**: serves the read-all transaction of `firmware::image` (`Write([0xA5])`, then
@@ -14,10 +14,10 @@
 //!   the level driven.
 //! - **serial**: the SRC and elevation ports read the frame's received bytes in order and
 //!   return `WouldBlock` after the last; the SRC port queues written bytes up to
-//!   [`LINK_BYTES`] (then `WouldBlock`, which the cabinet counts as dropped).
+//!   [`LINK_BYTES`](firmware::image::LINK_BYTES) (then `WouldBlock`, which the cabinet counts as dropped).
 //! - **watchdog**: counts feeds.
 //!
-//! A device finding the exchange already borrowed (which the scan never does) fails its
+//! A device finding the exchange already in use (which the scan never does) fails its
 //! operation rather than panicking.
 
 use core::cell::RefCell;
@@ -25,18 +25,27 @@ use core::cell::RefCell;
 use embedded_hal::{digital, spi};
 use firmware::cabinet::CabinetPins;
 use firmware::hal::{serial, InputPin, Operation, OutputPin, SpiDevice, Watchdog};
-use firmware::image::{ADC_CMD_READ_ALL, LINK_BYTES};
+use firmware::image::ADC_CMD_READ_ALL;
 use heapless::Vec;
 
 use crate::frame::{
-    decode_host_into, inputs_of, outputs_of, FrameError, HostCommand, Inputs, Outputs, ADC_BYTES,
-    DAC_TRANSACTION_BYTES,
+    inputs_of, outputs_of, parse_host, payload_len, FrameError, HostCommand, Outputs, ScanLayout,
+    ADC_BYTES, DAC_TRANSACTION_BYTES, MAX_FRAME,
 };
 
-/// The scan in progress: what the host sent, what the scan wrote.
+/// The scan in progress: the host's frame as received, what the scan wrote.
+///
+/// The frame stays as it came (length prefix included); [`Exchange::take_frame`] validates it
+/// in constant time and the devices read their fields in place, so latching a frame at the
+/// scan tick takes the same time whatever it carries. The same buffer then carries the answer
+/// ([`Exchange::encode_answer`]).
 #[derive(Debug)]
 pub struct Exchange {
-    inputs: Inputs,
+    frame: [u8; MAX_FRAME],
+    /// Bytes of `frame` received so far.
+    received: usize,
+    /// The scan frame being served (`None` before the first, after the answer).
+    layout: Option<ScanLayout>,
     src_read: usize,
     asc_read: usize,
     outputs: Outputs,
@@ -46,14 +55,9 @@ impl Exchange {
     /// Before the first frame: no readings (every read fails or reads low).
     pub const fn new() -> Self {
         Self {
-            inputs: Inputs {
-                scan: 0,
-                adc: None,
-                pin_levels: 0,
-                pin_errors: 0,
-                src_rx: Vec::new(),
-                asc_rx: Vec::new(),
-            },
+            frame: [0; MAX_FRAME],
+            received: 0,
+            layout: None,
             src_read: 0,
             asc_read: 0,
             outputs: Outputs {
@@ -78,17 +82,60 @@ impl Exchange {
         }
     }
 
-    /// Takes the host's frame `payload` (without its length prefix) in place: for a scan, its
-    /// words become what the devices serve and the outputs start empty (output pins keep
-    /// their levels); a stop or reset frame changes nothing.
-    pub fn receive(&mut self, payload: &[u8]) -> Result<HostCommand, FrameError> {
-        let command = decode_host_into(payload, &mut self.inputs)?;
-        if command == HostCommand::Scan {
-            self.outputs.begin(self.inputs.scan);
+    /// Where the transport puts the next bytes from the host: up to the end of the frame once
+    /// its length is known, empty when a frame is whole. (Before the length is in, the whole
+    /// buffer: in lockstep nothing follows a frame, so one read takes it all.)
+    pub fn receive_space(&mut self) -> &mut [u8] {
+        let end = self.frame_end().unwrap_or(MAX_FRAME).max(self.received);
+        self.frame.get_mut(self.received..end).unwrap_or_default()
+    }
+
+    /// `n` bytes were put in [`Exchange::receive_space`].
+    pub fn received(&mut self, n: usize) {
+        self.received = self.received.saturating_add(n).min(MAX_FRAME);
+    }
+
+    /// The end of the frame being received, once its length prefix is in.
+    fn frame_end(&self) -> Option<usize> {
+        match self.frame.get(..2) {
+            Some(&[lo, hi]) if self.received >= 2 => {
+                Some(2 + payload_len([lo, hi]).unwrap_or(MAX_FRAME - 2))
+            }
+            _ => None,
+        }
+    }
+
+    /// Once a whole frame is in: validates it and, for a scan, serves its words to the devices
+    /// with the outputs starting empty (output pins keep their levels). `Ok(None)` while the
+    /// frame is incomplete; [`FrameError::Trailing`] if bytes followed it (the host must wait
+    /// for each answer).
+    pub fn take_frame(&mut self) -> Result<Option<HostCommand>, FrameError> {
+        let Some(end) = self.frame_end() else {
+            return Ok(None);
+        };
+        if self.received < end {
+            return Ok(None);
+        }
+        let sent_ahead = self.received > end;
+        self.received = 0;
+        if sent_ahead {
+            return Err(FrameError::Trailing);
+        }
+        if let Some(&[lo, hi]) = self.frame.get(..2) {
+            payload_len([lo, hi])?;
+        }
+        let (command, layout) = parse_host(self.frame.get(2..end).unwrap_or_default())?;
+        self.layout = layout;
+        if let Some(l) = layout {
+            self.outputs.begin(l.scan);
             self.src_read = 0;
             self.asc_read = 0;
         }
-        Ok(command)
+        Ok(Some(command))
+    }
+
+    fn payload(&self) -> &[u8] {
+        self.frame.get(2..).unwrap_or_default()
     }
 
     /// What the scan wrote.
@@ -100,6 +147,14 @@ impl Exchange {
     pub fn outputs_mut(&mut self) -> &mut Outputs {
         &mut self.outputs
     }
+
+    /// Encodes the outputs as the answer, into the frame buffer (the host's frame is done
+    /// with); returns the bytes to send.
+    pub fn encode_answer(&mut self) -> Result<&[u8], FrameError> {
+        self.layout = None;
+        let n = self.outputs.encode(&mut self.frame)?;
+        Ok(self.frame.get(..n).unwrap_or_default())
+    }
 }
 
 impl Default for Exchange {
@@ -108,27 +163,38 @@ impl Default for Exchange {
     }
 }
 
-type Shared<'a> = &'a RefCell<Exchange>;
-
-/// Every device of the PIL board, ready to hand to `firmware::cabinet::Cabinet`.
-pub struct Devices<'a> {
-    /// Digital inputs and outputs.
-    pub pins: CabinetPins<PilInput<'a>, PilOutput<'a>>,
-    /// Transducer ADC.
-    pub adc: PilAdc<'a>,
-    /// Rate-command DAC.
-    pub dac: PilDac<'a>,
-    /// SRC link.
-    pub src: PilSerial<'a>,
-    /// Elevation (ASC) link (receive only).
-    pub asc: PilSerial<'a>,
-    /// Watchdog.
-    pub watchdog: PilWatchdog<'a>,
+/// How a device reaches the one [`Exchange`]: on the target a zero-sized handle to a
+/// `static` (so 54 pins cost 54 bytes), in host tests a `&RefCell`.
+pub trait Access: Copy {
+    /// Runs `f` on the exchange; `None` if it is in use (never during a scan).
+    fn with<R>(self, f: impl FnOnce(&mut Exchange) -> R) -> Option<R>;
 }
 
-impl<'a> Devices<'a> {
+impl Access for &RefCell<Exchange> {
+    fn with<R>(self, f: impl FnOnce(&mut Exchange) -> R) -> Option<R> {
+        self.try_borrow_mut().ok().map(|mut ex| f(&mut ex))
+    }
+}
+
+/// Every device of the PIL board, ready to hand to `firmware::cabinet::Cabinet`.
+pub struct Devices<X: Access> {
+    /// Digital inputs and outputs.
+    pub pins: CabinetPins<PilInput<X>, PilOutput<X>>,
+    /// Transducer ADC.
+    pub adc: PilAdc<X>,
+    /// Rate-command DAC.
+    pub dac: PilDac<X>,
+    /// SRC link.
+    pub src: PilSerial<X>,
+    /// Elevation (ASC) link (receive only).
+    pub asc: PilSerial<X>,
+    /// Watchdog.
+    pub watchdog: PilWatchdog<X>,
+}
+
+impl<X: Access> Devices<X> {
     /// All devices over `exchange`, the pins numbered in frame order.
-    pub fn new(exchange: Shared<'a>) -> Self {
+    pub fn new(exchange: X) -> Self {
         let input = || PilInput { exchange, bit: 0 };
         let output = || PilOutput { exchange, bit: 0 };
         let mut pins = CabinetPins {
@@ -163,26 +229,27 @@ impl<'a> Devices<'a> {
 }
 
 /// An input pin: one bit of the frame's pin levels.
-pub struct PilInput<'a> {
-    exchange: Shared<'a>,
+pub struct PilInput<X> {
+    exchange: X,
     bit: u8,
 }
 
-impl digital::ErrorType for PilInput<'_> {
+impl<X: Access> digital::ErrorType for PilInput<X> {
     type Error = digital::ErrorKind;
 }
 
-impl InputPin for PilInput<'_> {
+impl<X: Access> InputPin for PilInput<X> {
     fn is_high(&mut self) -> Result<bool, Self::Error> {
-        let ex = self
-            .exchange
-            .try_borrow()
-            .map_err(|_| digital::ErrorKind::Other)?;
         let mask = 1u64 << (self.bit & 63);
-        if ex.inputs.pin_errors & mask != 0 {
+        let (levels, errors) = self
+            .exchange
+            .with(|ex| ex.layout.map(|l| (l.pin_levels, l.pin_errors)))
+            .flatten()
+            .ok_or(digital::ErrorKind::Other)?;
+        if errors & mask != 0 {
             return Err(digital::ErrorKind::Other);
         }
-        Ok(ex.inputs.pin_levels & mask != 0)
+        Ok(levels & mask != 0)
     }
 
     fn is_low(&mut self) -> Result<bool, Self::Error> {
@@ -191,34 +258,33 @@ impl InputPin for PilInput<'_> {
 }
 
 /// An output pin: records the level it is driven to.
-pub struct PilOutput<'a> {
-    exchange: Shared<'a>,
+pub struct PilOutput<X> {
+    exchange: X,
     bit: u8,
 }
 
-impl PilOutput<'_> {
+impl<X: Access> PilOutput<X> {
     fn drive(&mut self, high: bool) -> Result<(), digital::ErrorKind> {
-        let mut ex = self
-            .exchange
-            .try_borrow_mut()
-            .map_err(|_| digital::ErrorKind::Other)?;
         let mask = 1u16 << (self.bit & 15);
-        let o = &mut ex.outputs;
-        o.pins_written |= mask;
-        if high {
-            o.pin_levels |= mask;
-        } else {
-            o.pin_levels &= !mask;
-        }
-        Ok(())
+        self.exchange
+            .with(|ex| {
+                let o = &mut ex.outputs;
+                o.pins_written |= mask;
+                if high {
+                    o.pin_levels |= mask;
+                } else {
+                    o.pin_levels &= !mask;
+                }
+            })
+            .ok_or(digital::ErrorKind::Other)
     }
 }
 
-impl digital::ErrorType for PilOutput<'_> {
+impl<X: Access> digital::ErrorType for PilOutput<X> {
     type Error = digital::ErrorKind;
 }
 
-impl OutputPin for PilOutput<'_> {
+impl<X: Access> OutputPin for PilOutput<X> {
     fn set_low(&mut self) -> Result<(), Self::Error> {
         self.drive(false)
     }
@@ -229,48 +295,43 @@ impl OutputPin for PilOutput<'_> {
 }
 
 /// The transducer ADC: answers the read-all transaction from the frame.
-pub struct PilAdc<'a> {
-    exchange: Shared<'a>,
+pub struct PilAdc<X> {
+    exchange: X,
 }
 
-impl spi::ErrorType for PilAdc<'_> {
+impl<X: Access> spi::ErrorType for PilAdc<X> {
     type Error = spi::ErrorKind;
 }
 
-impl SpiDevice for PilAdc<'_> {
+impl<X: Access> SpiDevice for PilAdc<X> {
     fn transaction(&mut self, ops: &mut [Operation<'_, u8>]) -> Result<(), Self::Error> {
-        let ex = self
-            .exchange
-            .try_borrow()
-            .map_err(|_| spi::ErrorKind::Other)?;
-        let words = ex.inputs.adc.as_ref().ok_or(spi::ErrorKind::Other)?;
-        match ops {
-            [Operation::Write([ADC_CMD_READ_ALL]), Operation::Read(buf)]
-                if buf.len() == ADC_BYTES =>
-            {
-                buf.copy_from_slice(words);
-                Ok(())
-            }
-            _ => Err(spi::ErrorKind::Other),
-        }
+        self.exchange
+            .with(
+                |ex| match (ex.layout.and_then(|l| l.adc(ex.payload())), ops) {
+                    (Some(words), [Operation::Write([ADC_CMD_READ_ALL]), Operation::Read(buf)])
+                        if buf.len() == ADC_BYTES =>
+                    {
+                        buf.copy_from_slice(words);
+                        Ok(())
+                    }
+                    _ => Err(spi::ErrorKind::Other),
+                },
+            )
+            .unwrap_or(Err(spi::ErrorKind::Other))
     }
 }
 
 /// The rate-command DAC: records the bytes of each transaction.
-pub struct PilDac<'a> {
-    exchange: Shared<'a>,
+pub struct PilDac<X> {
+    exchange: X,
 }
 
-impl spi::ErrorType for PilDac<'_> {
+impl<X: Access> spi::ErrorType for PilDac<X> {
     type Error = spi::ErrorKind;
 }
 
-impl SpiDevice for PilDac<'_> {
+impl<X: Access> SpiDevice for PilDac<X> {
     fn transaction(&mut self, ops: &mut [Operation<'_, u8>]) -> Result<(), Self::Error> {
-        let mut ex = self
-            .exchange
-            .try_borrow_mut()
-            .map_err(|_| spi::ErrorKind::Other)?;
         let mut mosi: Vec<u8, DAC_TRANSACTION_BYTES> = Vec::new();
         let mut clock_out = |bytes: &[u8], pad_to: usize| -> Result<(), spi::ErrorKind> {
             mosi.extend_from_slice(bytes)
@@ -299,7 +360,9 @@ impl SpiDevice for PilDac<'_> {
                 Operation::DelayNs(_) => {}
             }
         }
-        ex.outputs.dac.push(mosi).map_err(|_| spi::ErrorKind::Other)
+        self.exchange
+            .with(|ex| ex.outputs.dac.push(mosi).map_err(|_| spi::ErrorKind::Other))
+            .unwrap_or(Err(spi::ErrorKind::Other))
     }
 }
 
@@ -310,44 +373,46 @@ enum Port {
 }
 
 /// A serial port: reads the frame's received bytes, queues written ones (SRC only).
-pub struct PilSerial<'a> {
-    exchange: Shared<'a>,
+pub struct PilSerial<X> {
+    exchange: X,
     link: Port,
 }
 
-impl serial::ErrorType for PilSerial<'_> {
+impl<X: Access> serial::ErrorType for PilSerial<X> {
     type Error = serial::ErrorKind;
 }
 
-impl serial::Read<u8> for PilSerial<'_> {
+impl<X: Access> serial::Read<u8> for PilSerial<X> {
     fn read(&mut self) -> nb::Result<u8, Self::Error> {
-        let mut ex = self
-            .exchange
-            .try_borrow_mut()
-            .map_err(|_| nb::Error::Other(serial::ErrorKind::Other))?;
-        let ex = &mut *ex;
-        let (bytes, pos) = match self.link {
-            Port::Src => (&ex.inputs.src_rx, &mut ex.src_read),
-            Port::Asc => (&ex.inputs.asc_rx, &mut ex.asc_read),
-        };
-        let b = bytes.get(*pos).copied().ok_or(nb::Error::WouldBlock)?;
-        *pos += 1;
-        Ok(b)
+        let link = self.link;
+        self.exchange
+            .with(|ex| {
+                let layout = ex.layout.ok_or(nb::Error::WouldBlock)?;
+                let payload = ex.frame.get(2..).unwrap_or_default();
+                let (bytes, pos) = match link {
+                    Port::Src => (layout.src_rx(payload), &mut ex.src_read),
+                    Port::Asc => (layout.asc_rx(payload), &mut ex.asc_read),
+                };
+                let b = bytes.get(*pos).copied().ok_or(nb::Error::WouldBlock)?;
+                *pos += 1;
+                Ok(b)
+            })
+            .unwrap_or(Err(nb::Error::Other(serial::ErrorKind::Other)))
     }
 }
 
-impl serial::Write<u8> for PilSerial<'_> {
+impl<X: Access> serial::Write<u8> for PilSerial<X> {
     fn write(&mut self, word: u8) -> nb::Result<(), Self::Error> {
-        let mut ex = self
-            .exchange
-            .try_borrow_mut()
-            .map_err(|_| nb::Error::Other(serial::ErrorKind::Other))?;
         match self.link {
-            Port::Src => ex
-                .outputs
-                .src_tx
-                .push(word)
-                .map_err(|_| nb::Error::WouldBlock),
+            Port::Src => self
+                .exchange
+                .with(|ex| {
+                    ex.outputs
+                        .src_tx
+                        .push(word)
+                        .map_err(|_| nb::Error::WouldBlock)
+                })
+                .unwrap_or(Err(nb::Error::Other(serial::ErrorKind::Other))),
             // The elevation link has no transmit line.
             Port::Asc => Err(nb::Error::Other(serial::ErrorKind::Other)),
         }
@@ -359,20 +424,17 @@ impl serial::Write<u8> for PilSerial<'_> {
 }
 
 /// The watchdog: counts feeds (the host's harness times them).
-pub struct PilWatchdog<'a> {
-    exchange: Shared<'a>,
+pub struct PilWatchdog<X> {
+    exchange: X,
 }
 
-impl Watchdog for PilWatchdog<'_> {
+impl<X: Access> Watchdog for PilWatchdog<X> {
     fn feed(&mut self) {
-        if let Ok(mut ex) = self.exchange.try_borrow_mut() {
+        self.exchange.with(|ex| {
             ex.outputs.watchdog_feeds = ex.outputs.watchdog_feeds.saturating_add(1);
-        }
+        });
     }
 }
-
-// The drained link buffers are as large as the frame's.
-const _: () = assert!(LINK_BYTES <= u16::MAX as usize);
 
 #[cfg(test)]
 mod tests {
@@ -385,6 +447,8 @@ mod tests {
     use firmware::image::{ADC_FAULT_CODE, DAC_CMD_WRITE_ALL, LIMIT_PRE_POS};
     use firmware::settings::Settings;
 
+    use crate::frame::{HostFrame, Inputs, TargetFrame};
+
     struct Clock(u32);
     impl MonotonicClock for Clock {
         fn now_us(&mut self) -> u32 {
@@ -393,24 +457,32 @@ mod tests {
         }
     }
 
+    type X<'a> = &'a RefCell<Exchange>;
     type PilCabinet<'a> = Cabinet<
-        PilInput<'a>,
-        PilOutput<'a>,
-        PilAdc<'a>,
-        PilDac<'a>,
-        PilSerial<'a>,
-        PilSerial<'a>,
+        PilInput<X<'a>>,
+        PilOutput<X<'a>>,
+        PilAdc<X<'a>>,
+        PilDac<X<'a>>,
+        PilSerial<X<'a>>,
+        PilSerial<X<'a>>,
         Clock,
-        PilWatchdog<'a>,
+        PilWatchdog<X<'a>>,
     >;
 
-    /// The scan frame of `inputs`, through the encoder and `Exchange::receive`.
+    /// The scan frame of `inputs`, through the encoder and the exchange's receive path, in
+    /// two parts as a FIFO may deliver it.
     fn receive(ex: &RefCell<Exchange>, inputs: Inputs) {
-        let mut buf = [0u8; crate::frame::MAX_FRAME];
-        let n = crate::frame::HostFrame::Scan(inputs)
-            .encode(&mut buf)
-            .unwrap();
-        assert_eq!(ex.borrow_mut().receive(&buf[2..n]), Ok(HostCommand::Scan));
+        let mut buf = [0u8; MAX_FRAME];
+        let n = HostFrame::Scan(inputs).encode(&mut buf).unwrap();
+        let mut ex = ex.borrow_mut();
+        for part in [&buf[..n / 2], &buf[n / 2..n]] {
+            assert_eq!(ex.take_frame(), Ok(None));
+            let space = ex.receive_space();
+            space[..part.len()].copy_from_slice(part);
+            ex.received(part.len());
+        }
+        assert!(ex.receive_space().is_empty(), "a whole frame is in");
+        assert_eq!(ex.take_frame(), Ok(Some(HostCommand::Scan)));
     }
 
     fn cabinet(ex: &RefCell<Exchange>) -> PilCabinet<'_> {
@@ -444,6 +516,12 @@ mod tests {
         assert!(img.estop_ok && !img.rotation_home && report.pin_error);
         assert_eq!(&img.src_rx[..], &[0, 1, 2]);
         let out = ex.borrow().outputs().clone();
+        // The answer goes out through the same buffer and decodes to the same outputs.
+        let answer = ex.borrow_mut().encode_answer().unwrap().to_vec();
+        assert_eq!(
+            TargetFrame::decode(&answer[2..]).unwrap(),
+            TargetFrame::Scan(out.clone())
+        );
         assert_eq!(out.scan, 9);
         assert_eq!(out.dac.len(), 1);
         assert_eq!(out.dac[0].len(), 17);

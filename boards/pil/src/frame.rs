@@ -281,11 +281,18 @@ impl HostFrame {
 
     /// Decodes a payload (without its length prefix).
     pub fn decode(payload: &[u8]) -> Result<Self, FrameError> {
-        let mut inputs = Inputs::empty(0);
-        Ok(match decode_host_into(payload, &mut inputs)? {
-            HostCommand::Scan => HostFrame::Scan(inputs),
-            HostCommand::Stop => HostFrame::Stop,
-            HostCommand::Reset => HostFrame::Reset,
+        Ok(match parse_host(payload)? {
+            (HostCommand::Scan, Some(l)) => HostFrame::Scan(Inputs {
+                scan: l.scan,
+                adc: l.adc(payload).copied(),
+                pin_levels: l.pin_levels,
+                pin_errors: l.pin_errors,
+                src_rx: Vec::from_slice(l.src_rx(payload)).map_err(|_| FrameError::Length)?,
+                asc_rx: Vec::from_slice(l.asc_rx(payload)).map_err(|_| FrameError::Length)?,
+            }),
+            (HostCommand::Scan, None) => return Err(FrameError::Truncated),
+            (HostCommand::Stop, _) => HostFrame::Stop,
+            (HostCommand::Reset, _) => HostFrame::Reset,
         })
     }
 }
@@ -293,7 +300,7 @@ impl HostFrame {
 /// The kind of a [`HostFrame`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HostCommand {
-    /// [`HostFrame::Scan`]: the words are in the [`Inputs`] decoded into.
+    /// [`HostFrame::Scan`].
     Scan,
     /// [`HostFrame::Stop`].
     Stop,
@@ -301,36 +308,88 @@ pub enum HostCommand {
     Reset,
 }
 
-/// Decodes a host payload, a scan's words straight into `inputs` (the target's way: no copy
-/// of the frame on its stack). After an error `inputs` holds a partial frame.
-pub fn decode_host_into(payload: &[u8], inputs: &mut Inputs) -> Result<HostCommand, FrameError> {
+/// Where the fields of a validated scan frame are in its payload. Parsing it takes the same
+/// few instructions whatever the frame holds, and every field is then read in place: the
+/// target's board latches a frame in constant time at the scan tick, so the scan's clock
+/// reading keeps a constant offset from the tick (variable-length decoding before the scan
+/// would jitter it by microseconds, and with it the elevation estimate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ScanLayout {
+    /// The host's scan counter.
+    pub scan: u32,
+    /// The ADC bytes are valid (the converter's bus did not fail).
+    adc_ok: bool,
+    /// Bit `i` set: input pin `i` reads high.
+    pub pin_levels: u64,
+    /// Bit `i` set: input pin `i` cannot be read.
+    pub pin_errors: u64,
+    src_len: usize,
+    asc_len: usize,
+}
+
+const SCAN_FIXED: usize = 1 + 4 + 1 + ADC_BYTES + 8 + 8;
+const ADC_AT: usize = 1 + 4 + 1;
+
+impl ScanLayout {
+    /// The ADC's read-all answer, if valid.
+    pub fn adc<'a>(&self, payload: &'a [u8]) -> Option<&'a [u8; ADC_BYTES]> {
+        if !self.adc_ok {
+            return None;
+        }
+        payload.get(ADC_AT..ADC_AT + ADC_BYTES)?.try_into().ok()
+    }
+
+    /// The bytes received from the SRC.
+    pub fn src_rx<'a>(&self, payload: &'a [u8]) -> &'a [u8] {
+        let at = SCAN_FIXED + 2;
+        payload.get(at..at + self.src_len).unwrap_or_default()
+    }
+
+    /// The bytes received from the antenna servo controller.
+    pub fn asc_rx<'a>(&self, payload: &'a [u8]) -> &'a [u8] {
+        let at = SCAN_FIXED + 2 + self.src_len + 2;
+        payload.get(at..at + self.asc_len).unwrap_or_default()
+    }
+}
+
+/// Validates a host payload (without its length prefix): its kind, and for a scan the lengths
+/// of its fields against the payload's, in constant time.
+pub fn parse_host(payload: &[u8]) -> Result<(HostCommand, Option<ScanLayout>), FrameError> {
     let mut r = Reader::new(payload);
     let command = match r.u8()? {
-        HOST_SCAN => {
-            inputs.scan = r.u32()?;
-            let adc_ok = r.u8()? != 0;
-            let adc = r.take(ADC_BYTES)?;
-            match (&mut inputs.adc, adc_ok) {
-                (Some(words), true) => words.copy_from_slice(adc),
-                (slot, true) => {
-                    let mut words = [0u8; ADC_BYTES];
-                    words.copy_from_slice(adc);
-                    *slot = Some(words);
-                }
-                (slot, false) => *slot = None,
-            }
-            inputs.pin_levels = r.u64()?;
-            inputs.pin_errors = r.u64()?;
-            r.block_into(&mut inputs.src_rx)?;
-            r.block_into(&mut inputs.asc_rx)?;
-            HostCommand::Scan
-        }
+        HOST_SCAN => HostCommand::Scan,
         HOST_STOP => HostCommand::Stop,
         HOST_RESET => HostCommand::Reset,
         k => return Err(FrameError::Kind(k)),
     };
+    if command != HostCommand::Scan {
+        r.end()?;
+        return Ok((command, None));
+    }
+    let scan = r.u32()?;
+    let adc_ok = r.u8()? != 0;
+    r.take(ADC_BYTES)?;
+    let pin_levels = r.u64()?;
+    let pin_errors = r.u64()?;
+    let src_len = usize::from(r.u16()?);
+    r.take(src_len)?;
+    let asc_len = usize::from(r.u16()?);
+    r.take(asc_len)?;
     r.end()?;
-    Ok(command)
+    if src_len > LINK_BYTES || asc_len > LINK_BYTES {
+        return Err(FrameError::Length);
+    }
+    Ok((
+        command,
+        Some(ScanLayout {
+            scan,
+            adc_ok,
+            pin_levels,
+            pin_errors,
+            src_len,
+            asc_len,
+        }),
+    ))
 }
 
 impl Outputs {
@@ -548,16 +607,8 @@ impl<'a> Reader<'a> {
     }
 
     fn block<const N: usize>(&mut self) -> Result<Vec<u8, N>, FrameError> {
-        let mut v = Vec::new();
-        self.block_into(&mut v)?;
-        Ok(v)
-    }
-
-    fn block_into<const N: usize>(&mut self, v: &mut Vec<u8, N>) -> Result<(), FrameError> {
         let n = usize::from(self.u16()?);
-        v.clear();
-        v.extend_from_slice(self.take(n)?)
-            .map_err(|_| FrameError::Length)
+        Vec::from_slice(self.take(n)?).map_err(|_| FrameError::Length)
     }
 
     fn end(&self) -> Result<(), FrameError> {

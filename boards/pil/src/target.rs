@@ -11,16 +11,15 @@
 //! (`SYSRESETREQ`), as the board's watchdog would.
 
 use core::cell::RefCell;
+use core::sync::atomic::{AtomicBool, Ordering};
 
+use cortex_m::interrupt::Mutex;
 use cortex_m::peripheral::{SCB, SYST};
 use cortex_m_semihosting::{debug, hio};
 use firmware::cabinet::ScanReport;
 
-use crate::devices::{Devices, Exchange};
-use crate::frame::{
-    payload_len, Final, Hello, HostCommand, TargetFrame, FORMAT_VERSION, IMAGE_NAME_BYTES,
-    MAX_FRAME,
-};
+use crate::devices::{Access, Devices, Exchange};
+use crate::frame::{Final, Hello, HostCommand, TargetFrame, FORMAT_VERSION, IMAGE_NAME_BYTES};
 use crate::semihosting::{HostFile, READ_BINARY, WRITE_BINARY};
 use crate::stack::StackMeter;
 
@@ -32,10 +31,29 @@ pub const CORE_CLOCK_HZ: u32 = 25_000_000;
 const CALIB_CYCLES: u32 = 20_000;
 const CALIB_INSTRUCTIONS: u32 = 2 * (1 + CALIB_CYCLES / 2);
 
+/// The one exchange of the board, reached by the devices through [`TheExchange`].
+static EXCHANGE: Mutex<RefCell<Exchange>> = Mutex::new(RefCell::new(Exchange::new()));
+
+/// The devices' handle to [`EXCHANGE`] (zero-sized: 54 pins take 54 bytes).
+#[derive(Clone, Copy)]
+pub struct TheExchange;
+
+impl Access for TheExchange {
+    fn with<R>(self, f: impl FnOnce(&mut Exchange) -> R) -> Option<R> {
+        cortex_m::interrupt::free(|cs| {
+            EXCHANGE
+                .borrow(cs)
+                .try_borrow_mut()
+                .ok()
+                .map(|mut ex| f(&mut ex))
+        })
+    }
+}
+
 /// Everything the image needs from the board.
 pub struct Board {
     /// The cabinet's devices.
-    pub devices: Devices<'static>,
+    pub devices: Devices<TheExchange>,
     /// What the board does around each scan.
     pub hooks: Hooks,
     /// SysTick clock [Hz].
@@ -46,8 +64,10 @@ pub struct Board {
 /// (the FIFOs cannot be opened) the run ends at once with a failure exit and a console line.
 /// The watchdog is the host's (its harness times the feeds), so the timeout is not used here.
 pub fn take(_watchdog_timeout_us: u32) -> Option<Board> {
-    let exchange: &'static RefCell<Exchange> =
-        cortex_m::singleton!(: RefCell<Exchange> = RefCell::new(Exchange::new()))?;
+    static TAKEN: AtomicBool = AtomicBool::new(false);
+    if TAKEN.swap(true, Ordering::AcqRel) {
+        return None;
+    }
     let link = match (
         HostFile::open(c"pil.in", READ_BINARY),
         HostFile::open(c"pil.out", WRITE_BINARY),
@@ -58,15 +78,12 @@ pub fn take(_watchdog_timeout_us: u32) -> Option<Board> {
         }
     };
     Some(Board {
-        devices: Devices::new(exchange),
+        devices: Devices::new(TheExchange),
         hooks: Hooks {
-            exchange,
             link,
             stack: None,
             scans: 0,
             scan_start: 0,
-            buf: [0; MAX_FRAME],
-            rx_len: 0,
         },
         core_clock_hz: CORE_CLOCK_HZ,
     })
@@ -79,17 +96,15 @@ struct Link {
 
 /// The exchange with the host around each scan.
 pub struct Hooks {
-    exchange: &'static RefCell<Exchange>,
     link: Link,
     stack: Option<StackMeter>,
     scans: u32,
     /// SysTick count when the scan began.
     scan_start: u32,
-    /// Frames in and out (never both at once: receive, scan, answer).
-    buf: [u8; MAX_FRAME],
-    /// Bytes received into `buf` and not yet taken as a frame.
-    rx_len: usize,
 }
+
+/// Room for the greeting and the final figures (the scan frames use the exchange's buffer).
+const SMALL_FRAME: usize = 64;
 
 /// One line `pil: <parts…>` on the semihosting console (QEMU's stdout), best effort. Plain
 /// strings, no formatting machinery: `core::fmt` would cost kilobytes of flash.
@@ -154,23 +169,14 @@ impl Hooks {
         }));
     }
 
-    /// After the 20 ms tick: waits for the host's frame of this scan and puts it in place.
+    /// After the 20 ms tick: waits for the host's frame of this scan and latches it, in the
+    /// same number of instructions whatever it carries (the devices read it in place during
+    /// the scan), so the scan's clock reading keeps a fixed offset from the tick.
     /// (Not inlined, like [`Hooks::after_scan`]: its temporaries then live on the scan's stack
     /// only while it runs, not in `main`'s frame for ever.)
     #[inline(never)]
     pub fn before_scan(&mut self) {
-        let end = match self.receive() {
-            Ok(end) => end,
-            Err(why) => {
-                say(&[why, "; stopping"]);
-                exit(false)
-            }
-        };
-        let command = match (self.exchange.try_borrow_mut(), self.buf.get(2..end)) {
-            (Ok(mut ex), Some(payload)) => ex.receive(payload),
-            _ => exit(false),
-        };
-        match command {
+        match self.receive() {
             Ok(HostCommand::Scan) => {}
             Ok(HostCommand::Stop) => {
                 let stack = self.stack.unwrap_or_else(StackMeter::at_loop_start);
@@ -184,8 +190,8 @@ impl Hooks {
                 exit(true)
             }
             Ok(HostCommand::Reset) => SCB::sys_reset(),
-            Err(_) => {
-                say(&["a frame from the host does not decode; stopping"]);
+            Err(why) => {
+                say(&[why, "; stopping"]);
                 exit(false)
             }
         }
@@ -197,18 +203,20 @@ impl Hooks {
     pub fn after_scan(&mut self, report: &ScanReport) {
         let ticks = ticks_since(self.scan_start);
         self.scans = self.scans.wrapping_add(1);
-        let encoded = match self.exchange.try_borrow_mut() {
-            Ok(mut ex) => {
-                let out = ex.outputs_mut();
-                out.report = *report;
-                out.ticks = ticks;
-                out.encode(&mut self.buf)
+        let tx = &self.link.tx;
+        let sent = TheExchange.with(|ex| {
+            let out = ex.outputs_mut();
+            out.report = *report;
+            out.ticks = ticks;
+            ex.encode_answer().map(|bytes| tx.write_all(bytes).is_ok())
+        });
+        match sent {
+            Some(Ok(true)) => {}
+            Some(Ok(false)) => {
+                say(&["the host stopped reading pil.out"]);
+                exit(false)
             }
-            Err(_) => exit(false),
-        };
-        match encoded {
-            Ok(n) => self.write(n),
-            Err(_) => {
+            _ => {
                 say(&["cannot encode the answer"]);
                 exit(false)
             }
@@ -216,46 +224,42 @@ impl Hooks {
     }
 
     fn send(&mut self, frame: &TargetFrame) {
-        match frame.encode(&mut self.buf) {
-            Ok(n) => self.write(n),
-            Err(_) => {
-                say(&["cannot encode a frame"]);
-                exit(false)
-            }
-        }
-    }
-
-    fn write(&mut self, n: usize) {
-        let ok = self
-            .buf
-            .get(..n)
+        let mut buf = [0u8; SMALL_FRAME];
+        let ok = frame
+            .encode(&mut buf)
+            .ok()
+            .and_then(|n| buf.get(..n))
             .is_some_and(|b| self.link.tx.write_all(b).is_ok());
         if !ok {
-            say(&["the host stopped reading pil.out"]);
+            say(&["cannot send a frame to the host"]);
             exit(false)
         }
     }
 
-    /// Reads until a whole frame from the host is in `buf`; returns where its payload ends
-    /// (it starts after the two length bytes).
-    fn receive(&mut self) -> Result<usize, &'static str> {
+    /// Reads until a whole frame from the host is in the exchange, and takes it.
+    ///
+    /// The read runs inside the exchange's critical section. On a real board that would hold
+    /// off the tick; under QEMU's `-icount` the virtual clock stands still while the target
+    /// waits for the host, so no tick can come due meanwhile.
+    fn receive(&mut self) -> Result<HostCommand, &'static str> {
+        let rx = &self.link.rx;
         loop {
-            if let (true, Some(&[lo, hi])) = (self.rx_len >= 2, self.buf.get(..2)) {
-                let end = 2 + payload_len([lo, hi]).map_err(|_| "bad frame length")?;
-                // Lockstep: the host waits for each answer, so nothing follows a frame (and
-                // the buffer is about to carry the answer).
-                if self.rx_len > end {
-                    return Err("the host sent ahead of the answer");
-                }
-                if self.rx_len == end {
-                    self.rx_len = 0;
-                    return Ok(end);
-                }
-            }
-            let free = self.buf.get_mut(self.rx_len..).ok_or("receive buffer")?;
-            match self.link.rx.read(free) {
-                Ok(0) | Err(_) => return Err("end of pil.in (the host went away)"),
-                Ok(n) => self.rx_len += n,
+            let step = TheExchange.with(|ex| match ex.take_frame() {
+                Ok(Some(command)) => Ok(Some(command)),
+                Err(_) => Err("a frame from the host does not decode"),
+                Ok(None) => match rx.read(ex.receive_space()) {
+                    Ok(0) | Err(_) => Err("end of pil.in (the host went away)"),
+                    Ok(n) => {
+                        ex.received(n);
+                        Ok(None)
+                    }
+                },
+            });
+            match step {
+                Some(Ok(Some(command))) => return Ok(command),
+                Some(Ok(None)) => {}
+                Some(Err(why)) => return Err(why),
+                None => return Err("the exchange is in use"),
             }
         }
     }

@@ -140,15 +140,14 @@ mod target {
 
     #[entry]
     fn main() -> ! {
-        let settings = Settings::default();
         // The board first: its outputs go to the safe state (drives disabled, brakes set).
-        let Some(board) = board::take(settings.timeouts.watchdog_us) else {
+        let Some(board) = board::take(Settings::default().timeouts.watchdog_us) else {
             board::halt("the board is already taken")
         };
         let Some(core) = cortex_m::Peripherals::take() else {
             board::halt("the core peripherals are already taken")
         };
-        let Ok(mut controller) = Controller::new(settings) else {
+        let Ok(mut controller) = Controller::new(Settings::default()) else {
             board::halt("the default settings were refused")
         };
         let board::Board {
