@@ -1,24 +1,34 @@
 #!/usr/bin/env bash
-# The firmware budgets in one command: builds the release target images and measures
-#   flash_bytes            GNU `size -A` of the production image `srdc`:
-#                          .vector_table + .text + .rodata + .data
-#   static_ram_bytes       .data + .bss + .uninit of `srdc` PLUS main's frame, which holds the
-#                          controller and cabinet state for ever (main never returns; the state
-#                          is not in a `static` because that would need `unsafe`)
-#   stack_scan_bytes       `srdc` under QEMU: deepest stack below the scan loop over 100 scans
-#                          of Cabinet::scan, SysTick exception frames included (gdb paint)
-#   stack_step_bytes       `selftest` under QEMU: deepest stack of Controller::step below the
-#                          replay loop over every recorded scan of firmware/vectors/
-#   stack_startup_bytes    `srdc`: peak from reset to the scan loop (for information)
-#   instructions_per_scan  `selftest` under QEMU -icount: max and mean over the recorded
-#                          scans (executed INSTRUCTIONS, not Cortex-M4 cycles)
-# (scripts/stack-highwater.gdb.py does the painting) and compares them with the targets and
-# with the figures checked in at budgets/budgets.txt.
+# The firmware budgets in one command: builds the release target images of both boards and
+#   flash_bytes                   GNU `size -A` of `srdc` for the PIL board (QEMU mps2-an386):
+#                                 .vector_table + .text + .rodata + .data
+#   static_ram_bytes              its .data + .bss + .uninit PLUS main's frame, which holds the
+#                                 controller and cabinet state for ever (main never returns; the
+#                                 state is not in a `static` because that would need `unsafe`);
+#                                 the frame is read from main's prologue (push + sub sp)
+#   stack_scan_bytes              `srdc` in the PIL pass: deepest stack below the scan loop over
+#                                 every scan (Cabinet::scan, the board's frame exchange, SysTick
+#                                 exception frames), painted and read by the board itself
+#   stack_step_bytes              `selftest` under QEMU: deepest stack of Controller::step below
+#                                 the replay loop over every recorded scan (gdb paint)
+#   stack_startup_bytes           `srdc` in the PIL pass: peak from reset to the scan loop
+#   instructions_per_scan_*       `selftest` under QEMU -icount: Controller::step alone, max and
+#                                 mean over the recorded scans (executed INSTRUCTIONS, not
+#                                 Cortex-M4 cycles)
+#   pil_instructions_per_scan_*   `srdc` in the PIL pass: the whole Cabinet::scan (the board's
+#                                 devices, Controller::step, outputs), max and mean over 34,950
+#                                 scans (QEMU instructions)
+#   stm32f4_flash_bytes           `srdc` for the STM32F4 board, as flash_bytes
+#   stm32f4_static_ram_bytes      its sections plus main's frame, as static_ram_bytes
+# (scripts/stack-highwater.gdb.py paints for the self-test; the PIL pass is scripts/pil.sh,
+# whose summary this reads when it is newer than the image, and runs otherwise) and compares
+# them with the targets and with the figures checked in at budgets/budgets.txt.
 # Fails when a figure exceeds its target or differs from the checked-in one by more than the
 # tolerance (so growth shows in review: re-run with --update and commit budgets/budgets.txt).
 #
 # Usage: scripts/budgets.sh [--update]
-# Needs: qemu-system-arm, gdb-multiarch, binutils `size` (scripts/install-ci-tools.sh).
+# Needs: qemu-system-arm, gdb-multiarch, binutils `size`, arm-none-eabi-objdump
+# (scripts/install-ci-tools.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -32,23 +42,54 @@ declare -A target=(
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
     [instructions_per_scan_max]=4000
+    [stm32f4_flash_bytes]=49152
+    [stm32f4_static_ram_bytes]=8192
 )
 # Percent, for figures measured with the same compiler as the file (with another one, e.g.
 # Debian's rustc on the fallback route, only the targets are checked); anything beyond it is
 # a real change that should be reviewed.
 tolerance_pct=5
 
-out_dir="${CARGO_TARGET_DIR:-$root/target}/thumbv7em-none-eabihf/release"
-scripts/cargo-target.sh build -p firmware --bins --release
+target_dir="${CARGO_TARGET_DIR:-$root/target}"
+out_dir="$target_dir/thumbv7em-none-eabihf/release"
+stm32_dir="$target_dir/stm32f4"
+# The boards never build in one cargo invocation; the STM32's build has a folder of its own so
+# that the PIL image stays where `srp pil` looks for it.
+scripts/cargo-target.sh build -p srdc --bins --release
+scripts/cargo-target.sh build -p srdc --bins --release --no-default-features --features stm32f4 \
+    --target-dir "$stm32_dir"
 srdc="$out_dir/srdc"
 selftest="$out_dir/selftest"
+stm32="$stm32_dir/thumbv7em-none-eabihf/release/srdc"
+
+# "flash ram" of the sections of an image.
+sections() {
+    size -A "$1" | awk '
+        $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 }
+        $1 == ".data" { flash += $2; ram += $2 }
+        $1 == ".bss" || $1 == ".uninit" { ram += $2 }
+        END { print flash + 0, ram + 0 }'
+}
+# Bytes of main's frame, from its prologue: 4 per pushed register, plus every `sub sp`.
+main_frame() {
+    arm-none-eabi-objdump -d --no-show-raw-insn -C "$1" | awk '
+        /^[0-9a-f]+ <srdc::target::__cortex_m_rt_main>:$/ { on = 1; n = 0; next }
+        on && n++ < 8 {
+            if ($2 ~ /^push/) { regs = $0; sub(/.*\{/, "", regs); sub(/\}.*/, "", regs); bytes += 4 * split(regs, r, ",") }
+            if ($2 ~ /^vpush/) { regs = $0; sub(/.*\{/, "", regs); sub(/\}.*/, "", regs); bytes += 8 * split(regs, r, ",") }
+            if ($2 ~ /^sub/ && $0 ~ /sp, (sp, )?#/) { imm = $0; sub(/.*#/, "", imm); sub(/[^0-9].*/, "", imm); bytes += imm }
+        }
+        on && n >= 8 { on = 0 }
+        END { print bytes + 0 }'
+}
 
 declare -A got
-read -r got[flash_bytes] got[static_ram_bytes] < <(size -A "$srdc" | awk '
-    $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 }
-    $1 == ".data" { flash += $2; ram += $2 }
-    $1 == ".bss" || $1 == ".uninit" { ram += $2 }
-    END { print flash + 0, ram + 0 }')
+read -r got[flash_bytes] sections_ram < <(sections "$srdc")
+frame="$(main_frame "$srdc")"
+got[static_ram_bytes]=$(( sections_ram + frame ))
+read -r got[stm32f4_flash_bytes] stm32_sections_ram < <(sections "$stm32")
+stm32_frame="$(main_frame "$stm32")"
+got[stm32f4_static_ram_bytes]=$(( stm32_sections_ram + stm32_frame ))
 
 qemu=(qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -icount shift=5
       -semihosting-config enable=on,target=native)
@@ -67,46 +108,63 @@ got[instructions_per_scan_max]="$(sed -E 's/.* max ([0-9]+) .*/\1/' <<<"$line")"
 got[instructions_per_scan_mean]="$(sed -E 's/.* mean ([0-9]+) .*/\1/' <<<"$line")"
 scans="$(sed -E 's/.* over ([0-9]+) scans.*/\1/' <<<"$line")"
 
-# Stack: one QEMU + gdb run per image (QEMU waits for gdb with -S).
-measure_stack() {
-    local image="$1" elf="$2" port=$((20000 + RANDOM % 20000)) out
-    timeout 120 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
-        -icount shift=5,sleep=off -semihosting-config enable=on,target=native \
-        -gdb "tcp::$port" -S -kernel "$elf" >/dev/null 2>&1 &
-    local qemu_pid=$!
-    sleep 0.5
-    out="$(SRP_STACK_IMAGE="$image" SRP_STACK_SCANS=100 SRP_GDB_PORT="$port" timeout 120 \
-        gdb-multiarch -q -batch -nx -x scripts/stack-highwater.gdb.py "$elf" 2>&1 || true)"
-    wait "$qemu_pid" || true
-    grep '^STACK' <<<"$out" || { echo "$out" >&2; echo "budgets: stack measurement of $image failed" >&2; return 1; }
-}
-field() { sed -E "s/.* $1=([0-9]+).*/\1/" <<<"$2"; }
-step_line="$(measure_stack selftest "$selftest")"
+# Stack of Controller::step: the self-test under QEMU + gdb (QEMU waits for gdb with -S).
+port=$((20000 + RANDOM % 20000))
+timeout 120 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
+    -icount shift=5,sleep=off -semihosting-config enable=on,target=native \
+    -gdb "tcp::$port" -S -kernel "$selftest" >/dev/null 2>&1 &
+qemu_pid=$!
+sleep 0.5
+step_out="$(SRP_GDB_PORT="$port" timeout 120 \
+    gdb-multiarch -q -batch -nx -x scripts/stack-highwater.gdb.py "$selftest" 2>&1 || true)"
+wait "$qemu_pid" || true
+step_line="$(grep '^STACK' <<<"$step_out")" || { echo "$step_out" >&2; echo "budgets: stack measurement of selftest failed" >&2; exit 1; }
 echo "$step_line"
-srdc_line="$(measure_stack srdc "$srdc")"
-echo "$srdc_line"
-got[stack_step_bytes]="$(field scan_bytes "$step_line")"
-got[stack_scan_bytes]="$(field scan_bytes "$srdc_line")"
-got[stack_startup_bytes]="$(field init_peak_bytes "$srdc_line")"
-main_frame="$(field main_frame_bytes "$srdc_line")"
-sections_ram="${got[static_ram_bytes]}"
-got[static_ram_bytes]=$(( sections_ram + main_frame ))
+got[stack_step_bytes]="$(sed -E 's/.* scan_bytes=([0-9]+).*/\1/' <<<"$step_line")"
+
+# The srdc figures of the PIL pass (its summary if newer than the image, else a fresh pass).
+summary="$target_dir/pil/summary.json"
+if [[ ! -f "$summary" || "$summary" -ot "$srdc" ]]; then
+    scripts/pil.sh
+fi
+figure() {
+    local v
+    v="$(sed -nE "s/^  \"$1\": ([0-9]+),?$/\1/p" "$summary")"
+    [[ -n "$v" ]] || { echo "budgets: no $1 in $summary" >&2; exit 1; }
+    echo "$v"
+}
+got[stack_scan_bytes]="$(figure stack_scan_bytes)"
+got[stack_startup_bytes]="$(figure stack_startup_bytes)"
+got[pil_instructions_per_scan_max]="$(figure instructions_per_scan_max)"
+got[pil_instructions_per_scan_mean]="$(figure instructions_per_scan_mean)"
+pil_scans="$(figure target_scans)"
+# The board's own reading of main's frame must agree with the prologue (it adds the few
+# bytes of cortex-m-rt's entry trampoline).
+measured_frame="$(figure stack_main_frame_bytes)"
+if (( measured_frame < frame || measured_frame > frame + 64 )); then
+    echo "budgets: main's frame is $frame B by its prologue but $measured_frame B as the PIL board measured it" >&2
+    exit 1
+fi
 
 rustc_version="$(scripts/cargo-target.sh rustc-version | awk '{print $1, $2}')"
 table() {
     echo "# SRDC firmware budgets: thumbv7em-none-eabihf, release, $rustc_version."
     echo "# Written by scripts/budgets.sh --update; CI fails when a figure exceeds its target or"
     echo "# differs from this file by more than ${tolerance_pct} %."
-    echo "# instructions: QEMU -icount count of executed instructions per Controller::step"
-    echo "# (not Cortex-M4 cycles), over the $scans replayed scans of firmware/vectors/."
-    echo "# static RAM: .data/.bss/.uninit $sections_ram + main's frame (controller and cabinet"
-    echo "# state) $main_frame. Stacks by gdb paint under QEMU: scan = srdc below its scan loop"
-    echo "# (SysTick frames included), step = Controller::step over the recorded scans,"
-    echo "# startup = srdc from reset to the scan loop. Method: scripts/budgets.sh header."
-    printf '%-28s %10s %10s\n' "# figure" measured target
+    echo "# instructions: QEMU -icount counts of executed instructions (not Cortex-M4 cycles):"
+    echo "# Controller::step over the $scans replayed scans of firmware/vectors/ (selftest), and the"
+    echo "# whole Cabinet::scan of srdc on the PIL board over the $pil_scans scans of the PIL pass."
+    echo "# static RAM: sections + main's frame (controller and cabinet state, from its prologue):"
+    echo "# PIL board $sections_ram + $frame B, STM32F4 board $stm32_sections_ram + $stm32_frame B."
+    echo "# Stacks: scan = srdc below its scan loop over the PIL pass, startup = srdc from reset to"
+    echo "# the loop (both painted by the PIL board), step = Controller::step (selftest, gdb paint)."
+    echo "# flash/static RAM without prefix: srdc for the PIL board. Method: scripts/budgets.sh header."
+    printf '%-32s %10s %10s\n' "# figure" measured target
     for key in flash_bytes static_ram_bytes stack_scan_bytes stack_step_bytes \
-        stack_startup_bytes instructions_per_scan_max instructions_per_scan_mean; do
-        printf '%-28s %10s %10s\n' "$key" "${got[$key]}" "${target[$key]:--}"
+        stack_startup_bytes instructions_per_scan_max instructions_per_scan_mean \
+        pil_instructions_per_scan_max pil_instructions_per_scan_mean \
+        stm32f4_flash_bytes stm32f4_static_ram_bytes; do
+        printf '%-32s %10s %10s\n' "$key" "${got[$key]}" "${target[$key]:--}"
     done
 }
 table

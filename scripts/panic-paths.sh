@@ -17,8 +17,11 @@ if ! command -v arm-none-eabi-objdump >/dev/null; then
         || { apt-get update -qq && apt-get install -y -qq --no-install-recommends binutils-arm-none-eabi >/dev/null; }
 fi
 dir="${CARGO_TARGET_DIR:-$root/target}/panic-report"
-scripts/cargo-target.sh build -p srdc --bins --release --features panic-report \
-    --target-dir "$dir"
+# One build per board (the two never build in one cargo invocation), in folders of their own.
+for board in pil stm32f4; do
+    scripts/cargo-target.sh build -p srdc --bins --release --no-default-features \
+        --features "panic-report,$board" --target-dir "$dir/$board"
+done
 report=budgets/panic-paths.txt
 {
     echo "# Call sites in the release images that reach a panic (scripts/panic-paths.sh)."
@@ -27,8 +30,9 @@ report=budgets/panic-paths.txt
     echo "# Usual causes: core/src/cmp.rs (Ord::clamp asserts min <= max: use .max(lo).min(hi)),"
     echo "# slice indexing (use .get), integer division by a runtime divisor (checked_div),"
     echo "# RefCell::borrow_mut (try_borrow_mut), unwrap/expect."
-    for bin in srdc selftest; do
-        elf="$dir/thumbv7em-none-eabihf/release/$bin"
+    for image in pil/srdc pil/selftest stm32f4/srdc stm32f4/selftest; do
+        bin="$image"
+        elf="$dir/${image%/*}/thumbv7em-none-eabihf/release/${image#*/}"
         arm-none-eabi-objdump -d --no-show-raw-insn -C "$elf" |
             awk -v bin="$bin" '
                 /^[0-9a-f]+ <.*>:$/ { fn = substr($0, index($0, "<") + 1); sub(/>:$/, "", fn); next }
@@ -48,7 +52,7 @@ report=budgets/panic-paths.txt
             done | sed -E 's/::h[0-9a-f]{16}//g' | sort -u
     done
 } | tee "$report"
-if grep -q '^[a-z]*: ' "$report"; then
+if grep -q '^[a-z0-9/]*: ' "$report"; then
     echo "panic-paths: the images above still reach a panic" >&2
     exit 1
 fi

@@ -1,14 +1,11 @@
-# Stack high-water marks by painting, from gdb's Python API (no code in the firmware):
-#   SRP_STACK_IMAGE=selftest|srdc gdb-multiarch -batch -x scripts/stack-highwater.gdb.py ELF
+# Stack high-water mark of the self-test by painting, from gdb's Python API (no code in the
+# image):  gdb-multiarch -batch -x scripts/stack-highwater.gdb.py ELF
 # with QEMU waiting for gdb (-gdb tcp::PORT -S; SRP_GDB_PORT, default 1234). Used by
 # scripts/budgets.sh. Free stack is painted with 0xA5; the lowest byte no longer 0xA5 after a
 # run is the deepest the stack went (a push of the paint value itself could hide one word).
-#
-# selftest: paint below the frame of `stack_mark_begin`, replay every vector, read at
-#           `stack_mark_end`: the deepest stack of Controller::step below the replay loop.
-# srdc:     paint at `main`'s entry, read at `scan_loop_begin` (start-up peak, and main's
-#           frame = the controller and cabinet state); paint again below the scan loop, run
-#           SRP_STACK_SCANS scans (default 200) with the SysTick exception, read at `scan_done`.
+# It paints below the frame of `stack_mark_begin`, replays every vector and reads at
+# `stack_mark_end`: the deepest stack of Controller::step below the replay loop.
+# (`srdc` needs its PIL host to run, so the PIL board measures its own stack: boards/pil.)
 import os
 
 import gdb
@@ -21,7 +18,6 @@ gdb.execute("set confirm off")
 gdb.execute("set language c")
 gdb.execute("target remote :" + os.environ.get("SRP_GDB_PORT", "1234"))
 inf = gdb.selected_inferior()
-image = os.environ.get("SRP_STACK_IMAGE", "selftest")
 
 
 def sym_addr(name):
@@ -55,30 +51,12 @@ def lowest_touched(end):
 BOTTOM = sym_addr("__sheap")
 TOP = sym_addr("_stack_start")
 
-if image == "selftest":
-    break_at("selftest::target::stack_mark_begin")
-    break_at("selftest::target::stack_mark_end")
-    gdb.execute("continue")
-    sp_begin = sp()
-    paint(sp_begin - GUARD)
-    gdb.execute("continue")
-    low = lowest_touched(sp_begin - GUARD)
-    print("STACK image=selftest scan_bytes=%d total_bytes=%d" % (sp_begin - low, TOP - low))
-else:
-    entry = break_at("srdc::target::__cortex_m_rt_main")
-    loop_mark = break_at("srdc::target::scan_loop_begin")
-    done = break_at("srdc::target::scan_done")
-    done.enabled = False
-    gdb.execute("continue")
-    paint(sp() - GUARD)
-    gdb.execute("continue")
-    sp_loop = sp()
-    init_low = lowest_touched(sp_loop - GUARD)
-    paint(sp_loop - GUARD)
-    done.enabled = True
-    done.ignore_count = int(os.environ.get("SRP_STACK_SCANS", "200")) - 1
-    gdb.execute("continue")
-    low = lowest_touched(sp_loop - GUARD)
-    print("STACK image=srdc main_frame_bytes=%d init_peak_bytes=%d scan_bytes=%d total_bytes=%d"
-          % (TOP - sp_loop, TOP - init_low, sp_loop - low, TOP - min(low, init_low)))
+break_at("selftest::target::stack_mark_begin")
+break_at("selftest::target::stack_mark_end")
+gdb.execute("continue")
+sp_begin = sp()
+paint(sp_begin - GUARD)
+gdb.execute("continue")
+low = lowest_touched(sp_begin - GUARD)
+print("STACK image=selftest scan_bytes=%d total_bytes=%d" % (sp_begin - low, TOP - low))
 gdb.execute("kill")

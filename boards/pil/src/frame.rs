@@ -90,6 +90,9 @@ pub enum FrameError {
 }
 
 /// What the host sends.
+// A scan frame is far larger than the others; no heap to box it in, and none needed: the
+// target never holds one by value (it parses and encodes scan frames in place).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum HostFrame {
     /// Run one scan on these device words.
@@ -133,6 +136,9 @@ impl Inputs {
 }
 
 /// What the target sends.
+// A scan frame is far larger than the others; no heap to box it in, and none needed: the
+// target never holds one by value (it parses and encodes scan frames in place).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum TargetFrame {
     /// Booted and ready for the first scan.

@@ -10,7 +10,7 @@
 use cortex_m_rt::{heap_start, STACK_PAINT_VALUE};
 
 /// Bytes left unpainted below the stack pointer of the painting call (its own frame).
-const GUARD: usize = 64;
+const GUARD: usize = 128;
 
 extern "C" {
     /// The top of the stack, from cortex-m-rt's linker script.
@@ -23,11 +23,9 @@ pub struct StackMeter {
     bottom: usize,
     top: usize,
     loop_sp: usize,
+    /// The paint below the loop ends here (below the painting call's frame).
+    paint_end: usize,
     startup_low: usize,
-}
-
-fn sp() -> usize {
-    cortex_m::register::msp::read() as usize
 }
 
 /// The lowest address in `bottom..end` that no longer holds the paint (`end` if none).
@@ -47,14 +45,16 @@ fn lowest_touched(bottom: usize, end: usize) -> usize {
 }
 
 impl StackMeter {
-    /// At the start of the scan loop: reads the start-up peak and paints below here again.
+    /// At the start of the scan loop, whose stack pointer is `loop_sp`: reads the start-up
+    /// peak and paints again below this call's own frame (the scans' deepest point is far
+    /// below it: the guard keeps clear of the frames between the loop and here).
     #[inline(never)]
-    pub fn at_loop_start() -> Self {
+    pub fn at_loop_start(loop_sp: usize) -> Self {
         let bottom = heap_start() as usize;
         // Only the address of the linker symbol is taken, never its value (safe since 1.82).
         let top = core::ptr::addr_of!(_stack_start) as usize;
-        let loop_sp = sp();
-        let end = loop_sp.saturating_sub(GUARD) & !3;
+        let here = cortex_m::register::msp::read() as usize;
+        let end = here.saturating_sub(GUARD) & !3;
         let startup_low = lowest_touched(bottom, end);
         let mut addr = bottom;
         while addr < end {
@@ -68,6 +68,7 @@ impl StackMeter {
             bottom,
             top,
             loop_sp,
+            paint_end: end,
             startup_low,
         }
     }
@@ -82,12 +83,12 @@ impl StackMeter {
         bytes(self.top.saturating_sub(self.startup_low))
     }
 
-    /// Deepest stack below the loop's stack pointer since [`StackMeter::at_loop_start`].
+    /// Deepest stack below the loop's stack pointer since [`StackMeter::at_loop_start`]
+    /// (a scan that stayed above the painted region reads as reaching its top).
     pub fn scan_bytes(&self) -> u32 {
-        let end = self.loop_sp.saturating_sub(GUARD) & !3;
         bytes(
             self.loop_sp
-                .saturating_sub(lowest_touched(self.bottom, end)),
+                .saturating_sub(lowest_touched(self.bottom, self.paint_end)),
         )
     }
 }

@@ -60,10 +60,11 @@ pub struct Board {
     pub core_clock_hz: u32,
 }
 
-/// Brings the board up: the exchange buffer and the link to the host. Without a PIL host
-/// (the FIFOs cannot be opened) the run ends at once with a failure exit and a console line.
-/// The watchdog is the host's (its harness times the feeds), so the timeout is not used here.
-pub fn take(_watchdog_timeout_us: u32) -> Option<Board> {
+/// Brings the board up: the link to the host, for the image named `image` (name and version,
+/// sent in the greeting). Without a PIL host (the FIFOs cannot be opened) the run ends at once
+/// with a failure exit and a console line. The watchdog is the host's (its harness times the
+/// feeds), so the timeout is not used here.
+pub fn take(image: &'static str, _watchdog_timeout_us: u32) -> Option<Board> {
     static TAKEN: AtomicBool = AtomicBool::new(false);
     if TAKEN.swap(true, Ordering::AcqRel) {
         return None;
@@ -80,6 +81,7 @@ pub fn take(_watchdog_timeout_us: u32) -> Option<Board> {
     Some(Board {
         devices: Devices::new(TheExchange),
         hooks: Hooks {
+            image,
             link,
             stack: None,
             scans: 0,
@@ -96,6 +98,7 @@ struct Link {
 
 /// The exchange with the host around each scan.
 pub struct Hooks {
+    image: &'static str,
     link: Link,
     stack: Option<StackMeter>,
     scans: u32,
@@ -147,17 +150,17 @@ fn ticks_since(start: u32) -> u32 {
 }
 
 impl Hooks {
-    /// Before the first scan (the scan timer runs): paints the stack for the scan measurement,
-    /// calibrates SysTick ticks per instruction and greets the host as `image` (name and
-    /// version).
+    /// Before the first scan (the scan timer runs): paints the stack below `loop_sp` (the scan
+    /// loop's stack pointer) for the scan measurement, calibrates SysTick ticks per instruction
+    /// and greets the host.
     #[inline(never)]
-    pub fn start(&mut self, image: &str) {
-        self.stack = Some(StackMeter::at_loop_start());
+    pub fn start(&mut self, loop_sp: u32) {
+        self.stack = Some(StackMeter::at_loop_start(loop_sp as usize));
         let t0 = SYST::get_current();
         cortex_m::asm::delay(CALIB_CYCLES);
         let calib_ticks = ticks_since(t0);
         let mut name = heapless::Vec::<u8, IMAGE_NAME_BYTES>::new();
-        for part in [image, " (pil, mps2-an386)"] {
+        for part in [self.image, " (pil, mps2-an386)"] {
             let _ = name.extend_from_slice(part.as_bytes());
         }
         self.send(&TargetFrame::Hello(Hello {
@@ -179,12 +182,12 @@ impl Hooks {
         match self.receive() {
             Ok(HostCommand::Scan) => {}
             Ok(HostCommand::Stop) => {
-                let stack = self.stack.unwrap_or_else(StackMeter::at_loop_start);
+                let stack = self.stack;
                 let fin = Final {
                     scans: self.scans,
-                    stack_main_frame_bytes: stack.main_frame_bytes(),
-                    stack_startup_bytes: stack.startup_bytes(),
-                    stack_scan_bytes: stack.scan_bytes(),
+                    stack_main_frame_bytes: stack.map_or(0, |s| s.main_frame_bytes()),
+                    stack_startup_bytes: stack.map_or(0, |s| s.startup_bytes()),
+                    stack_scan_bytes: stack.map_or(0, |s| s.scan_bytes()),
                 };
                 self.send(&TargetFrame::Final(fin));
                 exit(true)

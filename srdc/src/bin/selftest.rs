@@ -15,6 +15,11 @@
 #[cfg(target_os = "none")]
 mod support;
 
+// The self-test uses no board device, but the STM32's image needs the chip's interrupt vector
+// table, which comes with its peripheral crate.
+#[cfg(all(target_os = "none", feature = "stm32f4"))]
+use board_stm32f4 as _;
+
 /// The vector files, in replay order; each starts from a fresh controller.
 #[cfg_attr(not(target_os = "none"), allow(dead_code))]
 const VECTORS: &[(&str, &[u8])] = &[

@@ -141,7 +141,8 @@ mod target {
     #[entry]
     fn main() -> ! {
         // The board first: its outputs go to the safe state (drives disabled, brakes set).
-        let Some(board) = board::take(Settings::default().timeouts.watchdog_us) else {
+        let image = concat!("srdc ", env!("CARGO_PKG_VERSION"));
+        let Some(board) = board::take(image, Settings::default().timeouts.watchdog_us) else {
             board::halt("the board is already taken")
         };
         let Some(core) = cortex_m::Peripherals::take() else {
@@ -168,7 +169,8 @@ mod target {
             d.watchdog,
         );
         timer.start();
-        hooks.start(concat!("srdc ", env!("CARGO_PKG_VERSION")));
+        // The scan loop's stack pointer, for the board's stack meter (the PIL board's).
+        hooks.start(cortex_m::register::msp::read());
         loop {
             timer.wait_for_tick();
             hooks.before_scan();
