@@ -29,6 +29,10 @@ grep -E '^  "(passed|sim_duration_s|wall_s|realtime_factor|binary|image|scans|ta
     sed -E 's/^  "([^"]+)": (.*),?$/pil: \1 = \2/; s/,$//'
 grep -q '^  "passed": true' "$summary" || { echo "pil: a check failed:" >&2; grep -B1 -A3 '"passed": false' "$summary" >&2; exit 1; }
 [[ "$status" -eq 0 ]] || { echo "pil: srp pil exited with $status" >&2; exit 1; }
+for key in passed binary scans instructions_per_scan_max realtime_factor focus_error_max_m \
+    stack_scan_bytes startup_s; do
+    grep -q "^  \"$key\": " "$summary" || { echo "pil: the summary has no $key" >&2; exit 1; }
+done
 factor="$(sed -nE 's/^  "realtime_factor": ([0-9.]+).*/\1/p' "$summary")"
 if awk -v f="$factor" 'BEGIN { exit !(f < 50) }'; then
     echo "pil: note: ${factor}x real time is below the 50x this machine reaches unloaded (busy machine?)" >&2

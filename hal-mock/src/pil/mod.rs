@@ -346,12 +346,6 @@ impl Target for PilTarget {
                 "instructions_per_scan_mean".into(),
                 (ins.sum / ins.scans.max(1)).into(),
             ),
-            (
-                "instructions_note".into(),
-                "QEMU -icount instruction counts of the whole Cabinet::scan (devices, \
-                 Controller::step, outputs), not Cortex-M4 cycles"
-                    .into(),
-            ),
             ("startup_s".into(), self.startup.as_secs_f64().into()),
             (
                 "first_scan_s".into(),

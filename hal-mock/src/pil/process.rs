@@ -152,12 +152,24 @@ impl TargetProcess {
         self.pid
     }
 
-    /// The last lines the target printed (its console and the emulator's messages).
+    /// The last lines the target printed (its console and the emulator's messages), after the
+    /// emulator's own messages from further up (e.g. QEMU's "fatal: Lockup" above a register
+    /// dump).
     pub fn last_output(&self) -> String {
         let text = std::fs::read_to_string(self.dir.path().join("console.log")).unwrap_or_default();
         let lines: Vec<&str> = text.lines().collect();
         let from = lines.len().saturating_sub(TAIL_LINES);
-        lines.get(from..).unwrap_or_default().join("\n")
+        let emulator = lines
+            .get(..from)
+            .unwrap_or_default()
+            .iter()
+            .filter(|l| l.starts_with("qemu"));
+        let mut out: Vec<&str> = emulator.copied().collect();
+        if !out.is_empty() {
+            out.push("…");
+        }
+        out.extend(lines.get(from..).unwrap_or_default());
+        out.join("\n")
     }
 
     /// An error with the target's last output.
@@ -220,15 +232,15 @@ impl TargetProcess {
             }
             if let Some(status) = self.exited_now() {
                 return Err(self.error(format!(
-                    "the target exited ({}) before {waiting_for}",
+                    "the target exited ({}) while waiting for {waiting_for}",
                     describe(Some(status))
                 )));
             }
             let now = Instant::now();
             if now >= deadline {
                 return Err(self.error(format!(
-                    "the target stopped answering: no {waiting_for} within {:.1} s (still running, \
-                     PID {}; it is being killed)",
+                    "the target stopped answering: waited {:.1} s for {waiting_for} (it was \
+                     still running, PID {}; it is killed)",
                     timeout.as_secs_f64(),
                     self.pid
                 )));
