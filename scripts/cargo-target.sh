@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs a cargo command for the thumbv7em-none-eabihf target, e.g.
-#   scripts/cargo-target.sh build -p firmware --bins --release
+#   scripts/cargo-target.sh build -p srdc --bins --release
 #   scripts/cargo-target.sh rustc-version     (which compiler that is)
 # With rustup's target installed it is plain `cargo … --target thumbv7em-none-eabihf`; without
 # it, it uses the Debian fallback toolchain written by scripts/target-fallback-debian.sh

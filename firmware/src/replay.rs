@@ -1,7 +1,7 @@
 //! Replay vectors: recorded (input image, expected output image) pairs, and the bit-for-bit check.
 //!
 //! The host records what the controller read and wrote in every scan of a hardware-in-the-loop
-//! run (`tests/examples/record_vectors.rs`); the target self-test (`src/bin/selftest.rs`) and
+//! run (`tests/examples/record_vectors.rs`); the target self-test (`srdc/src/bin/selftest.rs`) and
 //! the host test (`tests/replay.rs`) feed the recorded input images through the real
 //! [`Controller::step`](crate) and require every output image, status frames included, to be
 //! identical. Because the scan is a pure function of (run state, input image), a difference means

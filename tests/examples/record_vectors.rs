@@ -9,7 +9,7 @@
 //! Each file is one hardware-in-the-loop run (`hal_mock::hil::Hil`: the unmodified firmware's
 //! `Cabinet::scan` against the simulated plant and the simulated SRC and antenna servo
 //! controller), recorded through the HIL's per-scan observer as (input image, output image)
-//! with `firmware::replay`'s codec. The self-test (`firmware/src/bin/selftest.rs`, on the
+//! with `firmware::replay`'s codec. The self-test (`srdc/src/bin/selftest.rs`, on the
 //! target under QEMU) and the host test (`firmware/tests/replay.rs`) feed the recorded input
 //! images to a fresh `Controller` and require identical output images, status frames included.
 //! Re-record after an intended change of the controller's behaviour (the host test fails until

@@ -38,9 +38,11 @@
 //! `RCC.freeze(Config)`, whose PLL search in stm32f4xx-hal 0.23 keeps panic paths (divisions by
 //! computed values, `unwrap`) that the optimiser cannot remove, so the image would not link
 //! with panic-never; QEMU, which does not emulate the RCC, would also hang polling a ready flag
-//! that never sets. At 16 MHz a scan of about 7,000 instructions takes about 0.6 ms of the
-//! 20 ms period; the ±1 % of the scan period is within what the controller's timing checks
-//! allow, and the elevation estimate uses this clock for both the samples and the scans.
+//! that never sets. At 16 MHz the scan's 4,000-7,000 instructions take well under 1 ms and its
+//! two SPI transfers at 1 MHz (22 and 17 bytes) 0.3 ms of the 20 ms period; the ±1 % of the
+//! period is within what the controller's timing checks allow (a gap beyond the watchdog time,
+//! a scan longer than the period), and the elevation estimate stamps the samples and the scans
+//! with this one clock.
 //!
 //! # Flashing
 //!
