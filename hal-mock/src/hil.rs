@@ -337,7 +337,8 @@ impl Hil {
 
     /// Runs the scans on `target` from now on instead of this host's controller (which then
     /// stays as built and unused: read the mode and interlocks with [`Hil::mode`] and
-    /// [`Hil::interlocks`]). The observer is not called for a target's scans.
+    /// [`Hil::interlocks`]). The observer is not called for a target's scans, and a slow-scan
+    /// fault does not reach the target: its clock and execution time are its own.
     pub fn set_target(&mut self, target: Box<dyn Target>) {
         self.target = Some(target);
     }

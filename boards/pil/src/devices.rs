@@ -1,9 +1,10 @@
 //! The cabinet's devices on the PIL board: the firmware's HAL traits over the scan's frame.
 //!
-//! Every device reaches one [`Exchange`] through an [`Access`]: the [`Inputs`] the host sent
-//! for the scan in progress and the [`Outputs`] the scan has written so far. The board's
-//! transport puts a received frame in with [`Exchange::receive`] before `Cabinet::scan` and
-//! sends [`Exchange::outputs`] after it, so the cabinet and the controller run unchanged.
+//! Every device reaches one [`Exchange`] through an [`Access`]: the host's frame for the scan
+//! in progress (read in place through its [`ScanLayout`]) and the [`Outputs`] the scan has
+//! written so far. The board's transport takes a received frame with [`Exchange::take_frame`]
+//! before `Cabinet::scan` and sends [`Exchange::encode_answer`] after it, so the cabinet and
+//! the controller run unchanged.
 //!
 //! What each device does:
 //! - **ADC**: serves the read-all transaction of `firmware::image` (`Write([0xA5])`, then

@@ -101,39 +101,23 @@ impl TargetProcess {
         let log_err = log
             .try_clone()
             .map_err(|e| fail(format!("console log: {e}")))?;
-        let mut cmd = Command::new("setpriv");
-        cmd.arg("--pdeathsig").arg("KILL").arg("--").arg(program);
-        let configure = |cmd: &mut Command| {
-            cmd.args(args)
-                .current_dir(dir.path())
-                .stdin(Stdio::null())
-                .stdout(Stdio::from(log))
-                .stderr(Stdio::from(log_err));
-        };
-        configure(&mut cmd);
-        let child = match cmd.spawn() {
-            Ok(c) => c,
-            Err(e) if e.kind() == ErrorKind::NotFound && which("setpriv").is_none() => {
-                let mut direct = Command::new(program);
-                let log = File::options()
-                    .append(true)
-                    .open(dir.path().join("console.log"))
-                    .map_err(|e| fail(format!("console log: {e}")))?;
-                let log_err = log
-                    .try_clone()
-                    .map_err(|e| fail(format!("console log: {e}")))?;
-                direct
-                    .args(args)
-                    .current_dir(dir.path())
-                    .stdin(Stdio::null())
-                    .stdout(Stdio::from(log))
-                    .stderr(Stdio::from(log_err));
-                direct
-                    .spawn()
-                    .map_err(|e| fail(format!("cannot start {}: {e}", program.display())))?
+        // `setpriv` execs the program in place: the PID stays the emulator's.
+        let mut cmd = match which("setpriv") {
+            Some(setpriv) => {
+                let mut c = Command::new(setpriv);
+                c.args(["--pdeathsig", "KILL", "--"]).arg(program);
+                c
             }
-            Err(e) => return Err(fail(format!("cannot start {}: {e}", program.display()))),
+            None => Command::new(program),
         };
+        let child = cmd
+            .args(args)
+            .current_dir(dir.path())
+            .stdin(Stdio::null())
+            .stdout(Stdio::from(log))
+            .stderr(Stdio::from(log_err))
+            .spawn()
+            .map_err(|e| fail(format!("cannot start {}: {e}", program.display())))?;
         let pid = child.id();
         Ok(Self {
             child,
