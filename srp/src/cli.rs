@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::commands::{completions, hil, paper, report, step};
+use crate::commands::{completions, hil, paper, pil, report, step};
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
 
@@ -26,6 +26,8 @@ pub enum Command {
     Step(step::Args),
     /// Hardware-in-the-loop: an antenna pass with the firmware in the loop (main job).
     Track(hil::TrackArgs),
+    /// Processor-in-the-loop: the same pass with the release `srdc` image under QEMU.
+    Pil(pil::Args),
     /// HIL: the article's four steps per axis, and the single-jack check against plant-sim.
     Steps(hil::ScenarioArgs),
     /// HIL: the article's 1.27 mm deadband against the default on small steps and a ramp.
@@ -65,6 +67,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Paper(a) => paper::run(a),
         Command::Step(a) => step::run(a),
         Command::Track(a) => hil::run_track(a),
+        Command::Pil(a) => pil::run(a),
         Command::Steps(a) => hil::run_named("steps", a),
         Command::Deadband(a) => hil::run_named("deadband", a),
         Command::FeedChange(a) => hil::run_named("feed-change", a),

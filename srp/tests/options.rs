@@ -37,6 +37,7 @@ fn out_of_range(sub: &str, option: &str) -> &'static str {
         "time" => "100001",
         "feed-change-at" => "90000",
         "feed-target" => "4",
+        "answer-timeout-s" => "3601",
         _ => "1e9",
     }
 }
@@ -55,7 +56,9 @@ fn every_numeric_option_refuses_bad_values_naming_itself() {
                 .get_value_names()
                 .map(|v| v.iter().map(|s| s.to_string()).collect::<Vec<_>>())
                 .unwrap_or_default();
-            let non_numeric = names.iter().any(|n| n == "FILE" || n == "DIR");
+            let non_numeric = names
+                .iter()
+                .any(|n| n == "FILE" || n == "DIR" || n == "PROGRAM");
             if !takes_value || non_numeric || arg.is_positional() {
                 continue;
             }

@@ -20,7 +20,7 @@ use super::feed_change::shortest_route_deg;
 use super::outcome::{Event, Line, LineStyle, Marker, Panel};
 use super::record::Recorder;
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
-use crate::hil::{table_from_plant, Hil, HilConfig};
+use crate::hil::{table_from_plant, Hil, HilConfig, Target};
 use crate::profile::{PassPlan, PassProfile};
 use crate::report::{Check, TimeSeries, DRIVE_NAMES};
 
@@ -58,15 +58,18 @@ pub fn track(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scenario
             ),
         )
     })?;
-    track_pass(opts, &plan, None, progress)
+    track_pass(opts, &plan, None, None, progress)
 }
 
 /// Run a pass: `plan` gives elevation and feeds, `table` the offset table the SRC downloads
-/// (`None`: the one sampled from the plant's deformation model).
+/// (`None`: the one sampled from the plant's deformation model), `target` the scans' processor
+/// (`None`: this host's controller; `Some`: processor-in-the-loop, whose own figures join the
+/// outcome's).
 pub fn track_pass(
     opts: &Options,
     plan: &PassPlan,
     table: Option<Vec<TablePoint>>,
+    target: Option<Box<dyn Target>>,
     progress: Progress<'_>,
 ) -> Result<Outcome, ScenarioError> {
     let duration_s = plan.duration_s();
@@ -96,6 +99,9 @@ pub fn track_pass(
     };
     let elevation = plan.elevation.clone();
     let mut hil = Hil::new(plant, config, Box::new(move |t| elevation.elevation_deg(t)))?;
+    if let Some(t) = target {
+        hil.set_target(t);
+    }
     let feed_change_s = plan.feed_change.map_or(duration_s, |f| f.at_s);
 
     let wall = Instant::now();
@@ -117,7 +123,7 @@ pub fn track_pass(
                 hil.src.set_command(c);
             }
         }
-        let mode = Some(hil.controller.mode());
+        let mode = Some(hil.mode());
         if mode == Some(Mode::Auto) && auto_at_s.is_none() {
             auto_at_s = Some(t);
         }
@@ -137,6 +143,7 @@ pub fn track_pass(
     progress(1.0);
     let wall_s = wall.elapsed().as_secs_f64();
     let cpu_s = crate::cputime::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
+    let target_figures = hil.finish_target()?;
 
     let violations = hil
         .plant
@@ -291,6 +298,9 @@ pub fn track_pass(
         .figure("src_retries", src.retries)
         .figure("exec_max_us", status.map_or(0, |s| s.exec_max_us))
         .figure("overruns", status.map_or(0, |s| s.overrun_count));
+    for (k, v) in target_figures {
+        out = out.figure(&k, v);
+    }
     out.interlocks = rec.interlocks.clone();
     out.events = plan
         .milestones

@@ -438,7 +438,17 @@ fn plan(args: &TrackArgs, prov: &mut Provenance) -> Result<PassPlan, CliError> {
 
 /// Run `srp track`.
 pub fn run_track(args: TrackArgs) -> Result<ExitCode, CliError> {
-    let (opts, mut prov) = options("track", &args.common, args.duration)?;
+    run_track_on(args, "track", None)
+}
+
+/// Run the track pass with the scans on `target` (`srp pil`) or on this host's controller,
+/// reported under `name` (output folder `out/<name>/` by default).
+pub fn run_track_on(
+    args: TrackArgs,
+    name: &str,
+    target: Option<Box<dyn hal_mock::hil::Target>>,
+) -> Result<ExitCode, CliError> {
+    let (opts, mut prov) = options(name, &args.common, args.duration)?;
     let plan = plan(&args, &mut prov)?;
     let table = match &args.table {
         None => None,
@@ -450,13 +460,13 @@ pub fn run_track(args: TrackArgs) -> Result<ExitCode, CliError> {
             Some(t)
         }
     };
-    let out = out_dir(&args.common, "out/track")?;
+    let out = out_dir(&args.common, &format!("out/{name}"))?;
     let quiet = args.common.json || args.common.quiet;
-    let mut bar = Bar::new("track", quiet);
-    let o = scenario::track::track_pass(&opts, &plan, table, &mut |f| bar.update(f))
+    let mut bar = Bar::new(name, quiet);
+    let o = scenario::track::track_pass(&opts, &plan, table, target, &mut |f| bar.update(f))
         .map_err(scenario_error)?;
     bar.finish();
-    finish("track", &args.common, out, vec![o], prov, false)
+    finish(name, &args.common, out, vec![o], prov, false)
 }
 
 /// Run one scenario group.

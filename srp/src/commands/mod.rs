@@ -3,5 +3,6 @@
 pub mod completions;
 pub mod hil;
 pub mod paper;
+pub mod pil;
 pub mod report;
 pub mod step;
