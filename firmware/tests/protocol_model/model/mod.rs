@@ -178,6 +178,9 @@ pub struct Model {
     /// A rotation jog with a non-zero speed was accepted in this manual stint and may still be
     /// moving the target (not stopped by a zero-speed jog or a certain SRC timeout).
     rotation_jog: bool,
+    /// A rotation jog started in the present scan (from no jog): stopped again in the same
+    /// scan it may never have run a scan (the controller applies jogs once per scan).
+    rotation_jog_new: bool,
     /// Per jack: manual, held where it was on entry (no changed command, no jog of it since).
     held_jacks: [bool; 6],
     /// The mode manual was entered from.
@@ -313,6 +316,7 @@ impl Model {
             last_command: None,
             feed: FeedRule::Unfixed,
             rotation_jog: false,
+            rotation_jog_new: false,
             held_jacks: [false; 6],
             manual_from: Mode::Off,
             prev_dac: None,
@@ -338,6 +342,7 @@ impl Model {
     ) -> (Vec<FrameFate>, Vec<FrameFate>) {
         let now = img.now_us;
         self.stats.scans += 1;
+        self.rotation_jog_new = false;
         let first = self.first_now.is_none();
         if first {
             self.first_now = Some(now);

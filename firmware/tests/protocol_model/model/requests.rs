@@ -227,6 +227,17 @@ impl Model {
                         return code::INTERLOCK_ACTIVE;
                     }
                 }
+                if wanted == Mode::Manual && self.mode == Mode::Manual {
+                    // §3 does not say whether a request for the present mode enters it again
+                    // (stopping jogs, dropping a rotation goal, holding): either reading, so
+                    // the feed is not fixed until the next changed command or jog, and a jog
+                    // may still be turning the target.
+                    self.stats
+                        .choice("manual requested in manual: feed not fixed after it");
+                    self.feed = FeedRule::Unfixed;
+                    self.held_jacks = [false; 6];
+                    self.rotation_jog = true;
+                }
                 self.set_mode(wanted);
                 0
             }
@@ -249,10 +260,18 @@ impl Model {
                 // §3: axis 6 is the rotation, speed 0 stops; §5 `feed`: 0 after a jog (of the
                 // rotation: a jack's jog leaves the angle alone).
                 if axis == JOG_AXIS_ROTATION {
-                    self.rotation_jog = speed != 0;
                     if speed != 0 {
+                        self.rotation_jog_new |= !self.rotation_jog;
                         self.feed = FeedRule::Commanded { feed: 0, tag: "" };
+                    } else if self.rotation_jog_new {
+                        // Started and stopped inside one scan: whether that was "a jog" for
+                        // §5 `feed` (it may never have moved the target) is not fixed.
+                        self.stats
+                            .choice("rotation jog started and stopped in one scan");
+                        self.feed = FeedRule::Unfixed;
+                        self.rotation_jog_new = false;
                     }
+                    self.rotation_jog = speed != 0;
                 } else if speed != 0 {
                     self.held_jacks[usize::from(axis)] = false;
                 }
