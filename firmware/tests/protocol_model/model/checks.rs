@@ -4,6 +4,8 @@
 use firmware::image::{Drives, InputImage, LimitSwitches};
 use firmware::protocol::Mode;
 
+use crate::wire;
+
 use super::spec::*;
 use super::{
     ack_code, expect_eq, Allowed, Ctx, FeedRule, Model, Observed, PredictedAck, Table, Violations,
@@ -25,7 +27,23 @@ impl Model {
             })
             .collect();
         if got != want {
-            v.push(format!("acks: expected {want:?}, got {got:?}"));
+            // Name the rule of a fault acknowledge that went the other way (§3).
+            let ack_rule = want.iter().zip(&got).any(|(w, g)| {
+                w.msg_type == wire::ty::FAULT_ACK && g.msg_type == w.msg_type && w.code != g.code
+            });
+            let rule = if ack_rule {
+                format!(
+                    " (§3 fault acknowledge: refused with 34 only if a named latched bit is \
+                     present or tripped this scan, FINAL_LIMIT only in its edge scan; now latched \
+                     {}, present {}, tripped {})",
+                    bit::names(self.latched),
+                    bit::names(ctx.present),
+                    bit::names(ctx.tripped)
+                )
+            } else {
+                String::new()
+            };
+            v.push(format!("acks: expected {want:?}, got {got:?}{rule}"));
         }
     }
 
@@ -42,12 +60,18 @@ impl Model {
         // The spec's bit numbers (§5) against the wire values of the typed sets.
         let (flags, active) = (s.flags.bits(), s.active_interlocks.bits());
         expect_eq(v, "mode", self.mode, s.mode);
-        expect_eq(
-            v,
-            "latched_interlocks",
-            self.latched,
-            s.latched_interlocks.bits(),
-        );
+        let latched = s.latched_interlocks.bits();
+        if latched != self.latched {
+            v.push(format!(
+                "status.latched_interlocks: expected {:#x} ({}), got {latched:#x} ({}): §5 \
+                 latches missing {}, latched beyond §5 {}",
+                self.latched,
+                bit::names(self.latched),
+                bit::names(latched),
+                bit::names(self.latched & !latched),
+                bit::names(latched & !self.latched)
+            ));
+        }
         let table = self.table.as_ref().unwrap_or_else(|| unreachable!());
         expect_eq(v, "table_points", table.points(), s.table_points);
         expect_eq(v, "table_crc", table.crc(), s.table_crc);
@@ -57,8 +81,18 @@ impl Model {
         if let Some(q) = self.last_position_seq {
             expect_eq(v, "last_position_seq", q, s.last_position_seq);
         }
-        expect_eq(v, "src_rx_errors", self.src_rx_errors, s.src_rx_errors);
-        expect_eq(v, "asc_rx_errors", self.asc_rx_errors, s.asc_rx_errors);
+        expect_eq(
+            v,
+            "src_rx_errors (§5: every refused SRC frame, by the codec or the controller)",
+            self.src_rx_errors,
+            s.src_rx_errors,
+        );
+        expect_eq(
+            v,
+            "asc_rx_errors (§5: every refused elevation frame)",
+            self.asc_rx_errors,
+            s.asc_rx_errors,
+        );
         expect_eq(v, "overrun_count", self.overrun_count, s.overrun_count);
         // Execution times: whether the first image's `last_exec_us` (no predecessor) counts
         // is not said; either is accepted.

@@ -77,7 +77,11 @@ impl Model {
         let seen = obs.status.active_interlocks.bits() & bit::SAFETY;
         if seen & must != must || seen & !may != 0 {
             v.push(format!(
-                "active safety bits {seen:#06x}: must {must:#06x}, may {may:#06x}"
+                "active safety bits {seen:#06x} ({}): must {must:#06x} ({}), may {may:#06x} \
+                 ({})",
+                bit::names(seen),
+                bit::names(must),
+                bit::names(may)
             ));
         }
         let active_safety = must | (seen & may);

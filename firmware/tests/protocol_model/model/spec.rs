@@ -37,6 +37,43 @@ pub mod bit {
     pub const SAFETY: u32 = 0xFFFF;
     /// The bits the model cannot predict from the spec: they depend on the plant's motion.
     pub const PHYSICS: u32 = FOLLOWING_ERR | SKEW_Y | SKEW_Z;
+
+    /// §5's names, by bit.
+    const NAMES: [(u32, &str); 15] = [
+        (ESTOP, "ESTOP"),
+        (DRIVE_FAULT, "DRIVE_FAULT"),
+        (XDCR_FAULT, "XDCR_FAULT"),
+        (FINAL_LIMIT, "FINAL_LIMIT"),
+        (FOLLOWING_ERR, "FOLLOWING_ERR"),
+        (SKEW_Y, "SKEW_Y"),
+        (SKEW_Z, "SKEW_Z"),
+        (WATCHDOG, "WATCHDOG"),
+        (SCAN_OVERRUN, "SCAN_OVERRUN"),
+        (PRE_LIMIT, "PRE_LIMIT"),
+        (SOFT_LIMIT, "SOFT_LIMIT"),
+        (SRC_TIMEOUT, "SRC_TIMEOUT"),
+        (ELEV_STALE, "ELEV_STALE"),
+        (OVERRUN, "OVERRUN"),
+        (TARGET_CLAMPED, "TARGET_CLAMPED"),
+    ];
+
+    /// The §5 names of the bits of `mask` ("none" if empty), for violation messages.
+    pub fn names(mask: u32) -> String {
+        let mut n: Vec<String> = NAMES
+            .iter()
+            .filter(|(b, _)| mask & b != 0)
+            .map(|(_, name)| (*name).to_string())
+            .collect();
+        let unnamed = NAMES.iter().fold(mask, |m, (b, _)| m & !b);
+        if unnamed != 0 {
+            n.push(format!("{unnamed:#x}"));
+        }
+        if n.is_empty() {
+            "none".to_string()
+        } else {
+            n.join("|")
+        }
+    }
 }
 
 /// Status flag bits, PROTOCOL.md §5.
