@@ -12,9 +12,9 @@
 //! 6. the DAC words, enables and brakes go into the plant, which advances to the next scan
 //!    (20 ms, or the scan's execution time if it overran), and the sensors are sampled.
 //!
-//! Faults that concern the cabinet rather than the physics (link loss, corruption, a bad table
-//! download, a slow scan) are flags in the assembly's [`FaultSet`](plant_sim::assembly::FaultSet); the runner turns them into
-//! link states, SRC behaviour and simulated execution time here.
+//! The fault schedule ([`crate::faults`]) is applied between 5 and 6: plant faults go to the
+//! plant, cabinet faults (link loss, corruption, a bad table download, a slow scan) the runner
+//! turns into link states, SRC behaviour and simulated execution time at the next scan.
 
 use firmware::cabinet::{Cabinet, CabinetPins, ScanReport};
 use firmware::controller::Controller;
@@ -28,6 +28,7 @@ use crate::adc::MockAdc;
 use crate::asc_sim::AscSim;
 use crate::clock::MockClock;
 use crate::dac::MockDac;
+use crate::faults::{CabinetFaults, FaultError, FaultSchedule, HilFault};
 use crate::harness::{AnalogInput, Harness, SharedHarness};
 use crate::pins::{MockInput, MockOutput};
 use crate::serial::{Link, LinkConfig, SerialPort, SharedLink};
@@ -187,14 +188,15 @@ pub fn corrupt_table(points: &[TablePoint]) -> Vec<TablePoint> {
     bad
 }
 
-/// The fault flags of the plant's `FaultSet` that act on the cabinet, not the physics.
-#[derive(Clone, Copy, Debug)]
-struct CabinetFaults {
-    src_link_loss: bool,
-    elevation_link_loss: bool,
-    bit_error_rate: f64,
-    bad_table_download: bool,
-    slow_scan_extra_us: u32,
+/// Switches a validated fault: plant faults in the plant, cabinet faults in `cabinet`.
+fn apply_fault(plant: &mut Assembly, cabinet: &mut CabinetFaults, fault: HilFault, active: bool) {
+    match fault {
+        // Validated before: the plant refuses only bad numbers.
+        HilFault::Plant(f) => {
+            let _ = plant.set_fault(f, active);
+        }
+        HilFault::Cabinet(f) => cabinet.set(f, active),
+    }
 }
 
 /// Firmware, virtual cabinet, plant and the two peers, advanced together.
@@ -217,6 +219,8 @@ pub struct Hil {
     pub asc_link: SharedLink,
     elevation: Box<dyn Fn(f64) -> f64>,
     observer: Option<Observer>,
+    schedule: FaultSchedule,
+    cabinet_faults: CabinetFaults,
     src_link_config: LinkConfig,
     asc_link_config: LinkConfig,
     table: Option<Vec<TablePoint>>,
@@ -285,6 +289,8 @@ impl Hil {
             asc_link,
             elevation,
             observer: None,
+            schedule: FaultSchedule::new(),
+            cabinet_faults: CabinetFaults::default(),
             src_link_config: config.src_link,
             asc_link_config: config.asc_link,
             table: config.table,
@@ -302,6 +308,43 @@ impl Hil {
     /// Install a per-scan observer.
     pub fn set_observer(&mut self, observer: Observer) {
         self.observer = Some(observer);
+    }
+
+    /// Replaces the fault schedule (events before the current time apply at the next scan).
+    pub fn set_schedule(&mut self, schedule: FaultSchedule) {
+        self.schedule = schedule;
+    }
+
+    /// Switches a plant or cabinet fault on or off now (a plant fault acts on the next plant
+    /// step, a cabinet fault from the next scan on). Bad numbers are refused and change
+    /// nothing.
+    pub fn set_fault(
+        &mut self,
+        fault: impl Into<HilFault>,
+        active: bool,
+    ) -> Result<(), FaultError> {
+        let fault = fault.into();
+        fault.validate()?;
+        apply_fault(&mut self.plant, &mut self.cabinet_faults, fault, active);
+        Ok(())
+    }
+
+    /// The cabinet faults active now.
+    pub fn cabinet_faults(&self) -> &CabinetFaults {
+        &self.cabinet_faults
+    }
+
+    /// True when any plant or cabinet fault is active.
+    pub fn faults_active(&self) -> bool {
+        self.plant.faults().any() || self.cabinet_faults.any()
+    }
+
+    /// Applies the schedule's events due at the plant's clock.
+    fn apply_due_faults(&mut self) {
+        let (plant, cabinet) = (&mut self.plant, &mut self.cabinet_faults);
+        self.schedule.apply_due(plant.time_s(), |fault, active| {
+            apply_fault(plant, cabinet, fault, active)
+        });
     }
 
     /// Simulation time [s].
@@ -404,14 +447,7 @@ impl Hil {
 
     /// One scan of the firmware, then the plant up to the next scan.
     pub fn step(&mut self) -> Result<(), HilError> {
-        let f = self.plant.faults();
-        let flags = CabinetFaults {
-            src_link_loss: f.src_link_loss,
-            elevation_link_loss: f.elevation_link_loss,
-            bit_error_rate: f.bit_error_rate,
-            bad_table_download: f.bad_table_download,
-            slow_scan_extra_us: f.slow_scan_extra_us,
-        };
+        let flags = self.cabinet_faults;
         self.apply_cabinet_faults(&flags);
         self.harness.borrow_mut().clock_calls_in_scan = 0;
 
@@ -460,6 +496,7 @@ impl Hil {
         }
         let inputs = harness_to_inputs(&self.harness.borrow(), el);
         self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
+        self.apply_due_faults();
         self.plant
             .step(dt_us as f64 * 1e-6)
             .map_err(HilError::Plant)?;

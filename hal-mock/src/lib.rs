@@ -10,6 +10,7 @@ pub mod asc_sim;
 pub mod clock;
 pub mod cputime;
 pub mod dac;
+pub mod faults;
 pub mod harness;
 pub mod hil;
 pub mod pins;

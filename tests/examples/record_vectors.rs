@@ -28,8 +28,9 @@ use firmware::image::{InputImage, OutputImage};
 use firmware::protocol::Mode;
 use firmware::replay::VectorWriter;
 use firmware::settings::Settings;
+use hal_mock::faults::{CabinetFault, FaultSchedule, PlantFault};
 use hal_mock::hil::{table_from_plant, Hil, HilConfig};
-use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule};
+use plant_sim::assembly::AssemblyInputs;
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,15 +62,15 @@ fn hil(schedule: Option<FaultSchedule>) -> Result<(Hil, Recording), String> {
     plant.place_at_best_focus();
     let settings = Settings::default();
     plant.place_rotation_deg(settings.rotation.feeds_deg[1].to_num::<f64>());
-    if let Some(s) = schedule {
-        plant.set_schedule(s);
-    }
     let table = table_from_plant(&plant);
     let config = HilConfig {
         seed: 7,
         ..HilConfig::tracking(settings, Some(table), 2)
     };
     let mut hil = Hil::new(plant, config, Box::new(elevation)).map_err(|e| e.to_string())?;
+    if let Some(s) = schedule {
+        hil.set_schedule(s);
+    }
     let rec: Recording = Rc::default();
     let sink = Rc::clone(&rec);
     hil.set_observer(Box::new(move |i, o| {
@@ -104,12 +105,12 @@ fn startup_track() -> Result<Recording, String> {
 
 fn fault_ack() -> Result<Recording, String> {
     let schedule = FaultSchedule::new()
-        .with_window(2.6, 3.2, Fault::DriveFault { drive: 4 })
+        .with_window(2.6, 3.2, PlantFault::DriveFault { drive: 4 })
         .and_then(|s| {
             s.with_window(
                 4.4,
                 4.8,
-                Fault::CorruptFrames {
+                CabinetFault::CorruptFrames {
                     bit_error_rate: 2e-3,
                 },
             )

@@ -27,12 +27,13 @@ use std::time::Instant;
 use firmware::image::Jack as FwJack;
 use firmware::interlocks::bits;
 use firmware::protocol::{Jog, JogAxis, Mode, SrcMessage};
-use plant_sim::assembly::{AssemblyInputs, Fault, FaultSchedule, LimitSwitch, JACKS};
+use plant_sim::assembly::{AssemblyInputs, LimitSwitch, JACKS};
 
 use super::manual::standing_hil;
 use super::record::interlock_names;
 use super::track::LINEAR_ACCURACY_M;
 use super::{Options, Outcome, Progress, ScenarioError};
+use crate::faults::{CabinetFault, FaultSchedule, HilFault, PlantFault};
 use crate::hil::{table_from_plant, Hil, HilConfig};
 use crate::report::{Check, InterlockEvent, TimeSeries};
 
@@ -85,7 +86,7 @@ pub struct FaultCase {
     /// Scenario name (`fault-…`).
     pub name: &'static str,
     /// The injected fault.
-    pub fault: Fault,
+    pub fault: HilFault,
     /// The expected reaction.
     pub expect: Expect,
 }
@@ -98,7 +99,7 @@ pub fn cases() -> Vec<FaultCase> {
     vec![
         FaultCase {
             name: "fault-estop",
-            fault: Fault::EStop,
+            fault: HilFault::Plant(PlantFault::EStop),
             expect: Latch {
                 any_of: bits::ESTOP,
                 within_s: ONE_SCAN_S,
@@ -106,9 +107,9 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-drive",
-            fault: Fault::DriveFault {
+            fault: HilFault::Plant(PlantFault::DriveFault {
                 drive: FwJack::Z2.index(),
-            },
+            }),
             expect: Latch {
                 any_of: bits::DRIVE_FAULT,
                 within_s: ONE_SCAN_S,
@@ -116,7 +117,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-transducer-dead",
-            fault: Fault::TransducerDead { channel: z1 },
+            fault: HilFault::Plant(PlantFault::TransducerDead { channel: z1 }),
             expect: Latch {
                 any_of: bits::XDCR_FAULT,
                 within_s: ONE_SCAN_S,
@@ -124,7 +125,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-transducer-out-of-range",
-            fault: Fault::TransducerOutOfRange { channel: y1 },
+            fault: HilFault::Plant(PlantFault::TransducerOutOfRange { channel: y1 }),
             expect: Latch {
                 any_of: bits::XDCR_FAULT,
                 within_s: ONE_SCAN_S,
@@ -132,7 +133,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-transducer-stuck",
-            fault: Fault::TransducerStuck { channel: y1 },
+            fault: HilFault::Plant(PlantFault::TransducerStuck { channel: y1 }),
             expect: Latch {
                 any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
                 within_s: 2.0,
@@ -142,7 +143,7 @@ pub fn cases() -> Vec<FaultCase> {
             // A seized jack and a frozen reading look alike to the controller (the reading does
             // not change while driven): it may report either, or the following error.
             name: "fault-jam",
-            fault: Fault::Jam { jack: y1 },
+            fault: HilFault::Plant(PlantFault::Jam { jack: y1 }),
             expect: Latch {
                 any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
                 within_s: 2.0,
@@ -150,7 +151,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-broken-coupling",
-            fault: Fault::BrokenCoupling { jack: y1 },
+            fault: HilFault::Plant(PlantFault::BrokenCoupling { jack: y1 }),
             expect: Latch {
                 any_of: bits::XDCR_FAULT | bits::FOLLOWING_ERR | bits::SKEW_Y,
                 within_s: 2.0,
@@ -158,10 +159,10 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-final-limit-wire-broken",
-            fault: Fault::LimitSwitchWireBroken {
+            fault: HilFault::Plant(PlantFault::LimitSwitchWireBroken {
                 axis: z1,
                 switch: LimitSwitch::FinalPos,
-            },
+            }),
             expect: Latch {
                 any_of: bits::FINAL_LIMIT,
                 within_s: ONE_SCAN_S,
@@ -169,7 +170,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-slow-scan",
-            fault: Fault::SlowScan { extra_us: 25_000 },
+            fault: HilFault::Cabinet(CabinetFault::SlowScan { extra_us: 25_000 }),
             expect: Latch {
                 any_of: bits::SCAN_OVERRUN | bits::WATCHDOG,
                 within_s: 0.2,
@@ -177,7 +178,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-src-link-loss",
-            fault: Fault::SrcLinkLoss,
+            fault: HilFault::Cabinet(CabinetFault::SrcLinkLoss),
             expect: Inhibit {
                 any_of: bits::SRC_TIMEOUT,
                 within_s: 0.2,
@@ -185,7 +186,7 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-elevation-link-loss",
-            fault: Fault::ElevationLinkLoss,
+            fault: HilFault::Cabinet(CabinetFault::ElevationLinkLoss),
             expect: Inhibit {
                 any_of: bits::ELEV_STALE,
                 within_s: 2.0,
@@ -193,14 +194,14 @@ pub fn cases() -> Vec<FaultCase> {
         },
         FaultCase {
             name: "fault-corrupt-frames",
-            fault: Fault::CorruptFrames {
+            fault: HilFault::Cabinet(CabinetFault::CorruptFrames {
                 bit_error_rate: 1.0e-3,
-            },
+            }),
             expect: Refuse,
         },
         FaultCase {
             name: "fault-bad-table",
-            fault: Fault::BadTableDownload,
+            fault: HilFault::Cabinet(CabinetFault::BadTableDownload),
             expect: Refuse,
         },
         FaultCase {
@@ -208,7 +209,7 @@ pub fn cases() -> Vec<FaultCase> {
             // watchdog time, so the hardware watchdog resets the board (again and again while
             // the fault lasts).
             name: "fault-watchdog",
-            fault: Fault::SlowScan { extra_us: 70_000 },
+            fault: HilFault::Cabinet(CabinetFault::SlowScan { extra_us: 70_000 }),
             expect: Reset { within_s: 0.1 },
         },
     ]
@@ -253,11 +254,6 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     plant.place_at_best_focus();
     let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
     plant.place_rotation_deg(feed2);
-    plant.set_schedule(
-        FaultSchedule::new()
-            .with_window(FAULT_AT_S, REPAIR_AT_S, case.fault)
-            .map_err(|e| ScenarioError::Plant(e.into()))?,
-    );
     let table = table_from_plant(&plant);
     let config = HilConfig {
         src_link: opts.src_link,
@@ -266,6 +262,11 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         ..HilConfig::tracking(opts.settings, Some(table), 2)
     };
     let mut hil = Hil::new(plant, config, Box::new(elevation))?;
+    hil.set_schedule(
+        FaultSchedule::new()
+            .with_window(FAULT_AT_S, REPAIR_AT_S, case.fault)
+            .map_err(ScenarioError::Fault)?,
+    );
 
     let mut series = TimeSeries::new(&[
         "t_s",
@@ -353,7 +354,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         if hil.harness.borrow().watchdog_tripped && hil.plant.inputs().enables != 0 {
             powered_while_tripped += 1;
         }
-        if onset_s.is_none() && hil.plant.faults().any() {
+        if onset_s.is_none() && hil.faults_active() {
             onset_s = Some(hil.time_s());
         }
         let pos = hil.plant.jack_positions_m();
@@ -545,15 +546,14 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
     let wall = Instant::now();
     let feed2 = opts.settings.rotation.feeds_deg[1].to_num::<f64>();
     let mut hil = standing_hil(opts, opts.settings, false, feed2, 2, Mode::Manual)?;
-    hil.plant
-        .set_fault(
-            Fault::LimitSwitchFailedOpen {
-                axis: FwJack::X.index(),
-                switch: LimitSwitch::FinalPos,
-            },
-            true,
-        )
-        .map_err(ScenarioError::Plant)?;
+    hil.set_fault(
+        PlantFault::LimitSwitchFailedOpen {
+            axis: FwJack::X.index(),
+            switch: LimitSwitch::FinalPos,
+        },
+        true,
+    )
+    .map_err(ScenarioError::Fault)?;
     hil.run_until(2.0, |_| {})?;
     let mut jog_sent = false;
     let mut safety_seen = 0u32;

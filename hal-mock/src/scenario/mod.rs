@@ -25,6 +25,7 @@ use plant_sim::Params;
 
 pub use outcome::{Outcome, PlotSpec};
 
+use crate::faults::FaultError;
 use crate::hil::HilError;
 use crate::serial::LinkConfig;
 
@@ -77,6 +78,8 @@ pub enum ScenarioError {
     Plant(AssemblyError),
     /// The HIL could not be built.
     Hil(HilError),
+    /// A fault or its schedule was refused.
+    Fault(FaultError),
     /// An option is out of range: its name and the reason.
     BadOption(&'static str, String),
 }
@@ -86,6 +89,7 @@ impl std::fmt::Display for ScenarioError {
         match self {
             ScenarioError::Plant(e) => write!(f, "plant: {e:?}"),
             ScenarioError::Hil(e) => write!(f, "{e}"),
+            ScenarioError::Fault(e) => write!(f, "fault: {e}"),
             ScenarioError::BadOption(k, why) => write!(f, "{k}: {why}"),
         }
     }

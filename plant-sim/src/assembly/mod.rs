@@ -8,13 +8,13 @@
 //! [`jack`]). It adds the rotation axis with its two anti-backlash drives ([`rotation`]), the
 //! structural deformation that moves the best focus with elevation ([`deformation`]), the
 //! position transducers ([`transducer`]), the limit switches and hard stops ([`limits`]), and
-//! fault injection ([`faults`]). The numbers the article does not give are in
+//! the physical faults ([`faults`]). The numbers the article does not give are in
 //! `plant-sim/params/assembly.toml` ([`config`]), every one marked illustrative.
 //!
 //! # One step
 //! The cabinet sets the [`AssemblyInputs`] (8 DAC commands, enables, brake releases, the true
-//! elevation), then calls [`Assembly::step`], which applies the fault schedule and advances ALL
-//! physics by `dt` (normally the 20 ms scan). It then reads [`Assembly::sample_sensors`]
+//! elevation), then calls [`Assembly::step`], which advances ALL physics by `dt` (normally the
+//! 20 ms scan) under the active faults ([`Assembly::set_fault`]). It then reads [`Assembly::sample_sensors`]
 //! (transducers, switches, drive-ready, e-stop, home) for the next scan.
 //!
 //! # Channel numbering
@@ -42,7 +42,7 @@ use rand_pcg::Pcg64Mcg;
 
 pub use config::{AssemblyParams, AssemblyParamsError, ASSEMBLY_TOML};
 pub use deformation::{BestFocus, OffsetPoint};
-pub use faults::{Fault, FaultError, FaultEvent, FaultSchedule, FaultSet, LimitSwitch};
+pub use faults::{Fault, FaultError, FaultSet, LimitSwitch};
 pub use jack::{Jack, JackInput, StepKind};
 pub use limits::AxisLimits;
 pub use rotation::{RotationAxis, RotationDriveInput};
@@ -135,7 +135,7 @@ pub enum AssemblyError {
     Params(AssemblyParamsError),
     /// A drive could not be discretized.
     Drive(DriveError),
-    /// A fault or schedule was refused.
+    /// A fault was refused.
     Fault(FaultError),
     /// An input is not finite or out of range: its name.
     BadInput(&'static str),
@@ -181,7 +181,6 @@ pub struct Assembly {
     transducers: Vec<Transducer>,
     rng: Pcg64Mcg,
     faults: FaultSet,
-    schedule: FaultSchedule,
     inputs: AssemblyInputs,
     time_s: f64,
     weight_n: f64,
@@ -268,7 +267,6 @@ impl Assembly {
             transducers,
             rng: Pcg64Mcg::seed_from_u64(params.simulation.seed),
             faults: FaultSet::none(),
-            schedule: FaultSchedule::new(),
             inputs,
             time_s: 0.0,
             weight_n,
@@ -314,17 +312,12 @@ impl Assembly {
         &self.inputs
     }
 
-    /// Replaces the fault schedule (events before the current time apply at the next step).
-    pub fn set_schedule(&mut self, schedule: FaultSchedule) {
-        self.schedule = schedule;
-    }
-
     /// Switches a fault on or off now.
     pub fn set_fault(&mut self, fault: Fault, active: bool) -> Result<(), AssemblyError> {
         self.faults.set(fault, active).map_err(AssemblyError::Fault)
     }
 
-    /// The faults active now (the cabinet reads the link and scan flags here).
+    /// The faults active now.
     pub fn faults(&self) -> &FaultSet {
         &self.faults
     }
@@ -365,13 +358,12 @@ impl Assembly {
         self.inputs.brakes_released & (1 << drive) == 0 || cut
     }
 
-    /// Advances all physics by `dt_s` (> 0, finite; normally the 20 ms scan), after applying
-    /// the fault events due at the current time.
+    /// Advances all physics by `dt_s` (> 0, finite; normally the 20 ms scan) under the faults
+    /// active now.
     pub fn step(&mut self, dt_s: f64) -> Result<(), AssemblyError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(AssemblyError::BadInput("dt_s"));
         }
-        self.schedule.apply_due(self.time_s, &mut self.faults);
         for i in 0..JACKS {
             let input = JackInput {
                 command_v: self.inputs.command_v.get(i).copied().unwrap_or(0.0),

@@ -308,34 +308,6 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
 }
 
 #[test]
-fn link_and_scan_faults_are_flags_for_the_cabinet() {
-    let mut a = assembly(true);
-    let schedule = FaultSchedule::new()
-        .with(0.1, Fault::SrcLinkLoss)
-        .and_then(|s| s.with(0.1, Fault::ElevationLinkLoss))
-        .and_then(|s| {
-            s.with(
-                0.2,
-                Fault::CorruptFrames {
-                    bit_error_rate: 1e-4,
-                },
-            )
-        })
-        .and_then(|s| s.with(0.2, Fault::BadTableDownload))
-        .and_then(|s| s.with_window(0.2, 0.5, Fault::SlowScan { extra_us: 30_000 }))
-        .unwrap_or_else(|e| panic!("{e}"));
-    a.set_schedule(schedule);
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.1);
-    assert!(!a.faults().src_link_loss, "not before its time");
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.2);
-    let f = a.faults();
-    assert!(f.src_link_loss && f.elevation_link_loss && f.bad_table_download);
-    assert_eq!((f.bit_error_rate, f.slow_scan_extra_us), (1e-4, 30_000));
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.3);
-    assert_eq!(a.faults().slow_scan_extra_us, 0, "switched off again");
-}
-
-#[test]
 fn bad_inputs_are_refused_and_change_nothing() {
     let mut a = assembly(true);
     let good = *a.inputs();
