@@ -150,7 +150,9 @@ pub fn sample_to_harness(s: &SensorSample, h: &mut Harness) {
             .rotation_deg
             .map_or(AnalogInput::Fault, AnalogInput::Value);
     }
-    h.limits_open = s.limits;
+    for (open, read) in h.limits_open.iter_mut().zip(s.limits) {
+        *open = crate::wiring::limit_bits(read);
+    }
     h.drive_ready = s.drive_ready;
     h.estop_ok = s.estop_ok;
     h.rotation_home = s.rotation_home;

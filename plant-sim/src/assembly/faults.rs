@@ -7,33 +7,8 @@
 //! (`hal_mock::faults`) switches plant faults and the cabinet's own (links, table download,
 //! scan time) on one time line.
 
+use super::limits::{LimitSwitch, LimitSwitches};
 use crate::assembly::{DRIVES, JACKS, LIMIT_AXES, SENSOR_CHANNELS};
-
-/// Which switch of an axis (the four limit switches each axis carries).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LimitSwitch {
-    /// Pre-limit in the positive direction.
-    PrePos,
-    /// Pre-limit in the negative direction.
-    PreNeg,
-    /// Final limit in the positive direction.
-    FinalPos,
-    /// Final limit in the negative direction.
-    FinalNeg,
-}
-
-impl LimitSwitch {
-    /// The switch's bit in a limit byte (`firmware::image::LIMIT_*` order: pre +, pre −,
-    /// final +, final −).
-    pub const fn bit(self) -> u8 {
-        match self {
-            LimitSwitch::PrePos => 1 << 0,
-            LimitSwitch::PreNeg => 1 << 1,
-            LimitSwitch::FinalPos => 1 << 2,
-            LimitSwitch::FinalNeg => 1 << 3,
-        }
-    }
-}
 
 /// One injectable failure. Channel and drive numbers follow `firmware::image`: jacks
 /// `x, y1, y2, z1, z2, z3` are 0..6, the rotation encoder is sensor channel 6, rotation drives
@@ -159,10 +134,10 @@ pub struct FaultSet {
     pub jam: [bool; JACKS],
     /// Per jack: coupling broken.
     pub broken_coupling: [bool; JACKS],
-    /// Per limit axis: switches that no longer report (`LIMIT_*` bits).
-    pub limit_failed_open: [u8; LIMIT_AXES],
-    /// Per limit axis: switches whose wire is broken, reading tripped (`LIMIT_*` bits).
-    pub limit_wire_broken: [u8; LIMIT_AXES],
+    /// Per limit axis: switches that no longer report.
+    pub limit_failed_open: [LimitSwitches; LIMIT_AXES],
+    /// Per limit axis: switches whose wire is broken, reading tripped.
+    pub limit_wire_broken: [LimitSwitches; LIMIT_AXES],
     /// E-stop pressed.
     pub estop: bool,
 }
@@ -182,13 +157,9 @@ impl FaultSet {
                 *s = active;
             }
         };
-        let bits = |slot: Option<&mut u8>, bit: u8| {
+        let switches = |slot: Option<&mut LimitSwitches>, switch: LimitSwitch| {
             if let Some(s) = slot {
-                if active {
-                    *s |= bit;
-                } else {
-                    *s &= !bit;
-                }
+                s.set(switch, active);
             }
         };
         match fault {
@@ -201,10 +172,10 @@ impl FaultSet {
             Fault::Jam { jack } => flag(self.jam.get_mut(jack)),
             Fault::BrokenCoupling { jack } => flag(self.broken_coupling.get_mut(jack)),
             Fault::LimitSwitchFailedOpen { axis, switch } => {
-                bits(self.limit_failed_open.get_mut(axis), switch.bit())
+                switches(self.limit_failed_open.get_mut(axis), switch)
             }
             Fault::LimitSwitchWireBroken { axis, switch } => {
-                bits(self.limit_wire_broken.get_mut(axis), switch.bit())
+                switches(self.limit_wire_broken.get_mut(axis), switch)
             }
             Fault::EStop => self.estop = active,
         }
@@ -245,7 +216,10 @@ mod tests {
         };
         assert!(set.set(switch, true).is_ok());
         assert!(set.set(Fault::Jam { jack: 4 }, true).is_ok());
-        assert_eq!(set.limit_failed_open[6], LimitSwitch::FinalNeg.bit());
+        assert_eq!(
+            set.limit_failed_open[6],
+            LimitSwitches::NONE.with(LimitSwitch::FinalNeg)
+        );
         assert!(set.jam[4] && set.any());
         assert!(set.set(switch, false).is_ok());
         assert!(set.set(Fault::Jam { jack: 4 }, false).is_ok());

@@ -6,13 +6,88 @@
 //! `[limits]`); what matters for the controller is the order
 //! `soft < pre-limit < final limit < end stop`, which [`AxisLimits::validate`] enforces.
 //!
-//! A switch is tripped while the position is at or beyond it, and reads as the
-//! `firmware::image::LIMIT_*` bits. Positions are in the axis's unit: metres for a jack,
-//! degrees for the rotation axis.
+//! A switch is tripped while the position is at or beyond it ([`LimitSwitches`]); how the four
+//! switches are wired to the controller's inputs is the cabinet's business (`hal_mock::wiring`).
+//! Positions are in the axis's unit: metres for a jack, degrees for the rotation axis.
 
 use serde::{Deserialize, Serialize};
 
-use super::faults::LimitSwitch;
+/// Which switch of an axis (the four limit switches each axis carries).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitSwitch {
+    /// Pre-limit in the positive direction.
+    PrePos,
+    /// Pre-limit in the negative direction.
+    PreNeg,
+    /// Final limit in the positive direction.
+    FinalPos,
+    /// Final limit in the negative direction.
+    FinalNeg,
+}
+
+impl LimitSwitch {
+    /// The four switches of an axis.
+    pub const ALL: [LimitSwitch; 4] = [
+        LimitSwitch::PrePos,
+        LimitSwitch::PreNeg,
+        LimitSwitch::FinalPos,
+        LimitSwitch::FinalNeg,
+    ];
+
+    const fn index(self) -> usize {
+        match self {
+            LimitSwitch::PrePos => 0,
+            LimitSwitch::PreNeg => 1,
+            LimitSwitch::FinalPos => 2,
+            LimitSwitch::FinalNeg => 3,
+        }
+    }
+}
+
+/// A set of an axis's switches: which are tripped (or, for a fault, which are affected).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LimitSwitches {
+    on: [bool; 4],
+}
+
+impl LimitSwitches {
+    /// No switch.
+    pub const NONE: LimitSwitches = LimitSwitches { on: [false; 4] };
+
+    /// Whether `switch` is in the set.
+    pub const fn contains(self, switch: LimitSwitch) -> bool {
+        self.on[switch.index()]
+    }
+
+    /// Puts `switch` in the set (`on`) or takes it out.
+    pub fn set(&mut self, switch: LimitSwitch, on: bool) {
+        if let Some(s) = self.on.get_mut(switch.index()) {
+            *s = on;
+        }
+    }
+
+    /// This set with `switch` added.
+    pub fn with(mut self, switch: LimitSwitch) -> Self {
+        self.set(switch, true);
+        self
+    }
+
+    /// What the wires read: the switches of `self` that have not failed open, and every switch
+    /// whose wire is broken.
+    pub fn as_read(self, failed_open: LimitSwitches, wire_broken: LimitSwitches) -> Self {
+        let mut read = Self::NONE;
+        for s in LimitSwitch::ALL {
+            let tripped = self.contains(s) && !failed_open.contains(s);
+            read.set(s, tripped || wire_broken.contains(s));
+        }
+        read
+    }
+
+    /// True when no switch is in the set.
+    pub fn is_empty(self) -> bool {
+        self == Self::NONE
+    }
+}
 
 /// Distances beyond the soft limit, in the axis's unit (m or deg).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,22 +177,14 @@ impl AxisLimits {
         Ok(())
     }
 
-    /// The switches tripped at `position` (`LIMIT_*` bits).
-    pub fn switch_bits(&self, position: f64) -> u8 {
-        let mut bits = 0;
-        if position >= self.pre_max {
-            bits |= LimitSwitch::PrePos.bit();
-        }
-        if position <= self.pre_min {
-            bits |= LimitSwitch::PreNeg.bit();
-        }
-        if position >= self.final_max {
-            bits |= LimitSwitch::FinalPos.bit();
-        }
-        if position <= self.final_min {
-            bits |= LimitSwitch::FinalNeg.bit();
-        }
-        bits
+    /// The switches tripped at `position`.
+    pub fn tripped(&self, position: f64) -> LimitSwitches {
+        let mut s = LimitSwitches::NONE;
+        s.set(LimitSwitch::PrePos, position >= self.pre_max);
+        s.set(LimitSwitch::PreNeg, position <= self.pre_min);
+        s.set(LimitSwitch::FinalPos, position >= self.final_max);
+        s.set(LimitSwitch::FinalNeg, position <= self.final_min);
+        s
     }
 
     /// True when `position` is past either final limit.
@@ -143,19 +210,33 @@ mod tests {
     fn switches_trip_in_order() {
         let l = z();
         assert!(l.validate("z").is_ok());
-        assert_eq!(l.switch_bits(0.0), 0);
-        assert_eq!(l.switch_bits(0.108), 0);
-        assert_eq!(l.switch_bits(0.1097), LimitSwitch::PrePos.bit());
+        let none = LimitSwitches::NONE;
+        assert_eq!(l.tripped(0.0), none);
+        assert_eq!(l.tripped(0.108), none);
+        assert_eq!(l.tripped(0.1097), none.with(LimitSwitch::PrePos));
         assert_eq!(
-            l.switch_bits(0.1127),
-            LimitSwitch::PrePos.bit() | LimitSwitch::FinalPos.bit()
+            l.tripped(0.1127),
+            none.with(LimitSwitch::PrePos).with(LimitSwitch::FinalPos)
         );
-        assert_eq!(l.switch_bits(-0.1175), LimitSwitch::PreNeg.bit());
+        assert_eq!(l.tripped(-0.1175), none.with(LimitSwitch::PreNeg));
         assert_eq!(
-            l.switch_bits(-0.121),
-            LimitSwitch::PreNeg.bit() | LimitSwitch::FinalNeg.bit()
+            l.tripped(-0.121),
+            none.with(LimitSwitch::PreNeg).with(LimitSwitch::FinalNeg)
         );
         assert!(l.beyond_final(0.113) && !l.beyond_final(0.112));
+    }
+
+    #[test]
+    fn failed_and_broken_switches_change_what_is_read() {
+        let none = LimitSwitches::NONE;
+        let tripped = none.with(LimitSwitch::PrePos).with(LimitSwitch::FinalPos);
+        let failed = none.with(LimitSwitch::FinalPos);
+        let broken = none.with(LimitSwitch::PreNeg);
+        assert_eq!(
+            tripped.as_read(failed, broken),
+            none.with(LimitSwitch::PrePos).with(LimitSwitch::PreNeg)
+        );
+        assert!(none.as_read(none, none).is_empty());
     }
 
     #[test]

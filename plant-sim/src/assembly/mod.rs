@@ -42,9 +42,9 @@ use rand_pcg::Pcg64Mcg;
 
 pub use config::{AssemblyParams, AssemblyParamsError, ASSEMBLY_TOML};
 pub use deformation::{BestFocus, OffsetPoint};
-pub use faults::{Fault, FaultError, FaultSet, LimitSwitch};
+pub use faults::{Fault, FaultError, FaultSet};
 pub use jack::{Jack, JackInput, StepKind};
-pub use limits::AxisLimits;
+pub use limits::{AxisLimits, LimitSwitch, LimitSwitches};
 pub use rotation::{RotationAxis, RotationDriveInput};
 
 use crate::drive::DriveError;
@@ -100,8 +100,8 @@ pub struct SensorSample {
     pub jack_m: [Option<f64>; JACKS],
     /// Rotation encoder reading [deg] (`None` = no valid reading).
     pub rotation_deg: Option<f64>,
-    /// Limit switches per axis (`firmware::image::LIMIT_*` bits, set = tripped or open wire).
-    pub limits: [u8; LIMIT_AXES],
+    /// Limit switches per axis as their wires read (tripped, or an open wire).
+    pub limits: [LimitSwitches; LIMIT_AXES],
     /// Drive ready per drive (bit i set = ready).
     pub drive_ready: u8,
     /// E-stop loop closed.
@@ -413,7 +413,7 @@ impl Assembly {
             dead: f.transducer_dead.get(c).copied().unwrap_or(false),
         };
         let mut jack_m = [None; JACKS];
-        let mut limits = [0u8; LIMIT_AXES];
+        let mut limits = [LimitSwitches::NONE; LIMIT_AXES];
         for (c, (j, t)) in self
             .jacks
             .iter()
@@ -424,7 +424,7 @@ impl Assembly {
                 *slot = t.sample(j.position_m(), tf(c), &mut self.rng);
             }
             if let Some(l) = limits.get_mut(c) {
-                *l = j.limits().switch_bits(j.position_m());
+                *l = j.limits().tripped(j.position_m());
             }
         }
         let angle = self.rotation.angle_deg();
@@ -433,14 +433,14 @@ impl Assembly {
             .get_mut(ROTATION_AXIS)
             .and_then(|t| t.sample(angle, tf(ROTATION_AXIS), &mut self.rng));
         if let Some(l) = limits.get_mut(ROTATION_AXIS) {
-            *l = self.rotation.limits().switch_bits(angle);
+            *l = self.rotation.limits().tripped(angle);
         }
         for ((l, open), broken) in limits
             .iter_mut()
             .zip(f.limit_failed_open)
             .zip(f.limit_wire_broken)
         {
-            *l = (*l & !open) | broken;
+            *l = l.as_read(open, broken);
         }
         let cut = f.estop && self.params.load.estop_cuts_power;
         let drive_ready = f

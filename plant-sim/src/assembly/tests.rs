@@ -267,12 +267,13 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
     x[4] = 0.5 * (lim.pre_max + lim.final_max);
     a.place_jacks_m(x);
     let s = a.sample_sensors();
+    let none = LimitSwitches::NONE;
     assert_eq!(
         s.limits[3],
-        LimitSwitch::PrePos.bit() | LimitSwitch::FinalPos.bit()
+        none.with(LimitSwitch::PrePos).with(LimitSwitch::FinalPos)
     );
-    assert_eq!(s.limits[4], LimitSwitch::PrePos.bit());
-    assert_eq!(s.limits[5], 0);
+    assert_eq!(s.limits[4], none.with(LimitSwitch::PrePos));
+    assert_eq!(s.limits[5], none);
     let fail = Fault::LimitSwitchFailedOpen {
         axis: 3,
         switch: LimitSwitch::FinalPos,
@@ -286,12 +287,12 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
     let s = a.sample_sensors();
     assert_eq!(
         s.limits[3],
-        LimitSwitch::PrePos.bit(),
+        none.with(LimitSwitch::PrePos),
         "failed switch no longer reports"
     );
     assert_eq!(
         s.limits[0],
-        LimitSwitch::PreNeg.bit(),
+        none.with(LimitSwitch::PreNeg),
         "broken wire reads tripped"
     );
     // drive z1 on into its hard stop: it holds there
