@@ -30,6 +30,66 @@ pub const DRIVE_STATES: usize = 8;
 /// Index of the amplifier lag state (its output voltage [V]).
 pub const AMP_STATE: usize = 7;
 
+/// The constants of one jack drive that a step computes with outside its matrices (the sampled
+/// amplifier, friction, spring forces, equilibria), derived once from [`Params`]: the one place
+/// the [`Drive`], the assembly's jack and the bare motor take them from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveConstants {
+    /// Amplifier DC gain Ka [V/V] (Table 4).
+    pub ka: f64,
+    /// Resolver feedback scale Kr [V per rad/s] (8 V per 3600 r/min).
+    pub kr: f64,
+    /// Back-EMF constant Kb [V s/rad] (Table 2).
+    pub kb: f64,
+    /// Armature resistance Ra [Ω] (Table 2).
+    pub ra: f64,
+    /// Armature inductance La [H] (Table 2).
+    pub la: f64,
+    /// Torque constant Kt [N m/A] (Table 2).
+    pub kt: f64,
+    /// Motor viscous damping Dm [N m s/rad] (Table 2).
+    pub dm: f64,
+    /// Motor static friction Tf [N m] (Table 2).
+    pub tf: f64,
+    /// Je = Jm + Jg [kg m²] (eq. 5).
+    pub je: f64,
+    /// Gearbox and coupling stiffness in series Ke [N m/rad] (eq. 5).
+    pub ke: f64,
+    /// Jackscrew stiffness Kj [N m/rad] (Table 3).
+    pub kj: f64,
+    /// Gear ratio Ng (Table 3).
+    pub ng: f64,
+    /// Jackscrew ratio Nj [rad/m] (eq. 8).
+    pub nj: f64,
+    /// Rate-loop input per DAC volt [rad/s per V] (article.toml `[hil]`).
+    pub dac_rad_per_s_per_v: f64,
+    /// DAC full scale [V]: commands are clamped to ±this (Table 4's ±10 V input).
+    pub full_scale_v: f64,
+}
+
+impl DriveConstants {
+    /// The constants of the article's parameter set `p`.
+    pub fn new(p: &Params) -> Self {
+        Self {
+            ka: p.amplifier.gain_v_per_v,
+            kr: p.resolver_v_per_rad_per_s(),
+            kb: p.motor.back_emf_v_s_per_rad,
+            ra: p.motor.resistance_ohm,
+            la: p.motor.inductance_h,
+            kt: p.motor.torque_constant_n_m_per_a,
+            dm: p.motor.viscous_damping_n_m_s_per_rad,
+            tf: p.motor.static_friction_n_m,
+            je: p.je_kg_m2(),
+            ke: p.ke_n_m_per_rad(),
+            kj: p.drivetrain.jackscrew_stiffness_n_m_per_rad,
+            ng: p.drivetrain.gear_ratio,
+            nj: p.nj_rad_per_m(),
+            dac_rad_per_s_per_v: p.hil.dac_rad_per_s_per_v,
+            full_scale_v: p.amplifier.input_range_v,
+        }
+    }
+}
+
 /// Options of a [`Drive`]; `Default` is the article's linear model.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DriveOptions {
@@ -82,21 +142,9 @@ pub struct Drive {
     opts: DriveOptions,
     last_command_v: f64,
     last_va_v: f64,
-    // constants for the explicit parts
-    ka: f64,
-    kr: f64,
-    kb: f64,
-    ra: f64,
-    kt: f64,
-    dm: f64,
+    k: DriveConstants,
     ke_over_ng: f64,
-    ng: f64,
-    je: f64,
-    tf: f64,
     lag_alpha: f64,
-    nj: f64,
-    kj: f64,
-    dac_rad_per_s_per_v: f64,
 }
 
 impl Drive {
@@ -121,7 +169,7 @@ impl Drive {
             }
         }
         let jack = JackModel::new(params, axis);
-        let je = params.je_kg_m2();
+        let k = DriveConstants::new(params);
         let mode = if opts.voltage_limit_v.is_some() || opts.current_limit_a.is_some() {
             Mode::Sampled
         } else {
@@ -150,7 +198,7 @@ impl Drive {
                 b.view_mut((0, 0), (7, 2)).copy_from(&sys.b);
             }
         }
-        b[(state::OMEGA_M, 2)] = 1.0 / je;
+        b[(state::OMEGA_M, 2)] = 1.0 / k.je;
         let (phi_d, gamma_d) = zoh(&a, &b, dt_s);
         let wa = 2.0 * std::f64::consts::PI * params.amplifier.bandwidth_hz;
         Ok(Drive {
@@ -162,20 +210,9 @@ impl Drive {
             opts,
             last_command_v: 0.0,
             last_va_v: 0.0,
-            ka: params.amplifier.gain_v_per_v,
-            kr: params.resolver_v_per_rad_per_s(),
-            kb: params.motor.back_emf_v_s_per_rad,
-            ra: params.motor.resistance_ohm,
-            kt: params.motor.torque_constant_n_m_per_a,
-            dm: params.motor.viscous_damping_n_m_s_per_rad,
-            ke_over_ng: params.ke_n_m_per_rad() / params.drivetrain.gear_ratio,
-            ng: params.drivetrain.gear_ratio,
-            je,
-            tf: params.motor.static_friction_n_m,
+            ke_over_ng: k.ke / k.ng,
             lag_alpha: 1.0 - (-wa * dt_s).exp(),
-            nj: params.nj_rad_per_m(),
-            kj: params.drivetrain.jackscrew_stiffness_n_m_per_rad,
-            dac_rad_per_s_per_v: params.hil.dac_rad_per_s_per_v,
+            k,
         })
     }
 
@@ -200,20 +237,20 @@ impl Drive {
             return;
         }
         let w0 = self.x[state::OMEGA_M];
-        let shaft = self.kt * self.x[state::I_A]
-            - self.ke_over_ng * (self.x[state::THETA_M] / self.ng - self.x[state::THETA_C])
-            - self.dm * w0;
+        let shaft = self.k.kt * self.x[state::I_A]
+            - self.ke_over_ng * (self.x[state::THETA_M] / self.k.ng - self.x[state::THETA_C])
+            - self.k.dm * w0;
         // The speed change friction alone could cause in one sub-step: below it, the shaft
         // counts as at rest.
-        let window = self.tf * self.dt_s / self.je;
-        let stuck = w0.abs() <= window && shaft.abs() <= self.tf;
+        let window = self.k.tf * self.dt_s / self.k.je;
+        let stuck = w0.abs() <= window && shaft.abs() <= self.k.tf;
         let friction = if stuck {
             self.x[state::OMEGA_M] = 0.0;
             -shaft
         } else if w0.abs() > window {
-            -self.tf * w0.signum()
+            -self.k.tf * w0.signum()
         } else {
-            -self.tf * shaft.signum()
+            -self.k.tf * shaft.signum()
         };
         let u = SVector::<f64, 3>::new(u0, load_force_n, friction);
         self.x = self.phi * self.x + self.gamma * u;
@@ -248,12 +285,12 @@ impl Drive {
     /// rate command (the HIL convention in `article.toml`).
     #[inline]
     pub fn step_dac(&mut self, dac_v: f64, load_force_n: f64) {
-        self.step(dac_v * self.dac_rad_per_s_per_v, load_force_n);
+        self.step(dac_v * self.k.dac_rad_per_s_per_v, load_force_n);
     }
 
     fn sampled_amplifier(&mut self, command_v: f64) -> f64 {
         let w = self.x[state::OMEGA_M];
-        let target = self.ka * (command_v - self.kr * w);
+        let target = self.k.ka * (command_v - self.k.kr * w);
         let mut va = if self.opts.amplifier == AmplifierModel::FirstOrderLag {
             let v = self.x[AMP_STATE] + self.lag_alpha * (target - self.x[AMP_STATE]);
             self.x[AMP_STATE] = v;
@@ -265,8 +302,8 @@ impl Drive {
             va = va.clamp(-vmax, vmax);
         }
         if let Some(imax) = self.opts.current_limit_a {
-            let emf = self.kb * w;
-            va = va.clamp(emf - self.ra * imax, emf + self.ra * imax);
+            let emf = self.k.kb * w;
+            va = va.clamp(emf - self.k.ra * imax, emf + self.k.ra * imax);
         }
         self.last_va_v = va;
         va
@@ -275,6 +312,11 @@ impl Drive {
     /// The sub-step [s].
     pub fn dt_s(&self) -> f64 {
         self.dt_s
+    }
+
+    /// The constants the drive computes with.
+    pub fn constants(&self) -> &DriveConstants {
+        &self.k
     }
 
     /// The options the drive was built with.
@@ -309,7 +351,7 @@ impl Drive {
 
     /// Resolver feedback voltage Kr·ωm [V].
     pub fn resolver_v(&self) -> f64 {
-        self.kr * self.x[state::OMEGA_M]
+        self.k.kr * self.x[state::OMEGA_M]
     }
 
     /// Armature voltage applied over the last sub-step [V] (at its start, for the exact modes).
@@ -318,7 +360,7 @@ impl Drive {
             (Mode::Sampled, _) => self.last_va_v,
             (Mode::Exact, AmplifierModel::FirstOrderLag) => self.x[AMP_STATE],
             (Mode::Exact, AmplifierModel::DcGain) => {
-                self.ka * (self.last_command_v - self.kr * self.x[state::OMEGA_M])
+                self.k.ka * (self.last_command_v - self.k.kr * self.x[state::OMEGA_M])
             }
         }
     }
@@ -326,7 +368,7 @@ impl Drive {
     /// Force of the jackscrew spring on the travel coordinate, Nj·Kj·(θc − Nj·xo) [N]
     /// (what the drive train pushes the moving mass with; see eq. 15).
     pub fn spring_force_n(&self) -> f64 {
-        self.nj * self.kj * (self.x[state::THETA_C] - self.nj * self.x[state::X_O])
+        self.k.nj * self.k.kj * (self.x[state::THETA_C] - self.k.nj * self.x[state::X_O])
     }
 
     /// The seven states of eq. 23a `[θm, ωm, θc, ωc, xo, ωo, Ia]`.
@@ -347,8 +389,8 @@ impl Drive {
 
     /// Place the jack at rest at travel `xo_m` with the drive train unstrained.
     pub fn set_at_rest(&mut self, xo_m: f64) {
-        let nj = self.nj;
-        self.set_state([self.ng * nj * xo_m, 0.0, nj * xo_m, 0.0, xo_m, 0.0, 0.0]);
+        let nj = self.k.nj;
+        self.set_state([self.k.ng * nj * xo_m, 0.0, nj * xo_m, 0.0, xo_m, 0.0, 0.0]);
     }
 }
 

@@ -240,186 +240,35 @@ impl Params {
     }
 
     /// Check every number: finite and non-negative; divisors strictly positive; travel
-    /// minimums negative and maximums positive.
+    /// minimums negative and maximums positive. The first bad key in file order is named.
     pub fn validate(&self) -> Result<(), ParamsError> {
         for (key, value) in self.entries() {
             if !value.is_finite() {
-                return Err(invalid(key, value, "must be finite"));
+                return Err(invalid(&key, value, "must be finite"));
             }
             let is_min = key.ends_with("_travel_min_m");
             if is_min {
                 if value >= 0.0 {
-                    return Err(invalid(key, value, "a travel minimum must be negative"));
+                    return Err(invalid(&key, value, "a travel minimum must be negative"));
                 }
             } else if value < 0.0 {
-                return Err(invalid(key, value, "must not be negative"));
-            }
-        }
-        // Quantities the model divides by, or multiplies the plant with, must be positive.
-        let positive = [
-            ("motor.inductance_h", self.motor.inductance_h),
-            ("motor.resistance_ohm", self.motor.resistance_ohm),
-            ("motor.inertia_kg_m2", self.motor.inertia_kg_m2),
-            (
-                "motor.torque_constant_n_m_per_a",
-                self.motor.torque_constant_n_m_per_a,
-            ),
-            (
-                "drivetrain.coupling_inertia_kg_m2",
-                self.drivetrain.coupling_inertia_kg_m2,
-            ),
-            (
-                "drivetrain.gearbox_stiffness_n_m_per_rad",
-                self.drivetrain.gearbox_stiffness_n_m_per_rad,
-            ),
-            (
-                "drivetrain.coupling_stiffness_n_m_per_rad",
-                self.drivetrain.coupling_stiffness_n_m_per_rad,
-            ),
-            (
-                "drivetrain.jackscrew_stiffness_n_m_per_rad",
-                self.drivetrain.jackscrew_stiffness_n_m_per_rad,
-            ),
-            ("drivetrain.gear_ratio", self.drivetrain.gear_ratio),
-            (
-                "drivetrain.jackscrew_rev_per_m",
-                self.drivetrain.jackscrew_rev_per_m,
-            ),
-            (
-                "amplifier.resolver_volts_v",
-                self.amplifier.resolver_volts_v,
-            ),
-            (
-                "amplifier.resolver_speed_rpm",
-                self.amplifier.resolver_speed_rpm,
-            ),
-            ("amplifier.bandwidth_hz", self.amplifier.bandwidth_hz),
-            ("loops.position_sample_s", self.loops.position_sample_s),
-            ("loops.rate_sample_s", self.loops.rate_sample_s),
-            ("hil.dac_rad_per_s_per_v", self.hil.dac_rad_per_s_per_v),
-        ];
-        for (key, value) in positive {
-            if value <= 0.0 {
-                return Err(invalid(key, value, "must be positive"));
+                return Err(invalid(&key, value, "must not be negative"));
+            } else if value == 0.0 && POSITIVE_KEYS.contains(&key.as_str()) {
+                return Err(invalid(&key, value, "must be positive"));
             }
         }
         Ok(())
     }
 
-    /// Every numeric entry with its full key, in file order.
-    pub fn entries(&self) -> Vec<(&'static str, f64)> {
-        let t = &self.positioner;
-        let m = &self.motor;
-        let d = &self.drivetrain;
-        let a = &self.amplifier;
-        let l = &self.loops;
-        vec![
-            (
-                "positioner.subreflector_diameter_m",
-                t.subreflector_diameter_m,
-            ),
-            ("positioner.torus_diameter_m", t.torus_diameter_m),
-            ("positioner.subreflector_mass_kg", t.subreflector_mass_kg),
-            ("positioner.torus_mass_kg", t.torus_mass_kg),
-            ("positioner.inertia_xy_kg_m2", t.inertia_xy_kg_m2),
-            ("positioner.inertia_z_kg_m2", t.inertia_z_kg_m2),
-            ("positioner.jack_assembly_mass_kg", t.jack_assembly_mass_kg),
-            ("positioner.gravity_load_n", t.gravity_load_n),
-            (
-                "positioner.gravity_load_z_jacks_n",
-                t.gravity_load_z_jacks_n,
-            ),
-            (
-                "positioner.gravity_load_y_jacks_n",
-                t.gravity_load_y_jacks_n,
-            ),
-            ("positioner.gravity_load_x_jack_n", t.gravity_load_x_jack_n),
-            ("positioner.ice_load_n", t.ice_load_n),
-            (
-                "positioner.beam_stiffness_n_per_m",
-                t.beam_stiffness_n_per_m,
-            ),
-            (
-                "positioner.axis_acceleration_m_per_s2",
-                t.axis_acceleration_m_per_s2,
-            ),
-            ("positioner.linear_speed_m_per_s", t.linear_speed_m_per_s),
-            (
-                "positioner.rotation_speed_max_deg_per_s",
-                t.rotation_speed_max_deg_per_s,
-            ),
-            (
-                "positioner.rotation_acceleration_min_deg_per_s2",
-                t.rotation_acceleration_min_deg_per_s2,
-            ),
-            ("positioner.linear_accuracy_m", t.linear_accuracy_m),
-            ("positioner.rotation_accuracy_deg", t.rotation_accuracy_deg),
-            ("positioner.x_travel_min_m", t.x_travel_min_m),
-            ("positioner.x_travel_max_m", t.x_travel_max_m),
-            ("positioner.y_travel_min_m", t.y_travel_min_m),
-            ("positioner.y_travel_max_m", t.y_travel_max_m),
-            ("positioner.z_travel_min_m", t.z_travel_min_m),
-            ("positioner.z_travel_max_m", t.z_travel_max_m),
-            ("motor.continuous_power_kw", m.continuous_power_kw),
-            ("motor.max_operating_speed_rpm", m.max_operating_speed_rpm),
-            ("motor.max_speed_rpm", m.max_speed_rpm),
-            ("motor.continuous_torque_n_m", m.continuous_torque_n_m),
-            ("motor.peak_torque_n_m", m.peak_torque_n_m),
-            ("motor.peak_torque_alt_n_m", m.peak_torque_alt_n_m),
-            ("motor.resistance_ohm", m.resistance_ohm),
-            ("motor.inductance_h", m.inductance_h),
-            ("motor.inertia_kg_m2", m.inertia_kg_m2),
-            ("motor.static_friction_n_m", m.static_friction_n_m),
-            (
-                "motor.viscous_damping_n_m_s_per_rad",
-                m.viscous_damping_n_m_s_per_rad,
-            ),
-            (
-                "motor.motor_constant_n_m_per_sqrt_w",
-                m.motor_constant_n_m_per_sqrt_w,
-            ),
-            ("motor.back_emf_v_s_per_rad", m.back_emf_v_s_per_rad),
-            (
-                "motor.torque_constant_n_m_per_a",
-                m.torque_constant_n_m_per_a,
-            ),
-            ("drivetrain.gearbox_inertia_kg_m2", d.gearbox_inertia_kg_m2),
-            (
-                "drivetrain.coupling_inertia_kg_m2",
-                d.coupling_inertia_kg_m2,
-            ),
-            (
-                "drivetrain.jackscrew_inertia_kg_m2",
-                d.jackscrew_inertia_kg_m2,
-            ),
-            (
-                "drivetrain.gearbox_stiffness_n_m_per_rad",
-                d.gearbox_stiffness_n_m_per_rad,
-            ),
-            (
-                "drivetrain.coupling_stiffness_n_m_per_rad",
-                d.coupling_stiffness_n_m_per_rad,
-            ),
-            (
-                "drivetrain.jackscrew_stiffness_n_m_per_rad",
-                d.jackscrew_stiffness_n_m_per_rad,
-            ),
-            (
-                "drivetrain.universal_joint_stiffness_n_m_per_rad",
-                d.universal_joint_stiffness_n_m_per_rad,
-            ),
-            ("drivetrain.gear_ratio", d.gear_ratio),
-            ("drivetrain.jackscrew_rev_per_m", d.jackscrew_rev_per_m),
-            ("amplifier.input_range_v", a.input_range_v),
-            ("amplifier.resolver_volts_v", a.resolver_volts_v),
-            ("amplifier.resolver_speed_rpm", a.resolver_speed_rpm),
-            ("amplifier.gain_v_per_v", a.gain_v_per_v),
-            ("amplifier.bandwidth_hz", a.bandwidth_hz),
-            ("loops.position_gain_per_s", l.position_gain_per_s),
-            ("loops.position_sample_s", l.position_sample_s),
-            ("loops.rate_sample_s", l.rate_sample_s),
-            ("hil.dac_rad_per_s_per_v", self.hil.dac_rad_per_s_per_v),
-        ]
+    /// Every numeric entry with its full dotted key (`motor.resistance_ohm`), in file order:
+    /// serde walks the structure, so a new key needs no list of its own.
+    pub fn entries(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        // Serializing plain numbers and strings into a TOML table cannot fail.
+        if let Ok(table) = toml::Table::try_from(self) {
+            collect_numbers("", &table, &mut out);
+        }
+        out
     }
 
     // ---- derived quantities of eq. 5, 8 and the moving mass --------------------------------
@@ -478,6 +327,43 @@ pub fn rad_per_s_to_rpm(rad_per_s: f64) -> f64 {
     rad_per_s * 60.0 / (2.0 * PI)
 }
 
+/// Quantities the model divides by, or multiplies the plant with: they must be positive.
+const POSITIVE_KEYS: [&str; 16] = [
+    "motor.inductance_h",
+    "motor.resistance_ohm",
+    "motor.inertia_kg_m2",
+    "motor.torque_constant_n_m_per_a",
+    "drivetrain.coupling_inertia_kg_m2",
+    "drivetrain.gearbox_stiffness_n_m_per_rad",
+    "drivetrain.coupling_stiffness_n_m_per_rad",
+    "drivetrain.jackscrew_stiffness_n_m_per_rad",
+    "drivetrain.gear_ratio",
+    "drivetrain.jackscrew_rev_per_m",
+    "amplifier.resolver_volts_v",
+    "amplifier.resolver_speed_rpm",
+    "amplifier.bandwidth_hz",
+    "loops.position_sample_s",
+    "loops.rate_sample_s",
+    "hil.dac_rad_per_s_per_v",
+];
+
+/// Appends every number under `table` with its dotted key, in the table's (file) order.
+fn collect_numbers(prefix: &str, table: &toml::Table, out: &mut Vec<(String, f64)>) {
+    for (name, value) in table {
+        let key = if prefix.is_empty() {
+            name.clone()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        match value {
+            toml::Value::Float(v) => out.push((key, *v)),
+            toml::Value::Integer(v) => out.push((key, *v as f64)),
+            toml::Value::Table(t) => collect_numbers(&key, t, out),
+            _ => {}
+        }
+    }
+}
+
 fn invalid(key: &str, value: f64, reason: &'static str) -> ParamsError {
     ParamsError::Invalid {
         key: key.to_string(),
@@ -522,6 +408,44 @@ mod tests {
         assert!((p.resolver_v_per_rad_per_s() - 8.0 / 376.991_118_430_775_2).abs() < 1e-12);
         // the DAC convention equals the resolver scale
         assert!((p.hil.dac_rad_per_s_per_v * p.resolver_v_per_rad_per_s() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_key_of_the_file_is_walked_in_file_order() {
+        let keys: Vec<String> = Params::article()
+            .entries()
+            .into_iter()
+            .map(|(k, _)| k)
+            .collect();
+        assert_eq!(
+            keys.first().map(String::as_str),
+            Some("positioner.subreflector_diameter_m")
+        );
+        assert_eq!(
+            keys.last().map(String::as_str),
+            Some("hil.dac_rad_per_s_per_v")
+        );
+        // every `key = number` line of the file appears, in the same order
+        let mut section = String::new();
+        let mut in_file = Vec::new();
+        for line in ARTICLE_TOML.lines().map(str::trim) {
+            if line.starts_with('#') {
+                continue;
+            }
+            if let Some(s) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+                section = s.to_string();
+            } else if let Some((k, v)) = line.split_once('=') {
+                if v.trim()
+                    .starts_with(|c: char| c.is_ascii_digit() || c == '-')
+                {
+                    in_file.push(format!("{section}.{}", k.trim()));
+                }
+            }
+        }
+        assert_eq!(keys, in_file);
+        for key in POSITIVE_KEYS {
+            assert!(keys.iter().any(|k| k == key), "{key} is not a key");
+        }
     }
 
     #[test]

@@ -28,7 +28,7 @@
 //! - Unpowered amplifier with the brake released: the amplifier drives no current
 //!   (`Va = Kb·ω`, the winding current decays with La/Ra); the motor coasts under the load.
 
-use crate::drive::{Drive, DriveError, DriveOptions};
+use crate::drive::{Drive, DriveConstants, DriveError, DriveOptions};
 use crate::model::state;
 use crate::params::{Axis, Params};
 
@@ -106,20 +106,7 @@ pub struct Jack {
     jam_xo_m: Option<f64>,
     broken: Option<MotorState>,
     last_kind: StepKind,
-    // constants
-    ng: f64,
-    nj: f64,
-    ke: f64,
-    kj: f64,
-    kt: f64,
-    kb: f64,
-    ka: f64,
-    kr: f64,
-    ra: f64,
-    tf: f64,
-    je: f64,
-    dac_k: f64,
-    full_scale_v: f64,
+    k: DriveConstants,
 }
 
 impl Jack {
@@ -147,19 +134,7 @@ impl Jack {
             jam_xo_m: None,
             broken: None,
             last_kind: StepKind::Held,
-            ng: params.drivetrain.gear_ratio,
-            nj: params.nj_rad_per_m(),
-            ke: params.ke_n_m_per_rad(),
-            kj: params.drivetrain.jackscrew_stiffness_n_m_per_rad,
-            kt: params.motor.torque_constant_n_m_per_a,
-            kb: params.motor.back_emf_v_s_per_rad,
-            ka: params.amplifier.gain_v_per_v,
-            kr: params.resolver_v_per_rad_per_s(),
-            ra: params.motor.resistance_ohm,
-            tf: params.motor.static_friction_n_m,
-            je: params.je_kg_m2(),
-            dac_k: params.hil.dac_rad_per_s_per_v,
-            full_scale_v: params.amplifier.input_range_v,
+            k: DriveConstants::new(params),
         }
     }
 
@@ -191,7 +166,7 @@ impl Jack {
             fine,
             n_fine,
             fine_h_s,
-            hold_decay: (-dt_s * self.ra / self.params.motor.inductance_h).exp(),
+            hold_decay: (-dt_s * self.k.ra / self.k.la).exp(),
             motor_decay: current_decay(&self.motor, fine_h_s),
         })
     }
@@ -200,8 +175,8 @@ impl Jack {
     pub fn set_at_rest(&mut self, xo_m: f64, load_n: f64) {
         // Equilibrium of eq. 15/18 with the load: Nj·Kj·(θc − Nj·xo) = −F,
         // Ke·(θm/Ng − θc) = −F/Nj.
-        let theta_c = self.nj * xo_m - load_n / (self.nj * self.kj);
-        let theta_m = self.ng * (theta_c - load_n / (self.nj * self.ke));
+        let theta_c = self.k.nj * xo_m - load_n / (self.k.nj * self.k.kj);
+        let theta_m = self.k.ng * (theta_c - load_n / (self.k.nj * self.k.ke));
         self.x = [theta_m, 0.0, theta_c, 0.0, xo_m, 0.0, 0.0];
         self.broken = None;
     }
@@ -213,13 +188,13 @@ impl Jack {
         let (theta_c, xo) = match self.jam_xo_m {
             Some(xj) => {
                 // shaft and jackscrew both fixed: the coupling settles between the two springs
-                let tc =
-                    (self.ke * theta_m / self.ng + self.kj * self.nj * xj) / (self.ke + self.kj);
+                let tc = (self.k.ke * theta_m / self.k.ng + self.k.kj * self.k.nj * xj)
+                    / (self.k.ke + self.k.kj);
                 (tc, xj)
             }
             None => {
-                let tc = theta_m / self.ng + load_n / (self.nj * self.ke);
-                (tc, (tc + load_n / (self.nj * self.kj)) / self.nj)
+                let tc = theta_m / self.k.ng + load_n / (self.k.nj * self.k.ke);
+                (tc, (tc + load_n / (self.k.nj * self.k.kj)) / self.k.nj)
             }
         };
         self.x[state::OMEGA_M] = 0.0;
@@ -234,7 +209,7 @@ impl Jack {
         if !powered {
             return 0.0;
         }
-        let i_ss = self.ka * rate_cmd / self.ra;
+        let i_ss = self.k.ka * rate_cmd / self.k.ra;
         let i = i_ss + (self.x[state::I_A] - i_ss) * c.hold_decay;
         i.clamp(-self.current_limit_a, self.current_limit_a)
     }
@@ -253,8 +228,10 @@ impl Jack {
     }
 
     fn step_with(&mut self, c: &mut StepCache, input: &JackInput) -> StepKind {
-        let v = input.command_v.clamp(-self.full_scale_v, self.full_scale_v);
-        let rate_cmd = v * self.dac_k;
+        let v = input
+            .command_v
+            .clamp(-self.k.full_scale_v, self.k.full_scale_v);
+        let rate_cmd = v * self.k.dac_rad_per_s_per_v;
         let dv = (v - self.last_command_v).abs();
         self.last_command_v = v;
 
@@ -275,16 +252,16 @@ impl Jack {
             self.x[state::I_A] = i;
         }
 
-        let tau_load = input.load_n / (self.ng * self.nj);
+        let tau_load = input.load_n / (self.k.ng * self.k.nj);
         if input.brake_set {
             self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
             self.hold_train(input.load_n);
             StepKind::Held
         } else if self.friction
             && self.x[state::OMEGA_M].abs() <= self.window(c.fine_h_s)
-            && (self.kt * self.x[state::I_A] + tau_load).abs() <= self.tf
-            && (self.kt * self.stalled_current(c, rate_cmd, input.powered) + tau_load).abs()
-                <= self.tf
+            && (self.k.kt * self.x[state::I_A] + tau_load).abs() <= self.k.tf
+            && (self.k.kt * self.stalled_current(c, rate_cmd, input.powered) + tau_load).abs()
+                <= self.k.tf
         {
             // static friction holds the shaft all step (the stalled current is monotonic)
             self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
@@ -294,7 +271,7 @@ impl Jack {
         {
             let saved = self.x;
             let dir = self.friction_direction(input.load_n).unwrap_or(0.0);
-            let friction_n_m = if self.friction { -self.tf * dir } else { 0.0 };
+            let friction_n_m = if self.friction { -self.k.tf * dir } else { 0.0 };
             c.coarse.set_state(self.x);
             c.coarse
                 .step_with_motor_torque(rate_cmd, input.load_n, friction_n_m);
@@ -313,7 +290,7 @@ impl Jack {
     }
 
     fn window(&self, h_s: f64) -> f64 {
-        self.tf * h_s / self.je
+        self.k.tf * h_s / self.k.je
     }
 
     /// The direction of motion a whole step's Coulomb friction opposes: the speed's sign when
@@ -322,10 +299,10 @@ impl Jack {
     /// exceeds `T_f`. `None`: static friction may hold the shaft.
     fn friction_direction(&self, load_n: f64) -> Option<f64> {
         let w0 = self.x[state::OMEGA_M];
-        let torque = self.kt * self.x[state::I_A] + load_n / (self.ng * self.nj);
+        let torque = self.k.kt * self.x[state::I_A] + load_n / (self.k.ng * self.k.nj);
         if w0.abs() > TURNING_RAD_PER_S {
             Some(w0.signum())
-        } else if torque.abs() > self.tf {
+        } else if torque.abs() > self.k.tf {
             Some(torque.signum())
         } else {
             None
@@ -335,7 +312,8 @@ impl Jack {
     fn coarse_allowed(&self, load_n: f64, dv: f64) -> bool {
         let i_margin = 0.6 * self.current_limit_a;
         // a command change whose asymptotic current change is under a quarter of the limit
-        let dv_max = 0.25 * self.current_limit_a * self.ra / (self.ka * self.dac_k);
+        let dv_max =
+            0.25 * self.current_limit_a * self.k.ra / (self.k.ka * self.k.dac_rad_per_s_per_v);
         let xo = self.x[state::X_O];
         let near_stop = xo > self.limits.stop_max - 1e-3 || xo < self.limits.stop_min + 1e-3;
         (!self.friction || self.friction_direction(load_n).is_some())
@@ -365,7 +343,7 @@ impl Jack {
     fn step_fine(&mut self, c: &mut StepCache, rate_cmd: f64, input: &JackInput) {
         let fine = &mut c.fine;
         fine.set_state(self.x);
-        let zero_current_cmd = self.kb / self.ka + self.kr;
+        let zero_current_cmd = self.k.kb / self.k.ka + self.k.kr;
         for _ in 0..c.n_fine {
             let u = if input.powered {
                 rate_cmd
@@ -452,7 +430,7 @@ impl Jack {
 
     /// Force of the jackscrew spring on the moving mass, Nj·Kj·(θc − Nj·xo) [N].
     pub fn spring_force_n(&self) -> f64 {
-        self.nj * self.kj * (self.x[state::THETA_C] - self.nj * self.x[state::X_O])
+        self.k.nj * self.k.kj * (self.x[state::THETA_C] - self.k.nj * self.x[state::X_O])
     }
 
     /// The treatment the last step took.

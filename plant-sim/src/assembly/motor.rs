@@ -14,33 +14,17 @@
 //! driving torque is below `T_f`); the angle last. A set brake locks the shaft; an unpowered
 //! amplifier (disabled, faulted, e-stop) carries no current.
 
+use crate::drive::DriveConstants;
 use crate::params::Params;
 
 use super::config::AssemblyParams;
 
-/// Constants of one motor drive.
+/// Constants of one motor drive: the article's drive constants and the assembly's friction
+/// switch and current limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MotorConsts {
-    /// Je = Jm + Jg [kg m²].
-    pub inertia_kg_m2: f64,
-    /// Dm [N m s/rad].
-    pub damping_n_m_s_per_rad: f64,
-    /// Kt [N m/A].
-    pub kt_n_m_per_a: f64,
-    /// Kb [V s/rad].
-    pub kb_v_s_per_rad: f64,
-    /// Ra [Ω].
-    pub resistance_ohm: f64,
-    /// La [H].
-    pub inductance_h: f64,
-    /// Amplifier DC gain [V/V].
-    pub amp_gain: f64,
-    /// Resolver feedback scale [V per rad/s].
-    pub resolver_v_per_rad_per_s: f64,
-    /// Rate-loop input per DAC volt [rad/s per V].
-    pub dac_rad_per_s_per_v: f64,
-    /// DAC full scale [V]; commands are clamped to ±this.
-    pub dac_full_scale_v: f64,
+    /// Motor, amplifier and resolver constants (Tables 2 and 4).
+    pub drive: DriveConstants,
     /// Coulomb (static) friction [N m], 0 = off.
     pub friction_n_m: f64,
     /// Amplifier current limit [A].
@@ -53,16 +37,7 @@ impl MotorConsts {
     /// The article's motor and amplifier with the assembly's friction switch and current limit.
     pub fn new(article: &Params, assembly: &AssemblyParams) -> Self {
         Self {
-            inertia_kg_m2: article.je_kg_m2(),
-            damping_n_m_s_per_rad: article.motor.viscous_damping_n_m_s_per_rad,
-            kt_n_m_per_a: article.motor.torque_constant_n_m_per_a,
-            kb_v_s_per_rad: article.motor.back_emf_v_s_per_rad,
-            resistance_ohm: article.motor.resistance_ohm,
-            inductance_h: article.motor.inductance_h,
-            amp_gain: article.amplifier.gain_v_per_v,
-            resolver_v_per_rad_per_s: article.resolver_v_per_rad_per_s(),
-            dac_rad_per_s_per_v: article.hil.dac_rad_per_s_per_v,
-            dac_full_scale_v: article.amplifier.input_range_v,
+            drive: DriveConstants::new(article),
             friction_n_m: if assembly.load.motor_friction {
                 article.motor.static_friction_n_m
             } else {
@@ -76,8 +51,8 @@ impl MotorConsts {
     /// Steady no-load speed [rad/s] for a DAC command [V], friction and damping aside:
     /// `ω = g·r / (Kb + g·k_res)`.
     pub fn no_load_speed_rad_per_s(&self, command_v: f64) -> f64 {
-        let r = command_v * self.dac_rad_per_s_per_v;
-        self.amp_gain * r / (self.kb_v_s_per_rad + self.amp_gain * self.resolver_v_per_rad_per_s)
+        let r = command_v * self.drive.dac_rad_per_s_per_v;
+        self.drive.ka * r / (self.drive.kb + self.drive.ka * self.drive.kr)
     }
 }
 
@@ -107,7 +82,7 @@ pub struct MotorState {
 
 /// Per-step factor of the current's decay, `exp(−h·Ra/La)`.
 pub fn current_decay(c: &MotorConsts, h_s: f64) -> f64 {
-    (-h_s * c.resistance_ohm / c.inductance_h).exp()
+    (-h_s * c.drive.ra / c.drive.la).exp()
 }
 
 impl MotorState {
@@ -117,10 +92,10 @@ impl MotorState {
         if drive.powered {
             let v = drive
                 .command_v
-                .clamp(-c.dac_full_scale_v, c.dac_full_scale_v);
-            let r = v * c.dac_rad_per_s_per_v;
-            let va = c.amp_gain * (r - c.resolver_v_per_rad_per_s * omega);
-            let i_ss = (va - c.kb_v_s_per_rad * omega) / c.resistance_ohm;
+                .clamp(-c.drive.full_scale_v, c.drive.full_scale_v);
+            let r = v * c.drive.dac_rad_per_s_per_v;
+            let va = c.drive.ka * (r - c.drive.kr * omega);
+            let i_ss = (va - c.drive.kb * omega) / c.drive.ra;
             let i = i_ss + (self.current_a - i_ss) * decay;
             self.current_a = i.clamp(-c.current_limit_a, c.current_limit_a);
         } else {
@@ -130,8 +105,7 @@ impl MotorState {
             self.speed_rad_per_s = 0.0;
             return;
         }
-        let drive_n_m =
-            c.kt_n_m_per_a * self.current_a - c.damping_n_m_s_per_rad * omega + drive.external_n_m;
+        let drive_n_m = c.drive.kt * self.current_a - c.drive.dm * omega + drive.external_n_m;
         self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inv_inertia, h_s);
         self.angle_rad += h_s * self.speed_rad_per_s;
     }
@@ -187,11 +161,10 @@ mod tests {
         };
         let m = run(&c, &drive, 1.0);
         // steady state with friction and damping: Kt·I = T_f + Dm·ω, I = (Va − Kb·ω)/Ra
-        let r = 5.0 * c.dac_rad_per_s_per_v;
-        let g = c.amp_gain;
-        let k = c.kt_n_m_per_a / c.resistance_ohm;
-        let omega = (k * g * r - c.friction_n_m)
-            / (k * (c.kb_v_s_per_rad + g * c.resolver_v_per_rad_per_s) + c.damping_n_m_s_per_rad);
+        let r = 5.0 * c.drive.dac_rad_per_s_per_v;
+        let g = c.drive.ka;
+        let k = c.drive.kt / c.drive.ra;
+        let omega = (k * g * r - c.friction_n_m) / (k * (c.drive.kb + g * c.drive.kr) + c.drive.dm);
         assert!(
             (m.speed_rad_per_s - omega).abs() < 1e-3 * omega,
             "{} vs {omega}",

@@ -83,7 +83,7 @@ impl RotationAxis {
         limits: AxisLimits,
         substep_s: f64,
     ) -> Self {
-        let motor_at_ring = motor.inertia_kg_m2 * p.gear_ratio * p.gear_ratio;
+        let motor_at_ring = motor.drive.je * p.gear_ratio * p.gear_ratio;
         let reduced = motor_at_ring * ring_inertia_kg_m2 / (motor_at_ring + ring_inertia_kg_m2);
         let mesh_c = 2.0 * p.mesh_damping_ratio * (p.mesh_stiffness_n_m_per_rad * reduced).sqrt();
         Self {
@@ -237,7 +237,7 @@ impl RotationAxis {
     pub fn energy_j(&self) -> f64 {
         let mut e = 0.5 * self.ring_inertia * self.ring_rad_per_s.powi(2);
         for d in &self.drives {
-            e += 0.5 * self.motor.inertia_kg_m2 * d.speed_rad_per_s.powi(2);
+            e += 0.5 * self.motor.drive.je * d.speed_rad_per_s.powi(2);
             let delta = d.angle_rad / self.ratio - self.ring_rad;
             let pen = (delta.abs() - self.half_play_rad).max(0.0);
             e += 0.5 * self.mesh_k * pen * pen;
