@@ -19,6 +19,7 @@
 
 use nalgebra::{DMatrix, SMatrix, SVector};
 
+use crate::assembly::drivetrain::DirectionalFriction;
 use crate::lti::zoh;
 use crate::model::{state, JackModel};
 use crate::params::{Axis, Params};
@@ -226,33 +227,53 @@ impl Drive {
     /// Inputs must be finite.
     #[inline]
     pub fn step(&mut self, command_v: f64, load_force_n: f64) {
+        if !self.opts.static_friction {
+            self.last_command_v = command_v;
+            let u0 = match self.mode {
+                Mode::Exact => command_v,
+                Mode::Sampled => self.sampled_amplifier(command_v),
+            };
+            let u = SVector::<f64, 3>::new(u0, load_force_n, 0.0);
+            self.x = self.phi * self.x + self.gamma * u;
+            return;
+        }
+        let tf = DirectionalFriction::constant(self.k.tf);
+        self.step_with_friction(command_v, load_force_n, &tf);
+    }
+
+    /// Advance one sub-step like [`Drive::step`] with the motor-shaft friction `friction`
+    /// (Coulomb by direction, break-away holding a shaft at rest) in place of Table 2's T_f: a
+    /// Karnopp-style model evaluated once per sub-step, so choose a sub-step well below the
+    /// 2.3 ms mechanical time constant.
+    #[inline]
+    pub fn step_with_friction(
+        &mut self,
+        command_v: f64,
+        load_force_n: f64,
+        friction: &DirectionalFriction,
+    ) {
         self.last_command_v = command_v;
         let u0 = match self.mode {
             Mode::Exact => command_v,
             Mode::Sampled => self.sampled_amplifier(command_v),
         };
-        if !self.opts.static_friction {
-            let u = SVector::<f64, 3>::new(u0, load_force_n, 0.0);
-            self.x = self.phi * self.x + self.gamma * u;
-            return;
-        }
         let w0 = self.x[state::OMEGA_M];
         let shaft = self.k.kt * self.x[state::I_A]
             - self.ke_over_ng * (self.x[state::THETA_M] / self.k.ng - self.x[state::THETA_C])
             - self.k.dm * w0;
         // The speed change friction alone could cause in one sub-step: below it, the shaft
         // counts as at rest.
-        let window = self.k.tf * self.dt_s / self.k.je;
-        let stuck = w0.abs() <= window && shaft.abs() <= self.k.tf;
-        let friction = if stuck {
+        let window = friction.max_breakaway() * self.dt_s / self.k.je;
+        let stuck = w0.abs() <= window && shaft.abs() <= friction.breakaway_for(shaft);
+        let f = if stuck {
             self.x[state::OMEGA_M] = 0.0;
             -shaft
         } else if w0.abs() > window {
-            -self.k.tf * w0.signum()
+            -friction.running_for(w0) * w0.signum()
         } else {
-            -self.k.tf * shaft.signum()
+            -friction.running_for(shaft) * shaft.signum()
         };
-        let u = SVector::<f64, 3>::new(u0, load_force_n, friction);
+        let u = SVector::<f64, 3>::new(u0, load_force_n, f);
         self.x = self.phi * self.x + self.gamma * u;
         // Friction cannot reverse the motion within a step: a sign change means it stopped.
         let w1 = self.x[state::OMEGA_M];

@@ -8,6 +8,9 @@
 //! - [`position_loop`]: the sampled proportional position loop of Fig. 6 and step metrics.
 //! - [`freq`]: frequency grids, -3 dB and peak searches, gain/phase margins.
 //! - [`analysis`]: the article's analysis, figure by figure, as data.
+//! - [`assembly`]: the six-jack positioner, rotation axis, sensors and faults; `ideal` or
+//!   `realistic` ([`assembly::PlantProfile`]).
+//! - [`optics`]: the gain loss of a misplaced subreflector.
 
 pub mod analysis;
 pub mod assembly;
@@ -15,6 +18,7 @@ pub mod drive;
 pub mod freq;
 pub mod lti;
 pub mod model;
+pub mod optics;
 pub mod params;
 pub mod position_loop;
 pub mod rate_loop;

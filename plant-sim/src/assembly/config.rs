@@ -1,8 +1,10 @@
-//! The assembly's own parameters: `plant-sim/params/assembly.toml`.
+//! The assembly's own parameters: `plant-sim/params/assembly.toml`, and the plant profile.
 //!
 //! These are the numbers the article does not give (deformation curve, switch positions,
 //! transducer resolution, the rotation axis' gear, backlash, friction and disturbance, the
-//! simulation sub-steps). Every one is illustrative and documented with its reason in the file.
+//! simulation sub-steps; for the realistic plant the drivetrain losses, brakes, spread,
+//! geometry, compliance, wind, sensors and survey under `[realistic]`; the antenna optics).
+//! Every one is illustrative and documented with its reason in the file.
 //! The file is built in (`include_str!`), so everything runs with no arguments; a user edits a
 //! copy and loads it with [`AssemblyParams::from_file`]. Every key is required and unknown keys
 //! are refused (a misspelt key cannot fall back to a default); a bad value names its key.
@@ -11,10 +13,62 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::brake::BrakeParams;
 use super::deformation::BestFocus;
+use super::drivetrain::DrivetrainParams;
+use super::geometry::GeometryParams;
 use super::limits::LimitMargins;
-use super::transducer::TransducerSpec;
+use super::spread::SpreadParams;
+use super::statics::ComplianceParams;
+use super::survey::SurveyParams;
+use super::transducer::{SensorParams, TransducerSpec};
+use super::wind::WindParams;
+use crate::optics::OpticsParams;
 use crate::params::Params;
+
+/// Which plant a run simulates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum PlantProfile {
+    /// The article's model exactly: identical lossless jacks (Table 2's motor friction only),
+    /// per-axis parallel jacks sharing the weight, no compliance, wind or sensor noise, the
+    /// table equal to the truth. Every `[realistic]` table is ignored.
+    #[default]
+    Ideal,
+    /// Everything `[realistic]` adds: drivetrain losses, brakes as devices, spread between the
+    /// jacks, exact strut geometry and statics, compliance, wind, sensor noise, a surveyed
+    /// table that differs from the truth.
+    Realistic,
+}
+
+impl PlantProfile {
+    /// Both profiles.
+    pub const ALL: [PlantProfile; 2] = [PlantProfile::Ideal, PlantProfile::Realistic];
+
+    /// Its name on the command line and in summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantProfile::Ideal => "ideal",
+            PlantProfile::Realistic => "realistic",
+        }
+    }
+}
+
+impl std::fmt::Display for PlantProfile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PlantProfile {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown plant {s:?} (ideal, realistic)"))
+    }
+}
 
 /// The text of the built-in assembly parameter file.
 pub const ASSEMBLY_TOML: &str = include_str!("../../params/assembly.toml");
@@ -95,6 +149,53 @@ pub struct RotationParams {
     pub home_window_deg: f64,
 }
 
+/// `[realistic.sensors]`: the transducers of the realistic plant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorsParams {
+    /// Every jack's linear transducer [m].
+    pub jack: SensorParams,
+    /// The rotation encoder [deg].
+    pub encoder: SensorParams,
+}
+
+/// `[realistic]`: what the realistic plant adds; the ideal one ignores all of it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RealisticParams {
+    /// Worm, ball screw and gearbox losses.
+    pub drivetrain: DrivetrainParams,
+    /// The motor brakes.
+    pub brakes: BrakeParams,
+    /// Tolerances between the jacks.
+    pub spread: SpreadParams,
+    /// Attachment points and centres of gravity and pressure.
+    pub geometry: GeometryParams,
+    /// What sits in series with each jack.
+    pub compliance: ComplianceParams,
+    /// Wind on the subreflector.
+    pub wind: WindParams,
+    /// Transducer noise, resolution and drift.
+    pub sensors: SensorsParams,
+    /// The survey error of the table.
+    pub survey: SurveyParams,
+}
+
+impl RealisticParams {
+    fn validate(&self) -> Result<(), AssemblyParamsError> {
+        let named = |r: Result<(), (String, String)>| r.map_err(|(key, reason)| err(&key, reason));
+        named(self.drivetrain.validate())?;
+        named(self.brakes.validate())?;
+        named(self.spread.validate())?;
+        named(self.geometry.validate())?;
+        named(self.compliance.validate())?;
+        named(self.wind.validate())?;
+        named(self.sensors.jack.validate("realistic.sensors.jack"))?;
+        named(self.sensors.encoder.validate("realistic.sensors.encoder"))?;
+        named(self.survey.validate())
+    }
+}
+
 /// Everything in `assembly.toml`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -111,6 +212,10 @@ pub struct AssemblyParams {
     pub transducers: TransducersParams,
     /// Rotation axis.
     pub rotation: RotationParams,
+    /// The antenna's optics (for the gain loss, both profiles).
+    pub optics: OpticsParams,
+    /// The realistic plant.
+    pub realistic: RealisticParams,
 }
 
 /// Why an assembly parameter file was refused: the key (or file) and the reason.
@@ -256,7 +361,10 @@ impl AssemblyParams {
         )?;
         positive("rotation.disturbance_period_s", r.disturbance_period_s)?;
         positive("rotation.home_window_deg", r.home_window_deg)?;
-        Ok(())
+        self.optics
+            .validate()
+            .map_err(|(key, reason)| err(&key, reason))?;
+        self.realistic.validate()
     }
 
     /// The file text of these parameters (TOML).
@@ -300,5 +408,27 @@ mod tests {
         let bad = ASSEMBLY_TOML.replace("pre_limit = 0.003", "pre_limit = 0.007");
         let e = AssemblyParams::from_toml_str(&bad, &article).err();
         assert_eq!(e.map(|e| e.key), Some("limits.jack".to_string()));
+        let bad = ASSEMBLY_TOML.replace("gearbox_efficiency = 0.94", "gearbox_efficiency = 1.5");
+        let e = AssemblyParams::from_toml_str(&bad, &article).err();
+        assert_eq!(
+            e.map(|e| e.key),
+            Some("realistic.drivetrain.gearbox_efficiency".to_string())
+        );
+        let bad = ASSEMBLY_TOML.replace("mean_speed_m_per_s = 8.0", "mean_speed_m_per_s = -8.0");
+        let e = AssemblyParams::from_toml_str(&bad, &article).err();
+        assert_eq!(
+            e.map(|e| e.key),
+            Some("realistic.wind.mean_speed_m_per_s".to_string())
+        );
+    }
+
+    #[test]
+    fn profiles_parse_by_name_and_name_the_choices_when_wrong() {
+        for p in PlantProfile::ALL {
+            assert_eq!(p.name().parse::<PlantProfile>(), Ok(p));
+        }
+        let e = "real".parse::<PlantProfile>().err().unwrap_or_default();
+        assert!(e.contains("ideal") && e.contains("realistic"), "{e}");
+        assert_eq!(PlantProfile::default(), PlantProfile::Ideal);
     }
 }

@@ -31,6 +31,13 @@ pub struct FocusCurve {
 }
 
 impl FocusCurve {
+    /// The curve that is zero everywhere.
+    pub const ZERO: FocusCurve = FocusCurve {
+        at_rigging_m: 0.0,
+        sin_coeff_m: 0.0,
+        cos_coeff_m: 0.0,
+    };
+
     fn at(&self, el0_rad: f64, el_rad: f64) -> f64 {
         let (s, c) = el_rad.sin_cos();
         let (s0, c0) = el0_rad.sin_cos();

@@ -32,8 +32,10 @@ use crate::drive::{Drive, DriveConstants, DriveError, DriveOptions};
 use crate::model::state;
 use crate::params::{Axis, Params};
 
+use super::brake::{Brake, BrakeParams, BrakeSpan};
+use super::drivetrain::{DirectionalFriction, Losses};
 use super::limits::AxisLimits;
-use super::motor::{current_decay, MotorConsts, MotorDrive, MotorState};
+use super::motor::{current_decay, stick_slip_step, MotorConsts, MotorDrive, MotorState};
 
 /// Commands and conditions of one jack for one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -78,6 +80,15 @@ const RINGING_RAD_PER_S: f64 = 0.2;
 /// Motor speed [rad/s] above which the shaft counts as turning for the friction direction.
 const TURNING_RAD_PER_S: f64 = 0.01;
 
+/// The motor-shaft friction of a refined step: with the brake released and engaged, and when
+/// the brake is engaged within the step.
+#[derive(Clone, Copy, Debug)]
+struct FineFriction {
+    released: DirectionalFriction,
+    engaged: DirectionalFriction,
+    brake: Option<BrakeSpan>,
+}
+
 #[derive(Clone, Debug)]
 struct StepCache {
     dt_s: f64,
@@ -107,6 +118,10 @@ pub struct Jack {
     broken: Option<MotorState>,
     last_kind: StepKind,
     k: DriveConstants,
+    /// Drivetrain losses (realistic profile; `None`: the ideal jack).
+    losses: Option<Losses>,
+    /// The holding brake as a device (realistic profile; `None`: the ideal brake).
+    brake: Option<Brake>,
 }
 
 impl Jack {
@@ -135,6 +150,35 @@ impl Jack {
             broken: None,
             last_kind: StepKind::Held,
             k: DriveConstants::new(params),
+            losses: None,
+            brake: None,
+        }
+    }
+
+    /// This jack with the realistic drivetrain `losses` and a holding brake of `brake`
+    /// (settled engaged). Its friction is then always on: the losses plus the motor's own
+    /// friction of its [`MotorConsts`].
+    pub fn with_realism(mut self, losses: Losses, brake: BrakeParams) -> Self {
+        self.friction = true;
+        self.losses = Some(losses);
+        self.brake = Some(Brake::new(brake));
+        self
+    }
+
+    /// Its drivetrain losses (`None` for the ideal jack).
+    pub fn losses(&self) -> Option<&Losses> {
+        self.losses.as_ref()
+    }
+
+    /// Its brake device (`None` for the ideal brake).
+    pub fn brake(&self) -> Option<&Brake> {
+        self.brake.as_ref()
+    }
+
+    /// Settles its brake engaged or released (initial conditions; no effect on the ideal one).
+    pub fn settle_brake(&mut self, engaged: bool) {
+        if let Some(b) = self.brake.as_mut() {
+            b.settle(engaged);
         }
     }
 
@@ -252,26 +296,73 @@ impl Jack {
             self.x[state::I_A] = i;
         }
 
+        let f = self.shaft_friction(input.load_n);
         let tau_load = input.load_n / (self.k.ng * self.k.nj);
-        if input.brake_set {
-            self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
-            self.hold_train(input.load_n);
-            StepKind::Held
-        } else if self.friction
-            && self.x[state::OMEGA_M].abs() <= self.window(c.fine_h_s)
-            && (self.k.kt * self.x[state::I_A] + tau_load).abs() <= self.k.tf
-            && (self.k.kt * self.stalled_current(c, rate_cmd, input.powered) + tau_load).abs()
-                <= self.k.tf
-        {
+        let dt_s = c.dt_s;
+        let brake = self
+            .brake
+            .as_mut()
+            .map(|b| (b.step(!input.brake_set, dt_s), b.holding_torque_n_m()));
+        match brake {
+            None if input.brake_set => {
+                // the ideal brake: the shaft is held at once and without limit
+                self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
+                self.hold_train(input.load_n);
+                StepKind::Held
+            }
+            Some((span, holding)) if !span.released_throughout() => {
+                let frictions = FineFriction {
+                    released: f,
+                    engaged: f.plus(holding),
+                    brake: Some(span),
+                };
+                if span.engaged_throughout()
+                    && self.holds(c, &frictions.engaged, rate_cmd, input.powered, tau_load)
+                {
+                    self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
+                    self.hold_train(input.load_n);
+                    StepKind::Held
+                } else {
+                    // slipping, or the brake lets go or catches within the step
+                    self.step_fine(c, rate_cmd, input, &frictions);
+                    StepKind::Fine
+                }
+            }
+            _ => self.step_released(c, rate_cmd, dv, input, &f, tau_load),
+        }
+    }
+
+    /// A step with the brake released throughout.
+    fn step_released(
+        &mut self,
+        c: &mut StepCache,
+        rate_cmd: f64,
+        dv: f64,
+        input: &JackInput,
+        f: &DirectionalFriction,
+        tau_load: f64,
+    ) -> StepKind {
+        let frictions = FineFriction {
+            released: *f,
+            engaged: *f,
+            brake: None,
+        };
+        if self.friction && self.holds(c, f, rate_cmd, input.powered, tau_load) {
             // static friction holds the shaft all step (the stalled current is monotonic)
             self.x[state::I_A] = self.stalled_current(c, rate_cmd, input.powered);
             self.hold_train(input.load_n);
             StepKind::Held
-        } else if input.powered && self.jam_xo_m.is_none() && self.coarse_allowed(input.load_n, dv)
+        } else if input.powered
+            && self.jam_xo_m.is_none()
+            && self.coarse_allowed(f, input.load_n, dv)
         {
             let saved = self.x;
-            let dir = self.friction_direction(input.load_n).unwrap_or(0.0);
-            let friction_n_m = if self.friction { -self.k.tf * dir } else { 0.0 };
+            let dir = self.friction_direction(f, input.load_n).unwrap_or(0.0);
+            let friction_n_m = if self.friction {
+                -f.running_for(dir) * dir
+            } else {
+                0.0
+            };
             c.coarse.set_state(self.x);
             c.coarse
                 .step_with_motor_torque(rate_cmd, input.load_n, friction_n_m);
@@ -280,43 +371,69 @@ impl Jack {
                 self.x = next;
                 StepKind::Exact
             } else {
-                self.step_fine(c, rate_cmd, input);
+                self.step_fine(c, rate_cmd, input, &frictions);
                 StepKind::Fine
             }
         } else {
-            self.step_fine(c, rate_cmd, input);
+            self.step_fine(c, rate_cmd, input, &frictions);
             StepKind::Fine
         }
     }
 
-    fn window(&self, h_s: f64) -> f64 {
-        self.k.tf * h_s / self.k.je
+    /// The friction on the motor shaft under the axial load `load_n`: Table 2's T_f (ideal,
+    /// when on), or the drivetrain's losses plus the motor's own friction (realistic).
+    fn shaft_friction(&self, load_n: f64) -> DirectionalFriction {
+        match &self.losses {
+            Some(l) => l
+                .at_motor(load_n / (self.k.ng * self.k.nj))
+                .plus(self.motor.friction_n_m),
+            None if self.friction => DirectionalFriction::constant(self.k.tf),
+            None => DirectionalFriction::NONE,
+        }
+    }
+
+    /// Whether friction `f` holds the resting shaft all step: at rest, and the quasi-static
+    /// torque `Kt·Ia + τ_load` below break-away at the start and at the end (the stalled
+    /// current is monotonic).
+    fn holds(
+        &self,
+        c: &StepCache,
+        f: &DirectionalFriction,
+        rate_cmd: f64,
+        powered: bool,
+        tau_load: f64,
+    ) -> bool {
+        let t0 = self.k.kt * self.x[state::I_A] + tau_load;
+        let t1 = self.k.kt * self.stalled_current(c, rate_cmd, powered) + tau_load;
+        self.x[state::OMEGA_M].abs() <= f.max_breakaway() * c.fine_h_s / self.k.je
+            && t0.abs() <= f.breakaway_for(t0)
+            && t1.abs() <= f.breakaway_for(t1)
     }
 
     /// The direction of motion a whole step's Coulomb friction opposes: the speed's sign when
     /// the shaft turns (faster than [`TURNING_RAD_PER_S`], below which the torsional ripple
     /// could fake it), else the sign of the quasi-static torque `Kt·Ia + F/(Ng·Nj)` when that
-    /// exceeds `T_f`. `None`: static friction may hold the shaft.
-    fn friction_direction(&self, load_n: f64) -> Option<f64> {
+    /// exceeds break-away. `None`: static friction may hold the shaft.
+    fn friction_direction(&self, f: &DirectionalFriction, load_n: f64) -> Option<f64> {
         let w0 = self.x[state::OMEGA_M];
         let torque = self.k.kt * self.x[state::I_A] + load_n / (self.k.ng * self.k.nj);
         if w0.abs() > TURNING_RAD_PER_S {
             Some(w0.signum())
-        } else if torque.abs() > self.k.tf {
+        } else if torque.abs() > f.breakaway_for(torque) {
             Some(torque.signum())
         } else {
             None
         }
     }
 
-    fn coarse_allowed(&self, load_n: f64, dv: f64) -> bool {
+    fn coarse_allowed(&self, f: &DirectionalFriction, load_n: f64, dv: f64) -> bool {
         let i_margin = 0.6 * self.current_limit_a;
         // a command change whose asymptotic current change is under a quarter of the limit
         let dv_max =
             0.25 * self.current_limit_a * self.k.ra / (self.k.ka * self.k.dac_rad_per_s_per_v);
         let xo = self.x[state::X_O];
         let near_stop = xo > self.limits.stop_max - 1e-3 || xo < self.limits.stop_min + 1e-3;
-        (!self.friction || self.friction_direction(load_n).is_some())
+        (!self.friction || self.friction_direction(f, load_n).is_some())
             && self.x[state::I_A].abs() < i_margin
             && dv < dv_max
             && !near_stop
@@ -340,18 +457,35 @@ impl Jack {
             && xo > self.limits.stop_min
     }
 
-    fn step_fine(&mut self, c: &mut StepCache, rate_cmd: f64, input: &JackInput) {
+    fn step_fine(
+        &mut self,
+        c: &mut StepCache,
+        rate_cmd: f64,
+        input: &JackInput,
+        frictions: &FineFriction,
+    ) {
         let fine = &mut c.fine;
         fine.set_state(self.x);
         let zero_current_cmd = self.k.kb / self.k.ka + self.k.kr;
-        for _ in 0..c.n_fine {
+        for k in 0..c.n_fine {
             let u = if input.powered {
                 rate_cmd
             } else {
                 // an unpowered amplifier drives no current: Va = Kb·ω
                 fine.omega_m_rad_per_s() * zero_current_cmd
             };
-            fine.step(u, input.load_n);
+            if self.friction {
+                let mid_s = (k as f64 + 0.5) * c.fine_h_s;
+                let engaged = frictions.brake.is_some_and(|b| b.engaged_at(mid_s));
+                let f = if engaged {
+                    &frictions.engaged
+                } else {
+                    &frictions.released
+                };
+                fine.step_with_friction(u, input.load_n, f);
+            } else {
+                fine.step(u, input.load_n);
+            }
             let mut s = fine.state();
             let mut clamped = false;
             if !input.powered {
@@ -385,10 +519,18 @@ impl Jack {
             speed_rad_per_s: self.x[state::OMEGA_M],
             current_a: self.x[state::I_A],
         });
+        let (brake_set, brake_holding_n_m) = match self.brake.as_mut() {
+            Some(b) => {
+                let span = b.step(!input.brake_set, c.dt_s);
+                (span.engaged_at(0.5 * c.dt_s), b.holding_torque_n_m())
+            }
+            None => (input.brake_set, f64::INFINITY),
+        };
         let drive = MotorDrive {
             command_v: v,
             powered: input.powered,
-            brake_set: input.brake_set,
+            brake_set,
+            brake_holding_n_m,
             external_n_m: 0.0,
         };
         for _ in 0..c.n_fine {
@@ -399,8 +541,37 @@ impl Jack {
         self.x[state::OMEGA_M] = m.speed_rad_per_s;
         self.x[state::I_A] = m.current_a;
         self.x[state::OMEGA_C] = 0.0;
-        self.x[state::OMEGA_O] = 0.0;
+        match self.losses {
+            // the decoupled jackscrew side against its own losses
+            Some(l) if self.jam_xo_m.is_none() => self.step_decoupled_jackscrew(c, &l, input),
+            // the ideal jack's worm gear is taken as self-locking: the travel is held
+            _ => self.x[state::OMEGA_O] = 0.0,
+        }
         StepKind::Broken
+    }
+
+    /// The jackscrew side alone (coupling broken): the moving mass of eq. 15,
+    /// `Nj²·Jj + Ms`, under the load, the worm's and ball screw's friction (self-locking if the
+    /// break-away back-driving efficiency is ≤ 0) and the viscous drag, against the end stops.
+    fn step_decoupled_jackscrew(&mut self, c: &StepCache, losses: &Losses, input: &JackInput) {
+        let nj = self.k.nj;
+        let f = losses.at_jackscrew(input.load_n, nj);
+        let damping = losses.viscous_at_jackscrew(nj);
+        let mass = nj * nj * self.params.drivetrain.jackscrew_inertia_kg_m2
+            + self.params.moving_mass_kg(self.axis);
+        let inv_mass = 1.0 / mass;
+        let (mut xo, mut vo) = (self.x[state::X_O], self.x[state::OMEGA_O]);
+        for _ in 0..c.n_fine {
+            vo = stick_slip_step(vo, input.load_n - damping * vo, &f, inv_mass, c.fine_h_s);
+            xo += c.fine_h_s * vo;
+            if xo > self.limits.stop_max || xo < self.limits.stop_min {
+                xo = xo.clamp(self.limits.stop_min, self.limits.stop_max);
+                vo = 0.0;
+            }
+        }
+        self.x[state::X_O] = xo;
+        self.x[state::OMEGA_O] = vo;
+        self.x[state::THETA_C] = nj * xo;
     }
 
     /// Travel xo [m].
@@ -698,5 +869,197 @@ mod tests {
         run(&mut j, &off, 50);
         assert!(j.position_m() < -1e-4, "back-driven: {}", j.position_m());
         assert_eq!(j.current_a(), 0.0);
+    }
+
+    // ---- the realistic drivetrain ------------------------------------------------------
+
+    use crate::assembly::drivetrain::DrivetrainParams;
+
+    /// A z jack of the realistic profile with drivetrain `d`, nominal spread, its viscous drag
+    /// in its own parameters as the assembly builds it.
+    fn realistic_jack(d: &DrivetrainParams) -> Jack {
+        let mut p = Params::article();
+        let a = AssemblyParams::builtin();
+        let losses = Losses::new(d, 1.0, 1.0, p.drivetrain.gear_ratio);
+        p.motor.viscous_damping_n_m_s_per_rad += losses.viscous_at_motor();
+        let m = MotorConsts::new(&p, &a);
+        let l = AxisLimits::beyond_soft(-0.1143, 0.10668, &a.limits.jack);
+        Jack::new(&p, Axis::Z, m, l, a.simulation.jack_substep_s)
+            .with_realism(losses, a.realistic.brakes)
+    }
+
+    fn builtin_drivetrain() -> DrivetrainParams {
+        AssemblyParams::builtin().realistic.drivetrain
+    }
+
+    /// A two-start worm of 15° lead on a smoother mesh: back-drivable at rest and moving.
+    fn back_drivable() -> DrivetrainParams {
+        DrivetrainParams {
+            worm_lead_angle_deg: 15.0,
+            worm_friction_running: 0.05,
+            worm_friction_breakaway: 0.07,
+            ..builtin_drivetrain()
+        }
+    }
+
+    /// Unpowered, brake coil on (released after its delay), under `load_n`.
+    fn unpowered(load_n: f64, broken_coupling: bool) -> JackInput {
+        JackInput {
+            powered: false,
+            brake_set: false,
+            load_n,
+            broken_coupling,
+            ..JackInput::default()
+        }
+    }
+
+    #[test]
+    fn a_self_locking_jack_holds_full_load_unpowered_with_its_brake_released() {
+        let d = builtin_drivetrain();
+        let losses = Losses::new(&d, 1.0, 1.0, 16.0);
+        assert!(
+            losses.motor_side().1.self_locking(),
+            "the built-in worm locks at rest"
+        );
+        assert!(!losses.motor_side().0.self_locking(), "but not once moving");
+        // full load: weight and ice of Table 1 at zenith, a third on each z jack, and twice
+        // that to show the lock does not depend on the size of the load
+        let p = Params::article();
+        let full = -(p.positioner.gravity_load_n + p.positioner.ice_load_n) / 3.0;
+        for load in [full, 2.0 * full] {
+            for broken in [false, true] {
+                let mut j = realistic_jack(&d);
+                j.set_at_rest(0.01, load);
+                j.settle_brake(false);
+                let x0 = j.position_m();
+                run(&mut j, &unpowered(load, broken), 3000); // 60 s
+                let moved = (j.position_m() - x0).abs();
+                assert!(
+                    moved < 1e-9,
+                    "load {load} N, broken {broken}: moved {moved} m"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_back_drivable_jack_creeps_at_the_rate_its_numbers_give() {
+        let d = back_drivable();
+        let p = Params::article();
+        let k = DriveConstants::new(&p);
+        let losses = Losses::new(&d, 1.0, 1.0, k.ng);
+        assert!(!losses.motor_side().1.self_locking());
+        // coupled, unpowered, brake released: the shaft runs back at the speed where the
+        // viscous drag takes what the load's torque leaves over the running friction
+        let load = -100_000.0;
+        let tau = load / (k.ng * k.nj);
+        let f = losses.at_motor(tau).plus(k.tf);
+        let damping = k.dm + losses.viscous_at_motor();
+        let omega = -(tau.abs() - f.running_for(-1.0)) / damping;
+        let expect = omega / (k.ng * k.nj);
+        assert!(expect < -1e-5, "it does creep: {expect} m/s");
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.05, load);
+        j.settle_brake(false);
+        run(&mut j, &unpowered(load, false), 1500); // 30 s: ten time constants
+        let x0 = j.position_m();
+        run(&mut j, &unpowered(load, false), 250);
+        let rate = (j.position_m() - x0) / 5.0;
+        assert!(
+            (rate - expect).abs() < 0.01 * expect.abs(),
+            "coupled: {rate} m/s vs {expect} m/s"
+        );
+        // the decoupled jackscrew side alone: worm and ball screw against the load, viscous
+        // drag at the worm shaft, no motor friction (a smaller load: it runs much faster)
+        let load = -20_000.0;
+        let fj = losses.at_jackscrew(load, k.nj);
+        let expect = -(load.abs() - fj.running_for(-1.0)) / losses.viscous_at_jackscrew(k.nj);
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.05, load);
+        run(&mut j, &unpowered(load, true), 500);
+        let x0 = j.position_m();
+        run(&mut j, &unpowered(load, true), 250);
+        let rate = (j.position_m() - x0) / 5.0;
+        assert!(
+            (rate - expect).abs() < 0.01 * expect.abs(),
+            "decoupled: {rate} m/s vs {expect} m/s"
+        );
+    }
+
+    #[test]
+    fn break_away_is_above_running_friction() {
+        // a torque between running and break-away friction: at rest it holds, moving it keeps
+        // sliding. Powered with a zero rate command the rate loop would hold it anyway, so the
+        // jack is unpowered and driven by its load alone.
+        let d = back_drivable();
+        let p = Params::article();
+        let k = DriveConstants::new(&p);
+        let losses = Losses::new(&d, 1.0, 1.0, k.ng);
+        // the load whose torque lies midway between the running and the break-away friction
+        // in the overhauling direction (both grow with the load: solve for it)
+        let (run_e, brk_e) = losses.motor_side();
+        let drag_run = d.no_load_torque_running_n_m / k.ng + k.tf;
+        let drag_brk = d.no_load_torque_breakaway_n_m / k.ng + k.tf;
+        // overhauling: |τ| ≥ (1 − η_b)|τ| + drag  ⇔  |τ| ≥ drag/η_b
+        let tau_run = drag_run / run_e.back_driving;
+        let tau_brk = drag_brk / brk_e.back_driving;
+        assert!(tau_brk > 1.2 * tau_run, "{tau_run} {tau_brk}");
+        let tau = 0.5 * (tau_run + tau_brk);
+        let load = -tau * k.ng * k.nj;
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.0, load);
+        j.settle_brake(false);
+        run(&mut j, &unpowered(load, false), 500);
+        assert!(
+            j.position_m().abs() < 1e-9,
+            "held at rest: {}",
+            j.position_m()
+        );
+        // set it moving (a larger load for a moment), then back: it keeps going
+        run(&mut j, &unpowered(2.0 * load, false), 100);
+        let v0 = j.speed_m_per_s();
+        assert!(v0 < -1e-6, "{v0}");
+        run(&mut j, &unpowered(load, false), 500);
+        assert!(
+            j.speed_m_per_s() < 0.1 * v0,
+            "still sliding: {} m/s",
+            j.speed_m_per_s()
+        );
+    }
+
+    #[test]
+    fn the_brake_lets_go_after_its_delay_and_slips_above_its_holding_torque() {
+        let d = builtin_drivetrain();
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.0, 0.0);
+        let drive = JackInput {
+            brake_set: false,
+            ..moving(2.0)
+        };
+        // 2 V: the stalled current 0.45·2·47.12/2.48 = 17 A is limited to 11.76 A, 10 N m:
+        // more than the 4.5 N m brake, so the motor turns even before the brake lets go
+        let kinds = run(&mut j, &drive, 1);
+        assert_eq!(kinds, vec![StepKind::Fine]);
+        assert!(
+            j.motor_speed_rad_per_s() > 1.0,
+            "slips: {}",
+            j.motor_speed_rad_per_s()
+        );
+        // a command the brake holds: 0.3 V, 2.6 N m stalled
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.0, 0.0);
+        let gentle = JackInput {
+            brake_set: false,
+            ..moving(0.3)
+        };
+        run(&mut j, &gentle, 2);
+        assert_eq!(j.position_m(), 0.0, "held for the 50 ms release delay");
+        run(&mut j, &gentle, 5);
+        assert!(
+            j.position_m() > 1e-7,
+            "moves once released: {}",
+            j.position_m()
+        );
+        assert!(j.brake().is_some_and(|b| !b.engaged()));
     }
 }

@@ -27,20 +27,28 @@
 //! linear speed 0.00127 m/s (340.5 rad/s at the motor) needs 8.0 V, and the rotation axis at
 //! 4 deg/s about 6.6 V: both inside ±10 V.
 
+pub mod brake;
 pub mod config;
 pub mod deformation;
+pub mod drivetrain;
 pub mod faults;
+pub mod geometry;
 pub mod gravity;
 pub mod jack;
 pub mod limits;
 pub mod motor;
+pub mod mount;
 pub mod rotation;
+pub mod spread;
+pub mod statics;
+pub mod survey;
 pub mod transducer;
+pub mod wind;
 
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-pub use config::{AssemblyParams, AssemblyParamsError, ASSEMBLY_TOML};
+pub use config::{AssemblyParams, AssemblyParamsError, PlantProfile, ASSEMBLY_TOML};
 pub use deformation::{BestFocus, OffsetPoint};
 pub use faults::{Fault, FaultError, FaultSet};
 pub use jack::{Jack, JackInput, StepKind};
@@ -48,10 +56,36 @@ pub use limits::{AxisLimits, LimitSwitch, LimitSwitches};
 pub use rotation::{RotationAxis, RotationDriveInput};
 
 use crate::drive::DriveError;
+use crate::optics::DefocusGain;
 use crate::params::{Axis, Params};
+use brake::Brake;
+use drivetrain::Losses;
+use geometry::StrutPose;
 use gravity::JACK_AXIS;
 use motor::MotorConsts;
+use mount::{Conditions, Mount};
+use spread::JackSpread;
+use survey::SurveyError;
 use transducer::{Transducer, TransducerFaults};
+
+/// The seeded random streams of one plant, one per purpose, so that adding draws to one
+/// (say, noise) never shifts another (say, the spread between the jacks).
+pub mod streams {
+    use rand::SeedableRng;
+    use rand_pcg::Pcg64Mcg;
+
+    /// Spread between the jacks.
+    pub const SPREAD: u64 = 1;
+    /// Wind gusts.
+    pub const WIND: u64 = 2;
+    /// The survey's error.
+    pub const SURVEY: u64 = 3;
+
+    /// The stream `purpose` of `seed` (the transducer noise keeps the plain seed's stream).
+    pub fn stream(seed: u64, purpose: u64) -> Pcg64Mcg {
+        Pcg64Mcg::seed_from_u64(seed ^ purpose.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+}
 
 /// Number of jacks.
 pub const JACKS: usize = 6;
@@ -187,6 +221,14 @@ pub struct Assembly {
     loads_n: [f64; JACKS],
     beyond_final: [bool; LIMIT_AXES],
     kind_counts: StepKindCounts,
+    profile: PlantProfile,
+    /// The struts, pose, loads and wind (realistic profile).
+    mount: Option<Box<Mount>>,
+    /// Brakes of rotation drives A and B as devices (realistic profile).
+    rotation_brakes: Option<[Brake; 2]>,
+    spreads: [JackSpread; JACKS],
+    survey_error: SurveyError,
+    gain: DefocusGain,
 }
 
 /// How many jack steps took each treatment ([`StepKind`]) since the assembly was built: the
@@ -204,28 +246,59 @@ pub struct StepKindCounts {
 }
 
 impl Assembly {
-    /// An assembly of the article's drives with the given assembly parameters, every jack at
-    /// rest at travel 0 under the load of the default elevation, rotation at 0 deg.
+    /// The ideal assembly of the article's drives with the given assembly parameters, every
+    /// jack at rest at travel 0 under the load of the default elevation, rotation at 0 deg.
     pub fn new(article: &Params, params: &AssemblyParams) -> Result<Self, AssemblyError> {
+        Self::with_profile(article, params, PlantProfile::Ideal)
+    }
+
+    /// The assembly of `profile`: [`PlantProfile::Ideal`] is the article's model exactly and
+    /// ignores `[realistic]`; [`PlantProfile::Realistic`] draws each jack's spread from the seed
+    /// and adds everything `[realistic]` describes.
+    pub fn with_profile(
+        article: &Params,
+        params: &AssemblyParams,
+        profile: PlantProfile,
+    ) -> Result<Self, AssemblyError> {
         params.validate(article).map_err(AssemblyError::Params)?;
+        let realistic = profile == PlantProfile::Realistic;
+        let r = &params.realistic;
+        let seed = params.simulation.seed;
+        let spreads = if realistic {
+            JackSpread::draw_all(&r.spread, &mut streams::stream(seed, streams::SPREAD))
+        } else {
+            [JackSpread::NOMINAL; JACKS]
+        };
         let motor = MotorConsts::new(article, params);
         let pos = &article.positioner;
         let jacks: Vec<Jack> = JACK_AXIS
             .iter()
-            .map(|&axis| {
+            .zip(spreads)
+            .map(|(&axis, spread)| {
                 let (lo, hi) = match axis {
                     Axis::X => (pos.x_travel_min_m, pos.x_travel_max_m),
                     Axis::Y => (pos.y_travel_min_m, pos.y_travel_max_m),
                     Axis::Z => (pos.z_travel_min_m, pos.z_travel_max_m),
                 };
                 let limits = AxisLimits::beyond_soft(lo, hi, &params.limits.jack);
-                Jack::new(
-                    article,
-                    axis,
-                    motor,
-                    limits,
-                    params.simulation.jack_substep_s,
-                )
+                let substep = params.simulation.jack_substep_s;
+                if !realistic {
+                    return Jack::new(article, axis, motor, limits, substep);
+                }
+                // this jack's own parameters: its amplifier gain, friction and viscous drag
+                let mut own = article.clone();
+                let ng = own.drivetrain.gear_ratio;
+                let losses = Losses::new(
+                    &r.drivetrain,
+                    spread.friction_factor,
+                    spread.efficiency_factor,
+                    ng,
+                );
+                own.amplifier.gain_v_per_v *= spread.amplifier_gain_factor;
+                own.motor.static_friction_n_m *= spread.friction_factor;
+                own.motor.viscous_damping_n_m_s_per_rad += losses.viscous_at_motor();
+                let own_motor = MotorConsts::new(&own, params);
+                Jack::new(&own, axis, own_motor, limits, substep).with_realism(losses, r.brakes)
             })
             .collect();
         for (i, j) in jacks.iter().enumerate() {
@@ -248,16 +321,57 @@ impl Assembly {
             rot_limits,
             params.simulation.rotation_substep_s,
         );
-        let mut transducers: Vec<Transducer> = (0..JACKS)
-            .map(|_| Transducer::new(params.transducers.jack))
-            .collect();
-        transducers.push(Transducer::new(params.transducers.encoder));
-        let weight_n = pos.gravity_load_n
-            + if params.load.include_ice {
-                pos.ice_load_n
-            } else {
-                0.0
-            };
+        let mut transducers: Vec<Transducer> = if realistic {
+            let s = &r.sensors.jack;
+            spreads
+                .iter()
+                .map(|j| {
+                    Transducer::new(s.spec(&params.transducers.jack)).calibrated(
+                        j.transducer_scale,
+                        j.transducer_offset_m,
+                        s.drift_sigma_per_sqrt_s,
+                    )
+                })
+                .collect()
+        } else {
+            (0..JACKS)
+                .map(|_| Transducer::new(params.transducers.jack))
+                .collect()
+        };
+        transducers.push(if realistic {
+            let e = &r.sensors.encoder;
+            Transducer::new(e.spec(&params.transducers.encoder)).calibrated(
+                0.0,
+                0.0,
+                e.drift_sigma_per_sqrt_s,
+            )
+        } else {
+            Transducer::new(params.transducers.encoder)
+        });
+        let ice_n = if params.load.include_ice {
+            pos.ice_load_n
+        } else {
+            0.0
+        };
+        let weight_n = pos.gravity_load_n + ice_n;
+        let mount = realistic.then(|| {
+            Box::new(Mount::new(
+                params,
+                pos.gravity_load_n,
+                ice_n,
+                pos.subreflector_diameter_m,
+                streams::stream(seed, streams::WIND),
+            ))
+        });
+        let survey_error = if realistic {
+            SurveyError::draw(
+                &r.survey,
+                params.deformation.rigging_elevation_deg,
+                &mut streams::stream(seed, streams::SURVEY),
+            )
+        } else {
+            SurveyError::NONE
+        };
         let inputs = AssemblyInputs::default();
         let mut a = Self {
             article: article.clone(),
@@ -273,9 +387,36 @@ impl Assembly {
             loads_n: gravity::jack_loads_n(weight_n, inputs.elevation_deg),
             beyond_final: [false; LIMIT_AXES],
             kind_counts: StepKindCounts::default(),
+            profile,
+            mount,
+            rotation_brakes: realistic.then(|| [Brake::new(r.brakes); 2]),
+            spreads,
+            survey_error,
+            gain: DefocusGain::new(&params.optics),
         };
+        a.update_loads();
         a.place_jacks_m([0.0; JACKS]);
         Ok(a)
+    }
+
+    /// Recomputes the jacks' loads for the inputs in force: the weight shared per axis (ideal)
+    /// or by statics at the current pose (realistic).
+    fn update_loads(&mut self) {
+        let el = self.inputs.elevation_deg;
+        self.loads_n = match self.mount.as_mut() {
+            Some(m) => m.update_forces(el, self.rotation.angle_deg().to_radians()),
+            None => gravity::jack_loads_n(self.weight_n, el),
+        };
+    }
+
+    /// The profile this plant simulates.
+    pub fn profile(&self) -> PlantProfile {
+        self.profile
+    }
+
+    /// Each jack's draw from the tolerances (all nominal for the ideal plant).
+    pub fn spreads(&self) -> &[JackSpread; JACKS] {
+        &self.spreads
     }
 
     /// The article's drives with the built-in `assembly.toml`.
@@ -303,7 +444,7 @@ impl Assembly {
             return Err(AssemblyError::BadInput("elevation_deg"));
         }
         self.inputs = inputs;
-        self.loads_n = gravity::jack_loads_n(self.weight_n, inputs.elevation_deg);
+        self.update_loads();
         Ok(())
     }
 
@@ -330,20 +471,42 @@ impl Assembly {
     /// Places every jack at rest at the given travels [m] under the current load, with its
     /// drive train at equilibrium (initial conditions).
     pub fn place_jacks_m(&mut self, travel_m: [f64; JACKS]) {
+        let el = self.inputs.elevation_deg;
+        let ring = self.rotation.angle_deg().to_radians();
+        if let Some(m) = self.mount.as_mut() {
+            self.loads_n = m.place_travels(&travel_m, el, ring);
+        }
         for ((j, x), f) in self.jacks.iter_mut().zip(travel_m).zip(self.loads_n) {
             j.set_at_rest(x, f);
         }
     }
 
-    /// Places the y and z jacks at the best focus of the current elevation and x at 0.
+    /// Places the subreflector at the best focus of the current elevation with x at 0: the y
+    /// and z jacks at it (ideal), or the jacks where the exact geometry and the compliance
+    /// under the static loads put the subreflector there (realistic).
     pub fn place_at_best_focus(&mut self) {
         let (y, z) = self.best_focus_m();
-        self.place_jacks_m([0.0, y, y, z, z, z]);
+        let el = self.inputs.elevation_deg;
+        let ring = self.rotation.angle_deg().to_radians();
+        match self.mount.as_mut() {
+            Some(m) => {
+                let (travel, loads) = m.place(StrutPose::translated(0.0, y, z), el, ring);
+                self.loads_n = loads;
+                for ((j, x), f) in self.jacks.iter_mut().zip(travel).zip(loads) {
+                    j.set_at_rest(x, f);
+                }
+            }
+            None => self.place_jacks_m([0.0, y, y, z, z, z]),
+        }
     }
 
-    /// Places the rotation axis at rest at `angle_deg`.
+    /// Places the rotation axis at rest at `angle_deg` (realistic: the jacks then settle under
+    /// the centre of gravity's new place).
     pub fn place_rotation_deg(&mut self, angle_deg: f64) {
         self.rotation.set_at_rest(angle_deg);
+        if self.mount.is_some() {
+            self.place_jacks_m(self.jack_positions_m());
+        }
     }
 
     fn powered(&self, drive: usize) -> bool {
@@ -364,6 +527,11 @@ impl Assembly {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(AssemblyError::BadInput("dt_s"));
         }
+        if let Some(m) = self.mount.as_mut() {
+            // the gust of this step, and the loads by statics under it
+            m.advance_wind(dt_s);
+            self.update_loads();
+        }
         for i in 0..JACKS {
             let input = JackInput {
                 command_v: self.inputs.command_v.get(i).copied().unwrap_or(0.0),
@@ -383,14 +551,37 @@ impl Assembly {
                 }
             }
         }
-        let rot = |a: &Self, d: usize| RotationDriveInput {
-            command_v: a.inputs.command_v.get(d).copied().unwrap_or(0.0),
-            powered: a.powered(d),
-            brake_set: a.brake_set(d),
+        let coils_set = [self.brake_set(ROTATION_A), self.brake_set(ROTATION_B)];
+        let brakes = match self.rotation_brakes.as_mut() {
+            // the rotation sub-steps take the brake's state at the middle of the step
+            Some(b) => core::array::from_fn(|k| {
+                let span = b[k].step(!coils_set[k], dt_s);
+                (span.engaged_at(0.5 * dt_s), b[k].holding_torque_n_m())
+            }),
+            None => coils_set.map(|set| (set, f64::INFINITY)),
         };
-        let rot_inputs = [rot(self, ROTATION_A), rot(self, ROTATION_B)];
+        let rot =
+            |a: &Self, d: usize, (brake_set, brake_holding_n_m): (bool, f64)| RotationDriveInput {
+                command_v: a.inputs.command_v.get(d).copied().unwrap_or(0.0),
+                powered: a.powered(d),
+                brake_set,
+                brake_holding_n_m,
+            };
+        let rot_inputs = [
+            rot(self, ROTATION_A, brakes[0]),
+            rot(self, ROTATION_B, brakes[1]),
+        ];
         self.rotation.step(self.time_s, dt_s, &rot_inputs);
         self.time_s += dt_s;
+        if self.mount.is_some() {
+            let travel = self.jack_positions_m();
+            if let Some(m) = self.mount.as_mut() {
+                m.update_pose(&travel);
+            }
+            for t in &mut self.transducers {
+                t.advance_drift(dt_s, &mut self.rng);
+            }
+        }
         for (seen, (j, _)) in self.beyond_final.iter_mut().zip(self.jacks.iter().zip(0..)) {
             *seen |= j.limits().beyond_final(j.position_m());
         }
@@ -520,18 +711,104 @@ impl Assembly {
         &self.rotation
     }
 
-    /// The pose from the true jack travels and ring angle.
+    /// The pose: the true jack travels averaged per axis (ideal), or the exact pose of the
+    /// struts (realistic); skews from the jacks, rotation from the ring.
     pub fn pose(&self) -> Pose {
-        let [x, y1, y2, z1, z2, z3] = self.jack_positions_m();
+        let travel = self.jack_positions_m();
+        let [_, y1, y2, z1, z2, z3] = travel;
         let zmax = z1.max(z2).max(z3);
         let zmin = z1.min(z2).min(z3);
+        let (x, y, z) = match self.mount.as_ref() {
+            Some(m) => {
+                let t = m.pose().translation_m;
+                (t[0], t[1], t[2])
+            }
+            None => geometry::small_angle_pose(&travel),
+        };
         Pose {
             x_m: x,
-            y_m: 0.5 * (y1 + y2),
-            z_m: (z1 + z2 + z3) / 3.0,
+            y_m: y,
+            z_m: z,
             y_skew_m: y1 - y2,
             z_skew_m: zmax - zmin,
             rotation_deg: self.rotation.angle_deg(),
+        }
+    }
+
+    /// The struts' exact pose (realistic profile).
+    pub fn strut_pose(&self) -> Option<&StrutPose> {
+        self.mount.as_ref().map(|m| m.pose())
+    }
+
+    /// The struts and their loads, pose and wind (realistic profile).
+    pub fn mount(&self) -> Option<&Mount> {
+        self.mount.as_deref()
+    }
+
+    /// The error of the firmware's small-angle kinematics against the exact pose `(x, y, z)`
+    /// [m] (what it makes of the struts' extensions now, minus where the subreflector is);
+    /// zero for the ideal plant, whose pose is that map.
+    pub fn kinematics_error_m(&self) -> (f64, f64, f64) {
+        self.mount
+            .as_ref()
+            .map_or((0.0, 0.0, 0.0), |m| m.kinematics_error_m())
+    }
+
+    /// The survey's error `(y, z)` at `elevation_deg` [m]: where the table puts the focus
+    /// minus the true focus (zero for the ideal plant).
+    pub fn survey_error_m(&self, elevation_deg: f64) -> (f64, f64) {
+        self.survey_error.at(elevation_deg)
+    }
+
+    /// Focus error against the surveyed focus `(y, z)` [m] at the current elevation: where the
+    /// subreflector is minus where the table means it to be (true focus plus survey error).
+    /// Equal to [`Assembly::focus_error_m`] for the ideal plant.
+    pub fn focus_error_vs_table_m(&self) -> (f64, f64) {
+        let (ey, ez) = self.focus_error_m();
+        let (sy, sz) = self.survey_error_m(self.inputs.elevation_deg);
+        (ey - sy, ez - sz)
+    }
+
+    /// Gain loss at `frequency_hz` [dB] from the subreflector's true misplacement now: axial
+    /// z against the true focus, lateral x (against 0) and y ([`crate::optics`]).
+    pub fn gain_loss_db(&self, frequency_hz: f64) -> f64 {
+        let (ey, ez) = self.focus_error_m();
+        let ex = self.pose().x_m;
+        self.gain.loss_db(frequency_hz, ez, ex.hypot(ey))
+    }
+
+    /// The defocus model of the antenna.
+    pub fn defocus_gain(&self) -> &DefocusGain {
+        &self.gain
+    }
+
+    /// Where the subreflector `(x, y, z)` [m] rests when the transducers read `readings_m`
+    /// at `elevation_deg` with the ring at `rotation_deg`, under survey conditions (calm, no
+    /// ice): what a focus survey finds the controller's coordinates to mean. For the ideal
+    /// plant the readings are the travels and the pose their small-angle map.
+    pub fn surveyed_pose_m(
+        &self,
+        readings_m: &[f64; JACKS],
+        elevation_deg: f64,
+        rotation_deg: f64,
+    ) -> (f64, f64, f64) {
+        match self.mount.as_ref() {
+            Some(m) => {
+                let travel: [f64; JACKS] = core::array::from_fn(|i| {
+                    self.transducers
+                        .get(i)
+                        .map_or(readings_m[i], |t| t.position_for(readings_m[i]))
+                });
+                let (pose, _) = m.static_pose(
+                    &travel,
+                    elevation_deg,
+                    rotation_deg.to_radians(),
+                    Conditions::SURVEY,
+                );
+                let t = pose.translation_m;
+                (t[0], t[1], t[2])
+            }
+            None => geometry::small_angle_pose(readings_m),
         }
     }
 
@@ -586,5 +863,7 @@ impl Assembly {
     }
 }
 
+#[cfg(test)]
+mod realistic_tests;
 #[cfg(test)]
 mod tests;

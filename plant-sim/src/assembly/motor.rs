@@ -11,9 +11,11 @@
 //! Integration: per sub-step `h`, the current is advanced exactly for a frozen speed (first-order
 //! decay with `La/Ra`), then clamped to the amplifier's current limit; the speed follows with
 //! semi-implicit Euler, Coulomb friction never reversing the motion within a step (stick when the
-//! driving torque is below `T_f`); the angle last. A set brake locks the shaft; an unpowered
+//! driving torque is below `T_f`); the angle last. A set brake locks the shaft (ideal) or holds it
+//! up to its holding torque and slips beyond (realistic, [`super::brake`]); an unpowered
 //! amplifier (disabled, faulted, e-stop) carries no current.
 
+use super::drivetrain::DirectionalFriction;
 use crate::drive::DriveConstants;
 use crate::params::Params;
 
@@ -63,8 +65,10 @@ pub struct MotorDrive {
     pub command_v: f64,
     /// Amplifier powered, enabled and not faulted.
     pub powered: bool,
-    /// Brake set (not released): the shaft is locked.
+    /// Brake engaged: the shaft is locked, or held up to `brake_holding_n_m`.
     pub brake_set: bool,
+    /// Holding torque of an engaged brake [N m]; infinite: a lock (the ideal brake).
+    pub brake_holding_n_m: f64,
     /// Torque on the shaft from outside [N m].
     pub external_n_m: f64,
 }
@@ -101,12 +105,23 @@ impl MotorState {
         } else {
             self.current_a = 0.0;
         }
-        if drive.brake_set {
+        if drive.brake_set && drive.brake_holding_n_m == f64::INFINITY {
             self.speed_rad_per_s = 0.0;
             return;
         }
+        let brake_n_m = if drive.brake_set {
+            drive.brake_holding_n_m
+        } else {
+            0.0
+        };
         let drive_n_m = c.drive.kt * self.current_a - c.drive.dm * omega + drive.external_n_m;
-        self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inv_inertia, h_s);
+        self.speed_rad_per_s = coulomb_step(
+            omega,
+            drive_n_m,
+            c.friction_n_m + brake_n_m,
+            c.inv_inertia,
+            h_s,
+        );
         self.angle_rad += h_s * self.speed_rad_per_s;
     }
 }
@@ -115,16 +130,37 @@ impl MotorState {
 /// `torque`, with Coulomb friction `friction` that opposes motion, holds a body at rest while
 /// `|torque| ≤ friction`, and never reverses the motion within a step.
 pub fn coulomb_step(omega: f64, torque: f64, friction: f64, inv_inertia: f64, h_s: f64) -> f64 {
-    if friction <= 0.0 {
+    stick_slip_step(
+        omega,
+        torque,
+        &DirectionalFriction::constant(friction),
+        inv_inertia,
+        h_s,
+    )
+}
+
+/// [`coulomb_step`] with friction by direction: at rest the body breaks away only when
+/// `|torque|` exceeds the break-away friction of the direction it pushes, and then slides
+/// against the running friction of the direction it moves.
+pub fn stick_slip_step(
+    omega: f64,
+    torque: f64,
+    friction: &DirectionalFriction,
+    inv_inertia: f64,
+    h_s: f64,
+) -> f64 {
+    if friction.max_breakaway() <= 0.0 {
         return omega + h_s * torque * inv_inertia;
     }
     if omega == 0.0 {
-        if torque.abs() <= friction {
+        if torque.abs() <= friction.breakaway_for(torque) {
             return 0.0;
         }
-        return h_s * (torque - friction.copysign(torque)) * inv_inertia;
+        let f = friction.running_for(torque);
+        return h_s * (torque - f.copysign(torque)) * inv_inertia;
     }
-    let next = omega + h_s * (torque - friction.copysign(omega)) * inv_inertia;
+    let f = friction.running_for(omega);
+    let next = omega + h_s * (torque - f.copysign(omega)) * inv_inertia;
     if next.signum() != omega.signum() {
         0.0
     } else {
@@ -157,6 +193,7 @@ mod tests {
             command_v: 5.0,
             powered: true,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &drive, 1.0);
@@ -181,6 +218,7 @@ mod tests {
             command_v: 5.0,
             powered: true,
             brake_set: true,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &braked, 0.2);
@@ -192,6 +230,7 @@ mod tests {
             command_v: 5.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &off, 0.2);
@@ -201,6 +240,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.09,
         };
         assert_eq!(run(&c, &weak, 0.1).speed_rad_per_s, 0.0);
@@ -209,6 +249,46 @@ mod tests {
             ..weak
         };
         assert!(run(&c, &strong, 0.1).speed_rad_per_s > 0.0);
+    }
+
+    #[test]
+    fn a_brake_with_a_holding_torque_slips_beyond_it() {
+        let c = consts();
+        let fighting = MotorDrive {
+            command_v: 8.0,
+            powered: true,
+            brake_set: true,
+            brake_holding_n_m: 4.5,
+            external_n_m: 0.0,
+        };
+        // 8 V against the brake: the stalled current, 0.45·8·47.12/2.48 = 68 A, is limited to
+        // 11.76 A, 10 N m > 4.5 N m + T_f: it slips
+        assert!(run(&c, &fighting, 0.2).speed_rad_per_s > 1.0);
+        let gentle = MotorDrive {
+            command_v: 0.1,
+            ..fighting
+        };
+        // 0.1 V: 0.86 A, 0.73 N m: held
+        assert_eq!(run(&c, &gentle, 0.2).speed_rad_per_s, 0.0);
+    }
+
+    #[test]
+    fn break_away_above_running_friction() {
+        let f = DirectionalFriction {
+            running: [1.0, 1.0],
+            breakaway: [2.0, 2.0],
+        };
+        // at rest 1.5 does not break away; once moving 1.5 accelerates against 1.0
+        assert_eq!(stick_slip_step(0.0, 1.5, &f, 1.0, 1.0), 0.0);
+        assert_eq!(stick_slip_step(0.0, 2.5, &f, 1.0, 1.0), 1.5);
+        assert_eq!(stick_slip_step(1.0, 1.5, &f, 1.0, 1.0), 1.5);
+        // by direction: a lower break-away backwards
+        let g = DirectionalFriction {
+            running: [1.0, 0.2],
+            breakaway: [2.0, 0.5],
+        };
+        assert_eq!(stick_slip_step(0.0, -1.0, &g, 1.0, 1.0), -0.8);
+        assert_eq!(stick_slip_step(0.0, 1.0, &g, 1.0, 1.0), 0.0);
     }
 
     #[test]

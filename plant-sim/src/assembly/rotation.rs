@@ -32,14 +32,28 @@ use super::limits::AxisLimits;
 use super::motor::{coulomb_step, current_decay, MotorConsts, MotorDrive, MotorState};
 
 /// Inputs of one rotation drive for a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RotationDriveInput {
     /// DAC command [V].
     pub command_v: f64,
     /// Amplifier powered (enabled, no fault, e-stop closed).
     pub powered: bool,
-    /// Brake set.
+    /// Brake engaged.
     pub brake_set: bool,
+    /// Holding torque of the engaged brake [N m]; infinite: a lock (the ideal brake).
+    pub brake_holding_n_m: f64,
+}
+
+impl Default for RotationDriveInput {
+    /// No command, unpowered, brake released (an engaged brake would be an ideal lock).
+    fn default() -> Self {
+        Self {
+            command_v: 0.0,
+            powered: false,
+            brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
+        }
+    }
 }
 
 /// The ring, its two drives and their constants.
@@ -161,6 +175,7 @@ impl RotationAxis {
                 command_v: input.command_v,
                 powered: input.powered,
                 brake_set: input.brake_set,
+                brake_holding_n_m: input.brake_holding_n_m,
                 external_n_m: -m * self.inv_ratio,
             };
             d.step(&self.motor, &drive, self.h_s, self.decay);
@@ -274,6 +289,7 @@ mod tests {
             command_v: v,
             powered: true,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
         };
         [d, d]
     }
@@ -359,6 +375,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: true,
+            brake_holding_n_m: f64::INFINITY,
         };
         let mut t = 0.0;
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -386,6 +403,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
         };
         let mut e = r.energy_j();
         for k in 0..200 {

@@ -1,7 +1,10 @@
 //! Position transducers: the linear transducers of the jacks and the rotation encoder.
 //!
-//! A transducer reports the true position plus optional white Gaussian noise, rounded to its
-//! resolution (the MK292 data converter's step; illustrative, `assembly.toml` `[transducers]`).
+//! A transducer reports `offset + (1 + scale)·position + drift` plus optional white Gaussian
+//! noise, rounded to its resolution (the MK292 data converter's step; illustrative,
+//! `assembly.toml` `[transducers]`, and `[realistic.sensors]` for the realistic plant, whose
+//! jacks also draw their own scale and offset, [`super::spread`]). The drift is an optional
+//! random walk, `σ_d·√t` after a time t.
 //! The further quantization to the ADC word (`firmware::image`) is the cabinet's job.
 //! Faults change what it reports: stuck (the reading frozen at the fault's onset), out of range
 //! (a fixed value far outside the travel), dead (no reading at all).
@@ -44,6 +47,47 @@ impl TransducerSpec {
     }
 }
 
+/// `[realistic.sensors.*]`: one kind of transducer in the realistic plant (replaces the
+/// resolution and noise of `[transducers]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorParams {
+    /// Reporting step (> 0).
+    pub resolution: f64,
+    /// Standard deviation of the white noise.
+    pub noise_sigma: f64,
+    /// Random-walk drift per √s (0 = none).
+    pub drift_sigma_per_sqrt_s: f64,
+}
+
+impl SensorParams {
+    /// The transducer spec with this resolution and noise, keeping `base`'s fault value.
+    pub fn spec(&self, base: &TransducerSpec) -> TransducerSpec {
+        TransducerSpec {
+            resolution: self.resolution,
+            noise_sigma: self.noise_sigma,
+            out_of_range_value: base.out_of_range_value,
+        }
+    }
+
+    /// Checks the numbers; `key` names the section in the error.
+    pub fn validate(&self, key: &str) -> Result<(), (String, String)> {
+        let spec = TransducerSpec {
+            resolution: self.resolution,
+            noise_sigma: self.noise_sigma,
+            out_of_range_value: 0.0,
+        };
+        spec.validate(key).map_err(|r| (key.to_string(), r))?;
+        if !(self.drift_sigma_per_sqrt_s.is_finite() && self.drift_sigma_per_sqrt_s >= 0.0) {
+            return Err((
+                format!("{key}.drift_sigma_per_sqrt_s"),
+                "must be finite and >= 0".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// What a transducer's fault flags are at one sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TransducerFaults {
@@ -60,12 +104,50 @@ pub struct TransducerFaults {
 pub struct Transducer {
     spec: TransducerSpec,
     frozen: Option<f64>,
+    scale: f64,
+    offset: f64,
+    drift: f64,
+    drift_sigma_per_sqrt_s: f64,
 }
 
 impl Transducer {
-    /// A healthy transducer.
+    /// A healthy, perfectly calibrated transducer without drift.
     pub fn new(spec: TransducerSpec) -> Self {
-        Self { spec, frozen: None }
+        Self {
+            spec,
+            frozen: None,
+            scale: 0.0,
+            offset: 0.0,
+            drift: 0.0,
+            drift_sigma_per_sqrt_s: 0.0,
+        }
+    }
+
+    /// This transducer with a gradient error `scale` and a zero error `offset` (reading =
+    /// offset + (1 + scale)·position) and a random-walk drift of `drift_sigma_per_sqrt_s`.
+    pub fn calibrated(mut self, scale: f64, offset: f64, drift_sigma_per_sqrt_s: f64) -> Self {
+        self.scale = scale;
+        self.offset = offset;
+        self.drift_sigma_per_sqrt_s = drift_sigma_per_sqrt_s;
+        self
+    }
+
+    /// The position whose noise-free reading is `reading` (the inverse of the calibration).
+    pub fn position_for(&self, reading: f64) -> f64 {
+        (reading - self.offset - self.drift) / (1.0 + self.scale)
+    }
+
+    /// Advances the drift by `dt_s` (draws one deviate from `rng` when drift is on).
+    pub fn advance_drift(&mut self, dt_s: f64, rng: &mut Pcg64Mcg) {
+        if self.drift_sigma_per_sqrt_s > 0.0 {
+            let n: f64 = rng.sample(StandardNormal);
+            self.drift += self.drift_sigma_per_sqrt_s * dt_s.sqrt() * n;
+        }
+    }
+
+    /// The drift now.
+    pub fn drift(&self) -> f64 {
+        self.drift
     }
 
     /// Its specification.
@@ -88,7 +170,8 @@ impl Transducer {
         } else {
             0.0
         };
-        let healthy = ((true_value + noise) / self.spec.resolution).round() * self.spec.resolution;
+        let measured = self.offset + (1.0 + self.scale) * true_value + self.drift;
+        let healthy = ((measured + noise) / self.spec.resolution).round() * self.spec.resolution;
         if !faults.stuck {
             self.frozen = None;
         }
@@ -144,6 +227,27 @@ mod tests {
         let mut t2 = Transducer::new(spec(5e-6));
         let first = t2.sample(0.0, TransducerFaults::default(), &mut rng2);
         assert_eq!(first, xs.first().copied());
+    }
+
+    #[test]
+    fn calibration_errors_and_drift_shift_the_reading() {
+        let mut rng = Pcg64Mcg::seed_from_u64(3);
+        let mut t = Transducer::new(spec(0.0)).calibrated(1e-3, 20e-6, 0.0);
+        let r = t.sample(0.030, TransducerFaults::default(), &mut rng);
+        assert_eq!(r, Some(((20e-6 + 1.001 * 0.030) / 1e-6_f64).round() * 1e-6));
+        assert!((t.position_for(20e-6 + 1.001 * 0.030) - 0.030).abs() < 1e-15);
+        // drift: a random walk, σ_d·√t after t
+        let mut spread = Vec::new();
+        for seed in 0..400 {
+            let mut rng = Pcg64Mcg::seed_from_u64(seed);
+            let mut d = Transducer::new(spec(0.0)).calibrated(0.0, 0.0, 1e-8);
+            for _ in 0..100 {
+                d.advance_drift(1.0, &mut rng);
+            }
+            spread.push(d.drift());
+        }
+        let sd = (spread.iter().map(|x| x * x).sum::<f64>() / 400.0).sqrt();
+        assert!((sd - 1e-7).abs() < 0.15e-7, "{sd}");
     }
 
     #[test]
