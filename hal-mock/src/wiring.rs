@@ -1,6 +1,8 @@
-//! The full set of board devices of one virtual cabinet, wired to one harness and two links.
+//! The cabinet's wiring: the full set of board devices of one virtual cabinet, wired to one
+//! harness and two links, and which field switch lands on which controller input.
 
 use firmware::image::{LimitSwitches, DRIVES, LIMIT_AXES};
+use plant_sim::assembly::{LimitSwitch, LimitSwitches as FieldSwitches};
 
 use crate::adc::MockAdc;
 use crate::clock::MockClock;
@@ -10,9 +12,27 @@ use crate::pins::{InputSignal, MockInput, MockOutput, OutputSignal};
 use crate::serial::{SerialPort, SharedLink};
 use crate::watchdog::MockWatchdog;
 
+/// Each of an axis's four field limit switches and the controller's limit bit it is wired
+/// to, in the order of the cabinet's pin arrays ([`LimitSwitches::PIN_ORDER`]: pre +, pre −,
+/// final +, final −).
+pub const LIMIT_WIRING: [(LimitSwitch, LimitSwitches); 4] = [
+    (LimitSwitch::PrePos, LimitSwitches::PRE_POS),
+    (LimitSwitch::PreNeg, LimitSwitches::PRE_NEG),
+    (LimitSwitch::FinalPos, LimitSwitches::FINAL_POS),
+    (LimitSwitch::FinalNeg, LimitSwitches::FINAL_NEG),
+];
+
+/// The controller's limit bits (set = circuit open) for what an axis's switch wires read.
+pub fn limit_bits(read: FieldSwitches) -> LimitSwitches {
+    LIMIT_WIRING
+        .iter()
+        .filter(|(switch, _)| read.contains(*switch))
+        .fold(LimitSwitches::empty(), |bits, (_, bit)| bits | *bit)
+}
+
 /// Every device of the controller board, ready to hand to `firmware::cabinet::Cabinet`.
 pub struct Devices {
-    /// Limit switches per axis (six jacks, rotation), in [`LimitSwitches::PIN_ORDER`].
+    /// Limit switches per axis (six jacks, rotation), in [`LIMIT_WIRING`] order.
     pub limits: [[MockInput; 4]; LIMIT_AXES],
     /// Drive-ready contacts (six jacks, rotation A, B).
     pub drive_ready: [MockInput; DRIVES],
@@ -49,7 +69,7 @@ impl Devices {
                         h(),
                         InputSignal::Limit {
                             axis,
-                            bit: LimitSwitches::PIN_ORDER[i],
+                            bit: LIMIT_WIRING[i].1,
                         },
                     )
                 })
@@ -66,5 +86,30 @@ impl Devices {
             clock: MockClock::new(h()),
             watchdog: MockWatchdog::new(h()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_switch_lands_on_its_own_controller_bit() {
+        let mut all = LimitSwitches::empty();
+        for ((switch, bit), pin) in LIMIT_WIRING.into_iter().zip(LimitSwitches::PIN_ORDER) {
+            assert_eq!(limit_bits(FieldSwitches::NONE.with(switch)), bit);
+            assert_eq!(bit.bits().count_ones(), 1);
+            assert_eq!(bit, pin, "wired in the cabinet's pin order");
+            all |= bit;
+        }
+        assert_eq!(all, LimitSwitches::all(), "four distinct bits");
+        assert_eq!(limit_bits(FieldSwitches::NONE), LimitSwitches::empty());
+        let two = FieldSwitches::NONE
+            .with(LimitSwitch::PreNeg)
+            .with(LimitSwitch::FinalNeg);
+        assert_eq!(
+            limit_bits(two),
+            LimitSwitches::PRE_NEG | LimitSwitches::FINAL_NEG
+        );
     }
 }

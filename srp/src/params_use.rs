@@ -99,7 +99,7 @@ pub fn not_used(given: &Params, reader: Reader) -> Vec<Value> {
         .zip(article)
         .filter(|((_, v), (_, a))| v != a)
         .filter_map(|((key, value), (_, a))| {
-            let reason = if NEVER_READ.contains(&key) {
+            let reason = if NEVER_READ.contains(&key.as_str()) {
                 Some("no equation of the model uses it (the article prints it)")
             } else {
                 own.iter().find(|(k, _)| *k == key).map(|(_, r)| *r)
@@ -139,7 +139,8 @@ mod tests {
         assert_eq!(n[0]["key"], "loops.position_gain_per_s");
         assert!(not_used(&p, Reader::Analysis).is_empty());
         assert!(not_used(&Params::article(), Reader::Hil).is_empty());
-        let keys: Vec<&str> = Params::article().entries().iter().map(|e| e.0).collect();
+        let entries = Params::article().entries();
+        let keys: Vec<&str> = entries.iter().map(|e| e.0.as_str()).collect();
         for k in NEVER_READ
             .iter()
             .chain(NOT_READ_BY_HIL.iter().map(|e| &e.0))

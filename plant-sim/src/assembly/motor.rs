@@ -11,36 +11,22 @@
 //! Integration: per sub-step `h`, the current is advanced exactly for a frozen speed (first-order
 //! decay with `La/Ra`), then clamped to the amplifier's current limit; the speed follows with
 //! semi-implicit Euler, Coulomb friction never reversing the motion within a step (stick when the
-//! driving torque is below `T_f`); the angle last. A set brake locks the shaft; an unpowered
+//! driving torque is below `T_f`); the angle last. A set brake locks the shaft (ideal) or holds it
+//! up to its holding torque and slips beyond (realistic, [`super::brake`]); an unpowered
 //! amplifier (disabled, faulted, e-stop) carries no current.
 
+use super::drivetrain::DirectionalFriction;
+use crate::drive::DriveConstants;
 use crate::params::Params;
 
 use super::config::AssemblyParams;
 
-/// Constants of one motor drive.
+/// Constants of one motor drive: the article's drive constants and the assembly's friction
+/// switch and current limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MotorConsts {
-    /// Je = Jm + Jg [kg m²].
-    pub inertia_kg_m2: f64,
-    /// Dm [N m s/rad].
-    pub damping_n_m_s_per_rad: f64,
-    /// Kt [N m/A].
-    pub kt_n_m_per_a: f64,
-    /// Kb [V s/rad].
-    pub kb_v_s_per_rad: f64,
-    /// Ra [Ω].
-    pub resistance_ohm: f64,
-    /// La [H].
-    pub inductance_h: f64,
-    /// Amplifier DC gain [V/V].
-    pub amp_gain: f64,
-    /// Resolver feedback scale [V per rad/s].
-    pub resolver_v_per_rad_per_s: f64,
-    /// Rate-loop input per DAC volt [rad/s per V].
-    pub dac_rad_per_s_per_v: f64,
-    /// DAC full scale [V]; commands are clamped to ±this.
-    pub dac_full_scale_v: f64,
+    /// Motor, amplifier and resolver constants (Tables 2 and 4).
+    pub drive: DriveConstants,
     /// Coulomb (static) friction [N m], 0 = off.
     pub friction_n_m: f64,
     /// Amplifier current limit [A].
@@ -53,16 +39,7 @@ impl MotorConsts {
     /// The article's motor and amplifier with the assembly's friction switch and current limit.
     pub fn new(article: &Params, assembly: &AssemblyParams) -> Self {
         Self {
-            inertia_kg_m2: article.je_kg_m2(),
-            damping_n_m_s_per_rad: article.motor.viscous_damping_n_m_s_per_rad,
-            kt_n_m_per_a: article.motor.torque_constant_n_m_per_a,
-            kb_v_s_per_rad: article.motor.back_emf_v_s_per_rad,
-            resistance_ohm: article.motor.resistance_ohm,
-            inductance_h: article.motor.inductance_h,
-            amp_gain: article.amplifier.gain_v_per_v,
-            resolver_v_per_rad_per_s: article.resolver_v_per_rad_per_s(),
-            dac_rad_per_s_per_v: article.hil.dac_rad_per_s_per_v,
-            dac_full_scale_v: article.amplifier.input_range_v,
+            drive: DriveConstants::new(article),
             friction_n_m: if assembly.load.motor_friction {
                 article.motor.static_friction_n_m
             } else {
@@ -76,8 +53,8 @@ impl MotorConsts {
     /// Steady no-load speed [rad/s] for a DAC command [V], friction and damping aside:
     /// `ω = g·r / (Kb + g·k_res)`.
     pub fn no_load_speed_rad_per_s(&self, command_v: f64) -> f64 {
-        let r = command_v * self.dac_rad_per_s_per_v;
-        self.amp_gain * r / (self.kb_v_s_per_rad + self.amp_gain * self.resolver_v_per_rad_per_s)
+        let r = command_v * self.drive.dac_rad_per_s_per_v;
+        self.drive.ka * r / (self.drive.kb + self.drive.ka * self.drive.kr)
     }
 }
 
@@ -88,8 +65,10 @@ pub struct MotorDrive {
     pub command_v: f64,
     /// Amplifier powered, enabled and not faulted.
     pub powered: bool,
-    /// Brake set (not released): the shaft is locked.
+    /// Brake engaged: the shaft is locked, or held up to `brake_holding_n_m`.
     pub brake_set: bool,
+    /// Holding torque of an engaged brake [N m]; infinite: a lock (the ideal brake).
+    pub brake_holding_n_m: f64,
     /// Torque on the shaft from outside [N m].
     pub external_n_m: f64,
 }
@@ -107,7 +86,7 @@ pub struct MotorState {
 
 /// Per-step factor of the current's decay, `exp(−h·Ra/La)`.
 pub fn current_decay(c: &MotorConsts, h_s: f64) -> f64 {
-    (-h_s * c.resistance_ohm / c.inductance_h).exp()
+    (-h_s * c.drive.ra / c.drive.la).exp()
 }
 
 impl MotorState {
@@ -117,22 +96,32 @@ impl MotorState {
         if drive.powered {
             let v = drive
                 .command_v
-                .clamp(-c.dac_full_scale_v, c.dac_full_scale_v);
-            let r = v * c.dac_rad_per_s_per_v;
-            let va = c.amp_gain * (r - c.resolver_v_per_rad_per_s * omega);
-            let i_ss = (va - c.kb_v_s_per_rad * omega) / c.resistance_ohm;
+                .clamp(-c.drive.full_scale_v, c.drive.full_scale_v);
+            let r = v * c.drive.dac_rad_per_s_per_v;
+            let va = c.drive.ka * (r - c.drive.kr * omega);
+            let i_ss = (va - c.drive.kb * omega) / c.drive.ra;
             let i = i_ss + (self.current_a - i_ss) * decay;
             self.current_a = i.clamp(-c.current_limit_a, c.current_limit_a);
         } else {
             self.current_a = 0.0;
         }
-        if drive.brake_set {
+        if drive.brake_set && drive.brake_holding_n_m == f64::INFINITY {
             self.speed_rad_per_s = 0.0;
             return;
         }
-        let drive_n_m =
-            c.kt_n_m_per_a * self.current_a - c.damping_n_m_s_per_rad * omega + drive.external_n_m;
-        self.speed_rad_per_s = coulomb_step(omega, drive_n_m, c.friction_n_m, c.inv_inertia, h_s);
+        let brake_n_m = if drive.brake_set {
+            drive.brake_holding_n_m
+        } else {
+            0.0
+        };
+        let drive_n_m = c.drive.kt * self.current_a - c.drive.dm * omega + drive.external_n_m;
+        self.speed_rad_per_s = coulomb_step(
+            omega,
+            drive_n_m,
+            c.friction_n_m + brake_n_m,
+            c.inv_inertia,
+            h_s,
+        );
         self.angle_rad += h_s * self.speed_rad_per_s;
     }
 }
@@ -141,16 +130,37 @@ impl MotorState {
 /// `torque`, with Coulomb friction `friction` that opposes motion, holds a body at rest while
 /// `|torque| ≤ friction`, and never reverses the motion within a step.
 pub fn coulomb_step(omega: f64, torque: f64, friction: f64, inv_inertia: f64, h_s: f64) -> f64 {
-    if friction <= 0.0 {
+    stick_slip_step(
+        omega,
+        torque,
+        &DirectionalFriction::constant(friction),
+        inv_inertia,
+        h_s,
+    )
+}
+
+/// [`coulomb_step`] with friction by direction: at rest the body breaks away only when
+/// `|torque|` exceeds the break-away friction of the direction it pushes, and then slides
+/// against the running friction of the direction it moves.
+pub fn stick_slip_step(
+    omega: f64,
+    torque: f64,
+    friction: &DirectionalFriction,
+    inv_inertia: f64,
+    h_s: f64,
+) -> f64 {
+    if friction.max_breakaway() <= 0.0 {
         return omega + h_s * torque * inv_inertia;
     }
     if omega == 0.0 {
-        if torque.abs() <= friction {
+        if torque.abs() <= friction.breakaway_for(torque) {
             return 0.0;
         }
-        return h_s * (torque - friction.copysign(torque)) * inv_inertia;
+        let f = friction.running_for(torque);
+        return h_s * (torque - f.copysign(torque)) * inv_inertia;
     }
-    let next = omega + h_s * (torque - friction.copysign(omega)) * inv_inertia;
+    let f = friction.running_for(omega);
+    let next = omega + h_s * (torque - f.copysign(omega)) * inv_inertia;
     if next.signum() != omega.signum() {
         0.0
     } else {
@@ -183,15 +193,15 @@ mod tests {
             command_v: 5.0,
             powered: true,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &drive, 1.0);
         // steady state with friction and damping: Kt·I = T_f + Dm·ω, I = (Va − Kb·ω)/Ra
-        let r = 5.0 * c.dac_rad_per_s_per_v;
-        let g = c.amp_gain;
-        let k = c.kt_n_m_per_a / c.resistance_ohm;
-        let omega = (k * g * r - c.friction_n_m)
-            / (k * (c.kb_v_s_per_rad + g * c.resolver_v_per_rad_per_s) + c.damping_n_m_s_per_rad);
+        let r = 5.0 * c.drive.dac_rad_per_s_per_v;
+        let g = c.drive.ka;
+        let k = c.drive.kt / c.drive.ra;
+        let omega = (k * g * r - c.friction_n_m) / (k * (c.drive.kb + g * c.drive.kr) + c.drive.dm);
         assert!(
             (m.speed_rad_per_s - omega).abs() < 1e-3 * omega,
             "{} vs {omega}",
@@ -208,6 +218,7 @@ mod tests {
             command_v: 5.0,
             powered: true,
             brake_set: true,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &braked, 0.2);
@@ -219,6 +230,7 @@ mod tests {
             command_v: 5.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.0,
         };
         let m = run(&c, &off, 0.2);
@@ -228,6 +240,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
             external_n_m: 0.09,
         };
         assert_eq!(run(&c, &weak, 0.1).speed_rad_per_s, 0.0);
@@ -236,6 +249,46 @@ mod tests {
             ..weak
         };
         assert!(run(&c, &strong, 0.1).speed_rad_per_s > 0.0);
+    }
+
+    #[test]
+    fn a_brake_with_a_holding_torque_slips_beyond_it() {
+        let c = consts();
+        let fighting = MotorDrive {
+            command_v: 8.0,
+            powered: true,
+            brake_set: true,
+            brake_holding_n_m: 4.5,
+            external_n_m: 0.0,
+        };
+        // 8 V against the brake: the stalled current, 0.45·8·47.12/2.48 = 68 A, is limited to
+        // 11.76 A, 10 N m > 4.5 N m + T_f: it slips
+        assert!(run(&c, &fighting, 0.2).speed_rad_per_s > 1.0);
+        let gentle = MotorDrive {
+            command_v: 0.1,
+            ..fighting
+        };
+        // 0.1 V: 0.86 A, 0.73 N m: held
+        assert_eq!(run(&c, &gentle, 0.2).speed_rad_per_s, 0.0);
+    }
+
+    #[test]
+    fn break_away_above_running_friction() {
+        let f = DirectionalFriction {
+            running: [1.0, 1.0],
+            breakaway: [2.0, 2.0],
+        };
+        // at rest 1.5 does not break away; once moving 1.5 accelerates against 1.0
+        assert_eq!(stick_slip_step(0.0, 1.5, &f, 1.0, 1.0), 0.0);
+        assert_eq!(stick_slip_step(0.0, 2.5, &f, 1.0, 1.0), 1.5);
+        assert_eq!(stick_slip_step(1.0, 1.5, &f, 1.0, 1.0), 1.5);
+        // by direction: a lower break-away backwards
+        let g = DirectionalFriction {
+            running: [1.0, 0.2],
+            breakaway: [2.0, 0.5],
+        };
+        assert_eq!(stick_slip_step(0.0, -1.0, &g, 1.0, 1.0), -0.8);
+        assert_eq!(stick_slip_step(0.0, 1.0, &g, 1.0, 1.0), 0.0);
     }
 
     #[test]

@@ -32,14 +32,28 @@ use super::limits::AxisLimits;
 use super::motor::{coulomb_step, current_decay, MotorConsts, MotorDrive, MotorState};
 
 /// Inputs of one rotation drive for a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RotationDriveInput {
     /// DAC command [V].
     pub command_v: f64,
     /// Amplifier powered (enabled, no fault, e-stop closed).
     pub powered: bool,
-    /// Brake set.
+    /// Brake engaged.
     pub brake_set: bool,
+    /// Holding torque of the engaged brake [N m]; infinite: a lock (the ideal brake).
+    pub brake_holding_n_m: f64,
+}
+
+impl Default for RotationDriveInput {
+    /// No command, unpowered, brake released (an engaged brake would be an ideal lock).
+    fn default() -> Self {
+        Self {
+            command_v: 0.0,
+            powered: false,
+            brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
+        }
+    }
 }
 
 /// The ring, its two drives and their constants.
@@ -83,7 +97,7 @@ impl RotationAxis {
         limits: AxisLimits,
         substep_s: f64,
     ) -> Self {
-        let motor_at_ring = motor.inertia_kg_m2 * p.gear_ratio * p.gear_ratio;
+        let motor_at_ring = motor.drive.je * p.gear_ratio * p.gear_ratio;
         let reduced = motor_at_ring * ring_inertia_kg_m2 / (motor_at_ring + ring_inertia_kg_m2);
         let mesh_c = 2.0 * p.mesh_damping_ratio * (p.mesh_stiffness_n_m_per_rad * reduced).sqrt();
         Self {
@@ -161,6 +175,7 @@ impl RotationAxis {
                 command_v: input.command_v,
                 powered: input.powered,
                 brake_set: input.brake_set,
+                brake_holding_n_m: input.brake_holding_n_m,
                 external_n_m: -m * self.inv_ratio,
             };
             d.step(&self.motor, &drive, self.h_s, self.decay);
@@ -237,7 +252,7 @@ impl RotationAxis {
     pub fn energy_j(&self) -> f64 {
         let mut e = 0.5 * self.ring_inertia * self.ring_rad_per_s.powi(2);
         for d in &self.drives {
-            e += 0.5 * self.motor.inertia_kg_m2 * d.speed_rad_per_s.powi(2);
+            e += 0.5 * self.motor.drive.je * d.speed_rad_per_s.powi(2);
             let delta = d.angle_rad / self.ratio - self.ring_rad;
             let pen = (delta.abs() - self.half_play_rad).max(0.0);
             e += 0.5 * self.mesh_k * pen * pen;
@@ -274,6 +289,7 @@ mod tests {
             command_v: v,
             powered: true,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
         };
         [d, d]
     }
@@ -359,6 +375,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: true,
+            brake_holding_n_m: f64::INFINITY,
         };
         let mut t = 0.0;
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -386,6 +403,7 @@ mod tests {
             command_v: 0.0,
             powered: false,
             brake_set: false,
+            brake_holding_n_m: f64::INFINITY,
         };
         let mut e = r.energy_j();
         for k in 0..200 {

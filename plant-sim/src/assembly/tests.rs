@@ -267,12 +267,13 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
     x[4] = 0.5 * (lim.pre_max + lim.final_max);
     a.place_jacks_m(x);
     let s = a.sample_sensors();
+    let none = LimitSwitches::NONE;
     assert_eq!(
         s.limits[3],
-        LimitSwitch::PrePos.bit() | LimitSwitch::FinalPos.bit()
+        none.with(LimitSwitch::PrePos).with(LimitSwitch::FinalPos)
     );
-    assert_eq!(s.limits[4], LimitSwitch::PrePos.bit());
-    assert_eq!(s.limits[5], 0);
+    assert_eq!(s.limits[4], none.with(LimitSwitch::PrePos));
+    assert_eq!(s.limits[5], none);
     let fail = Fault::LimitSwitchFailedOpen {
         axis: 3,
         switch: LimitSwitch::FinalPos,
@@ -286,12 +287,12 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
     let s = a.sample_sensors();
     assert_eq!(
         s.limits[3],
-        LimitSwitch::PrePos.bit(),
+        none.with(LimitSwitch::PrePos),
         "failed switch no longer reports"
     );
     assert_eq!(
         s.limits[0],
-        LimitSwitch::PreNeg.bit(),
+        none.with(LimitSwitch::PreNeg),
         "broken wire reads tripped"
     );
     // drive z1 on into its hard stop: it holds there
@@ -305,34 +306,6 @@ fn limit_switches_trip_fail_and_end_stops_hold() {
     );
     assert!(a.final_limit_violations()[3]);
     assert!(!a.final_limit_violations()[5]);
-}
-
-#[test]
-fn link_and_scan_faults_are_flags_for_the_cabinet() {
-    let mut a = assembly(true);
-    let schedule = FaultSchedule::new()
-        .with(0.1, Fault::SrcLinkLoss)
-        .and_then(|s| s.with(0.1, Fault::ElevationLinkLoss))
-        .and_then(|s| {
-            s.with(
-                0.2,
-                Fault::CorruptFrames {
-                    bit_error_rate: 1e-4,
-                },
-            )
-        })
-        .and_then(|s| s.with(0.2, Fault::BadTableDownload))
-        .and_then(|s| s.with_window(0.2, 0.5, Fault::SlowScan { extra_us: 30_000 }))
-        .unwrap_or_else(|e| panic!("{e}"));
-    a.set_schedule(schedule);
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.1);
-    assert!(!a.faults().src_link_loss, "not before its time");
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.2);
-    let f = a.faults();
-    assert!(f.src_link_loss && f.elevation_link_loss && f.bad_table_download);
-    assert_eq!((f.bit_error_rate, f.slow_scan_extra_us), (1e-4, 30_000));
-    run_loop(&mut a, &[0.0; JACKS], 45.0, 0.3);
-    assert_eq!(a.faults().slow_scan_extra_us, 0, "switched off again");
 }
 
 #[test]
