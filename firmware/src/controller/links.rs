@@ -99,11 +99,11 @@ impl Controller {
     /// True when no valid position command (or jog) arrived within the SRC timeout; raises
     /// `SRC_TIMEOUT` while a command is held or the axes are driven by the SRC.
     pub(super) fn check_src_timeout(&mut self, now: u32) -> bool {
-        let timed_out = match self.command {
+        // A jog counts as much as a position command (PROTOCOL.md §3 jog, the interlock
+        // table): manual jogging needs no position command first.
+        let timed_out = match self.last_command_us {
             None => true,
-            Some(_) => {
-                now.wrapping_sub(self.last_command_us) > self.settings.timeouts.src_command_us
-            }
+            Some(t) => now.wrapping_sub(t) > self.settings.timeouts.src_command_us,
         };
         if timed_out && (self.command.is_some() || matches!(self.mode, Mode::Manual | Mode::Auto)) {
             self.interlocks
@@ -189,7 +189,7 @@ impl Controller {
             z_m: z,
             ..Pose::default()
         };
-        self.last_command_us = now;
+        self.last_command_us = Some(now);
         if pending.is_some() {
             self.rotation.pending = pending;
         }
@@ -218,7 +218,7 @@ impl Controller {
                     self.settings.rotation.speed_limit_deg_per_s * permille / PERMILLE;
             }
         }
-        self.last_command_us = now;
+        self.last_command_us = Some(now);
         Ok(())
     }
 }

@@ -79,7 +79,8 @@ pub struct Controller {
 
     command: Option<PositionCommand>,
     command_pose: Pose,
-    last_command_us: u32,
+    /// When the last valid position command or jog arrived (`None`: neither yet).
+    last_command_us: Option<u32>,
     offsets: Offsets,
     elevation_udeg: i32,
     pose: Pose,
@@ -133,7 +134,7 @@ impl Controller {
             drives_all_ready: false,
             command: None,
             command_pose: Pose::default(),
-            last_command_us: 0,
+            last_command_us: None,
             offsets: Offsets {
                 y: Metres::ZERO,
                 z: Metres::ZERO,
