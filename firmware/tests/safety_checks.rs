@@ -436,11 +436,13 @@ fn following_error_holds_when_a_jack_makes_more_than_min_progress() {
     let s = Settings::default();
     let min = s.tolerances.following_min_progress.to_f64();
     let window = usize::from(s.tolerances.following_window_scans);
+    // Both ways, from a position away from 0 (the window measures travel, not position).
     for dir in [1.0, -1.0] {
         let mut b = Bench::new(s);
+        b.set_jack(0, Metres::lit("0.01"));
         b.go_manual();
         b.gain[0] = min * 1.1;
-        b.position(dir * 0.02, 0.0, 0.0, 2);
+        b.position(0.01 + dir * 0.02, 0.0, 0.0, 2);
         let out = b.scans(10 * window);
         assert!(!is_safe(&out));
         b.assert_no_trip("slow but above the least progress");
@@ -468,10 +470,13 @@ fn rotation_following_error_trips_beyond_the_following_tolerance() {
     let s = Settings::default();
     let tol = s.rotation.following_tolerance_deg;
     for side in [1, -1] {
-        let edge = if side > 0 { tol } else { -tol };
+        // Held at 30° (the check compares the profile with the angle, not with 0).
+        let at = Degrees::lit("30");
+        let edge = if side > 0 { at + tol } else { at - tol };
         let (raw, read) = rot_word(edge);
         assert_eq!(read, edge, "the default tolerance is on the encoder grid");
         let mut b = Bench::new(s);
+        b.set_rotation(at);
         b.request_mode(Mode::Standby);
         b.scans(2);
         b.rot_gain = 0.0;
@@ -1000,6 +1005,7 @@ fn rate_clamp_ramps_the_jack_demand_at_the_accel_limit_up_to_the_speed_limit() {
         let out = b.scan();
         v = (v + g.speed_step_m_per_s).min(g.speed_limit_m_per_s);
         assert_eq!(out.dac_words[0], g.dac_word(v), "scan {k}");
+        assert_eq!(b.c.jacks()[0].speed_m_per_s(), v, "scan {k}");
     }
     assert_eq!(v, g.speed_limit_m_per_s, "reached the speed limit");
 }
@@ -1012,6 +1018,9 @@ fn jog_never_commands_a_skew_beyond_the_skew_tolerance_nor_leaves_the_travel() {
     let tol = s.tolerances.skew_m;
     let mut b = Bench::new(s);
     b.go_manual();
+    // Both y targets at −5 mm first (the tolerance is on the difference of the targets).
+    b.position(0.0, -0.005, 0.0, 2);
+    b.scan();
     let step = period_travel(&s, 1000);
     for _ in 0..(tol.to_f64() / step.to_f64()) as usize + 20 {
         jog(&mut b, JogAxis::Jack(Jack::Y1), 1000);
@@ -1043,7 +1052,7 @@ fn period_travel(s: &Settings, permille: i32) -> Metres {
 // ---- Refusals (PROTOCOL.md §3, §7: codes 32-34) ---------------------------------------------
 
 #[test]
-fn mode_request_go_auto_refused_interlock_active_before_the_first_elevation_sample() {
+fn mode_request_into_auto_refused_interlock_active_before_the_first_elevation_sample() {
     let mut b = Bench::new(Settings::default());
     b.request_mode(Mode::Standby);
     assert_eq!(b.try_mode(Mode::Auto), Err(ErrorCode::InterlockActive));
@@ -1140,6 +1149,30 @@ fn position_command_plus_offset_outside_travel_refused_in_auto() {
 }
 
 #[test]
+fn position_command_plus_z_offset_outside_travel_refused_in_auto() {
+    let s = Settings::default();
+    let z_min = s.travel.z.min_m.to_f64();
+    let mut b = Bench::new(s);
+    b.download(&[TablePoint {
+        elevation_udeg: 0,
+        y_nm: 0,
+        z_nm: -2_000_000,
+    }]);
+    b.go_auto();
+    b.track(1, 30.0, 0.0, 0.0, z_min + 0.003, 2);
+    assert!(b.acks.is_empty());
+    // The z targets are the command plus the offset.
+    let want = Metres::from_nm(((z_min + 0.003) * 1e9).round() as i32) + b.c.offsets().z;
+    for j in [Jack::Z1, Jack::Z2, Jack::Z3] {
+        let t = b.c.jacks()[j.index()].target_m;
+        assert!((t - want).abs() < Metres::lit("0.0000002"), "{j:?} {t:?}");
+    }
+    b.position(0.0, 0.0, z_min + 0.001, 2);
+    b.scan();
+    assert_eq!(b.ack(), Err(ErrorCode::CommandOutsideTravel));
+}
+
+#[test]
 fn rotation_goal_outside_the_rotation_limits_refused() {
     let mut s = Settings::default();
     s.rotation.min_deg = Degrees::lit("-10");
@@ -1209,4 +1242,287 @@ fn fault_acknowledge_refused_interlock_active_while_a_named_condition_persists()
     b.scan();
     assert_eq!(b.acknowledge(Interlocks::ESTOP), Ok(()));
     assert_eq!(b.c.mode(), Mode::Off);
+}
+
+// ---- Deadband -------------------------------------------------------------------------------
+
+/// Settles a stopped jack x at error `e0`, then feeds the errors `es` (as x readings −e with
+/// the target held at 0 in standby); the deadband's state after each.
+fn deadband_run(s: Settings, e0: i32, es: &[i32]) -> Vec<bool> {
+    let mut b = Bench::new(s);
+    b.request_mode(Mode::Standby);
+    b.scans(2);
+    b.frozen = [true; ADC_CHANNELS];
+    b.img.adc_raw[0] = -e0;
+    b.scan();
+    es.iter()
+        .map(|e| {
+            b.img.adc_raw[0] = -e;
+            b.scan();
+            b.c.jacks()[0].moving()
+        })
+        .collect()
+}
+
+#[test]
+fn deadband_starts_a_jack_beyond_start_only_and_stops_it_inside_stop() {
+    let mut s = Settings::default();
+    let (start, start_m) = jack_word(s.deadband.start_m);
+    let (stop, stop_m) = jack_word(s.deadband.stop_m);
+    s.deadband.start_m = start_m;
+    s.deadband.stop_m = stop_m;
+    // At start: stays stopped; one word beyond: starts; down to stop: keeps moving; one word
+    // inside stop: stops; back up to start: stays stopped.
+    assert_eq!(
+        deadband_run(s, 0, &[start, start + 1, stop, stop - 1, start]),
+        [false, true, true, false, false]
+    );
+    // Either sign.
+    assert_eq!(
+        deadband_run(s, 0, &[-start, -start - 1, -stop, -stop + 1]),
+        [false, true, true, false]
+    );
+}
+
+#[test]
+fn deadband_of_the_article_stops_at_its_threshold() {
+    let mut s = Settings::article_deadband();
+    let (db, db_m) = jack_word(s.deadband.start_m);
+    s.deadband.start_m = db_m;
+    s.deadband.stop_m = db_m;
+    assert_eq!(
+        deadband_run(s, 0, &[db, db + 1, db + 1, db]),
+        [false, true, true, false]
+    );
+}
+
+// ---- More of the detectors' edges -----------------------------------------------------------
+
+#[test]
+fn following_error_window_boundary_made_equal_to_the_least_progress_holds() {
+    use firmware::interlocks::ProgressMonitor;
+    let s = Settings::default();
+    let ratio = s.tolerances.following_min_progress;
+    let window = 4u16;
+    let step = Metres::from_bits(1 << 12);
+    // Commanded 4 steps; the least progress is that times the ratio.
+    let least = (step * 4) * ratio;
+    for sign in [1, -1] {
+        for (made, trips) in [
+            (least, false),
+            (least - Metres::from_bits(1), true),
+            (least + Metres::from_bits(1), false),
+        ] {
+            let mut m = ProgressMonitor::default();
+            let start = Metres::lit("0.01");
+            let mut r = false;
+            for k in 1..=window {
+                let now = if k == window {
+                    start + made * sign
+                } else {
+                    start
+                };
+                r = m.update(start, now, true, step * sign, window, ratio);
+                if k < window {
+                    assert!(!r);
+                }
+            }
+            assert_eq!(r, trips, "sign {sign}, made {made:?} of {least:?}");
+        }
+    }
+}
+
+#[test]
+fn following_error_counts_only_driven_scans() {
+    let mut s = Settings::default();
+    // Driven only from half the speed limit: a small step stays below it.
+    s.tolerances.driven_speed_m_per_s = s.position_loop.speed_limit_m_per_s / 2;
+    let window = usize::from(s.tolerances.following_window_scans);
+    let mut b = Bench::new(s);
+    b.go_manual();
+    b.gain[0] = 0.0;
+    // 30 µm: beyond the deadband start, Kp·e = 0.3 mm/s below the driven speed.
+    b.keep_sending(0.00003, 0.0, 0.0, 2);
+    let out = b.scans(4 * window);
+    assert!(out.dac_words[0] > 0, "demanding motion");
+    b.assert_no_trip("a jammed jack below the driven speed");
+}
+
+#[test]
+fn rotation_home_window_is_centred_on_the_home_angle() {
+    let mut s = Settings::default();
+    s.rotation.home_deg = Degrees::lit("10");
+    let r = s.rotation;
+    let (raw, _) = rot_word(r.home_deg + r.home_window_deg);
+    let mut b = Bench::new(s);
+    b.set_rotation(r.home_deg);
+    b.request_mode(Mode::Standby);
+    b.rot_gain = 0.0;
+    b.frozen[ADC_ROTATION] = true;
+    b.img.rotation_home = true;
+    b.scans(2);
+    b.assert_no_trip("home switch at the home angle");
+    b.img.adc_raw[ADC_ROTATION] = raw;
+    b.scan();
+    b.assert_no_trip("at the edge of the window");
+    b.img.adc_raw[ADC_ROTATION] = raw + 1;
+    b.scan();
+    b.assert_tripped(Interlocks::XDCR_FAULT, Axes::ROTATION);
+}
+
+#[test]
+fn skew_is_not_judged_on_a_faulty_transducer() {
+    let s = Settings::default();
+    let (raw, _) = jack_word(s.tolerances.skew_m);
+    for (bad, moved) in [
+        (Jack::Y2, Jack::Y1),
+        (Jack::Y1, Jack::Y2),
+        (Jack::Z1, Jack::Z2),
+        (Jack::Z2, Jack::Z3),
+        (Jack::Z3, Jack::Z1),
+    ] {
+        let mut b = Bench::new(s);
+        b.request_mode(Mode::Standby);
+        b.scans(2);
+        b.frozen = [true; ADC_CHANNELS];
+        b.img.adc_raw[bad.index()] = ADC_FAULT_CODE;
+        b.img.adc_raw[moved.index()] = 2 * raw;
+        b.scan();
+        // The root cause only: the transducer fault, not a skew computed from it.
+        b.assert_tripped(Interlocks::XDCR_FAULT, Axes::jack(bad));
+    }
+}
+
+#[test]
+fn watchdog_feed_withheld_when_the_scan_clock_stands_still() {
+    let mut b = Bench::new(Settings::default());
+    b.request_mode(Mode::Standby);
+    let out = b.scan();
+    assert!(out.feed_watchdog);
+    b.img.now_us = b.img.now_us.wrapping_sub(T_US);
+    let out = b.scan();
+    assert!(!out.feed_watchdog, "the same time stamp twice");
+    let out = b.scan();
+    assert!(out.feed_watchdog, "fed again once the clock moves");
+}
+
+#[test]
+fn safe_state_in_off_without_any_interlock() {
+    let mut b = Bench::new(Settings::default());
+    for _ in 0..3 {
+        let out = b.track(1, 30.0, 0.01, 0.0, 0.0, 3);
+        assert!(is_safe(&out), "off: drives disabled, brakes set");
+        assert!(out.feed_watchdog);
+    }
+    b.assert_no_trip("off");
+}
+
+#[test]
+fn safe_state_resets_the_jack_loops_so_that_a_restart_ramps_from_zero() {
+    let s = Settings::default();
+    let period = s.position_loop.scan_period().unwrap();
+    let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
+    let mut b = Bench::new(s);
+    b.go_manual();
+    b.keep_sending(0.02, 0.0, 0.0, 2);
+    let out = b.scans(10);
+    assert_eq!(out.dac_words[0], g.dac_word(g.speed_limit_m_per_s));
+    b.img.estop_ok = false;
+    b.scan();
+    b.assert_tripped(Interlocks::ESTOP, Axes::CABINET);
+    assert_eq!(
+        b.c.jacks()[0].speed_m_per_s(),
+        firmware::units::MetresPerSecond::ZERO
+    );
+    assert!(!b.c.jacks()[0].moving());
+    b.img.estop_ok = true;
+    b.scan();
+    assert_eq!(b.acknowledge(Interlocks::ESTOP), Ok(()));
+    b.request_mode(Mode::Standby);
+    assert_eq!(b.out.dac_words[0], 0, "standby holds where it is");
+    b.request_mode(Mode::Manual);
+    // The command repeated moves nothing (manual holds); a new one starts from rest.
+    b.keep_sending(0.03, 0.0, 0.0, 2);
+    let out = b.scan();
+    assert_eq!(out.dac_words[0], g.dac_word(g.speed_step_m_per_s));
+}
+
+#[test]
+fn mode_request_refused_interlock_active_in_the_scan_of_an_output_fault() {
+    let mut b = Bench::new(Settings::default());
+    b.scans(2);
+    b.img.output_fault = true;
+    assert_eq!(b.try_mode(Mode::Standby), Err(ErrorCode::InterlockActive));
+    b.assert_tripped(Interlocks::DRIVE_FAULT, Axes::CABINET);
+}
+
+#[test]
+fn fault_acknowledge_outside_fault_changes_no_mode() {
+    let mut b = Bench::new(Settings::default());
+    b.go_manual();
+    assert_eq!(b.acknowledge(Interlocks::all()), Ok(()));
+    assert_eq!(b.c.mode(), Mode::Manual);
+}
+
+#[test]
+fn standby_stores_a_command_without_moving() {
+    let mut b = Bench::new(Settings::default());
+    b.request_mode(Mode::Standby);
+    b.keep_sending(0.01, 0.002, -0.003, 3);
+    let out = b.scans(20);
+    assert!(!is_safe(&out));
+    assert_eq!(out.dac_words[..JACKS], [0; JACKS]);
+    for j in b.c.jacks() {
+        assert_eq!(j.target_m, Metres::ZERO);
+    }
+    assert_eq!(b.c.rotation().target_deg(), Degrees::ZERO);
+}
+
+#[test]
+fn jog_moves_the_target_at_its_permille_of_the_speed_limit() {
+    let s = Settings::default();
+    let period = s.position_loop.scan_period().unwrap();
+    let mut b = Bench::new(s);
+    b.go_manual();
+    let before = b.c.jacks()[0].target_m;
+    jog(&mut b, JogAxis::Jack(Jack::X), 250);
+    b.scan();
+    assert_eq!(b.ack(), Ok(()));
+    assert_eq!(b.c.jacks()[0].target_m - before, period_travel(&s, 250));
+    let before = b.c.rotation().target_deg();
+    jog(&mut b, JogAxis::Rotation, -500);
+    b.scan();
+    assert_eq!(b.ack(), Ok(()));
+    assert_eq!(
+        b.c.rotation().target_deg() - before,
+        period.turn(s.rotation.speed_limit_deg_per_s * -500 / 1000)
+    );
+    assert_eq!(b.st().feed, 0, "a jog leaves the feed");
+}
+
+#[test]
+fn entering_manual_holds_the_rotation_and_auto_takes_up_the_stored_goal() {
+    let mut b = Bench::new(Settings::default());
+    b.track(3, 30.0, 0.0, 0.0, 0.0, 3);
+    b.request_mode(Mode::Standby);
+    b.request_mode(Mode::Manual);
+    b.track(10, 30.0, 0.0, 0.0, 0.0, 3);
+    assert_eq!(b.c.rotation().target_deg(), Degrees::ZERO, "manual holds");
+    assert_eq!(b.st().feed, 0);
+    b.request_mode(Mode::Auto);
+    b.track(2, 30.0, 0.0, 0.0, 0.0, 3);
+    assert_eq!(
+        b.c.rotation().target_deg(),
+        b.settings().rotation.feeds_deg[2]
+    );
+    assert_eq!(b.st().feed, 3);
+    // A changed command in manual is taken up, and its feed reported.
+    b.request_mode(Mode::Manual);
+    b.track(2, 30.0, 0.0, 0.0, 0.0, 1);
+    assert_eq!(
+        b.c.rotation().target_deg(),
+        b.settings().rotation.feeds_deg[0]
+    );
+    b.track(2, 30.0, 0.0, 0.0, 0.0, 1);
+    assert_eq!(b.st().feed, 1);
 }
