@@ -24,12 +24,24 @@ use firmware::settings::{AxisLimits, Settings};
 use firmware::table::TablePoint;
 use firmware::units::{Degrees, Metres, PerSecond};
 
+/// The axis bit of each ADC channel, spelled out (not through `Axes::jack`, which is under
+/// test too).
+const CHANNEL_AXES: [Axes; ADC_CHANNELS] = [
+    Axes::X,
+    Axes::Y1,
+    Axes::Y2,
+    Axes::Z1,
+    Axes::Z2,
+    Axes::Z3,
+    Axes::ROTATION,
+];
+
 fn axis_of_channel(ch: usize) -> Axes {
-    if ch < JACKS {
-        Axes::jack(Jack::ALL[ch])
-    } else {
-        Axes::ROTATION
-    }
+    CHANNEL_AXES[ch]
+}
+
+fn axis_of(jack: Jack) -> Axes {
+    CHANNEL_AXES[jack.index()]
 }
 
 fn set_axis_limits(s: &mut Settings, jack: Jack, l: AxisLimits) {
@@ -203,7 +215,7 @@ fn xdcr_fault_trips_on_a_jack_reading_beyond_travel_plus_margin() {
             assert!(b.c.interlocks().active().contains(Interlocks::SOFT_LIMIT));
             b.img.adc_raw[jack.index()] = if upper { raw + 1 } else { raw - 1 };
             b.scan();
-            b.assert_tripped(Interlocks::XDCR_FAULT, Axes::jack(jack));
+            b.assert_tripped(Interlocks::XDCR_FAULT, axis_of(jack));
         }
     }
 }
@@ -1389,7 +1401,7 @@ fn skew_is_not_judged_on_a_faulty_transducer() {
         b.img.adc_raw[moved.index()] = 2 * raw;
         b.scan();
         // The root cause only: the transducer fault, not a skew computed from it.
-        b.assert_tripped(Interlocks::XDCR_FAULT, Axes::jack(bad));
+        b.assert_tripped(Interlocks::XDCR_FAULT, axis_of(bad));
     }
 }
 
