@@ -1538,3 +1538,25 @@ fn entering_manual_holds_the_rotation_and_auto_takes_up_the_stored_goal() {
     b.track(2, 30.0, 0.0, 0.0, 0.0, 1);
     assert_eq!(b.st().feed, 1);
 }
+
+#[test]
+fn standby_entered_from_a_move_holds_where_the_jacks_are_within_the_accel_limit() {
+    let s = Settings::default();
+    let period = s.position_loop.scan_period().unwrap();
+    let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
+    let mut b = Bench::new(s);
+    b.go_auto();
+    let out = b.track(10, 30.0, 0.01, 0.0, 0.0, 2);
+    assert_eq!(out.dac_words[0], g.dac_word(g.speed_limit_m_per_s));
+    b.elevation(30.0);
+    b.send(SrcMessage::ModeRequest(Mode::Standby));
+    let out = b.scan();
+    assert_eq!(b.ack(), Ok(()));
+    // Held where the jack was on entry, and slowing at the acceleration limit, not at once.
+    let x = b.c.jacks()[0];
+    assert_eq!(x.target_m, x.measured_m, "held, not the 10 mm goal");
+    assert_eq!(
+        out.dac_words[0],
+        g.dac_word(g.speed_limit_m_per_s - g.speed_step_m_per_s)
+    );
+}
