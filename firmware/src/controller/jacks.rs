@@ -38,6 +38,11 @@ impl JackState {
         self.target_m - self.measured_m
     }
 
+    /// The reference the loop follows this scan \[m].
+    pub fn reference_m(&self) -> Metres {
+        self.target_m
+    }
+
     /// The deadband's state: true while moving to the target.
     pub fn moving(&self) -> bool {
         self.deadband.is_moving()

@@ -65,10 +65,21 @@ pub struct Recorder {
     pub focus_y: Stat,
     /// Focus error z over the measurement window [m].
     pub focus_z: Stat,
-    /// Motor starts per drive: DAC word going from zero to non-zero with the drive enabled.
+    /// Motor starts per drive: a jack counts one each time the controller begins a move
+    /// ([`firmware::controller::JackState::moving`] rising), a rotation drive each time its
+    /// DAC word leaves zero with the drive powered.
     pub motor_starts: [u64; DRIVES],
     /// Peak |armature current| per drive [A].
     pub peak_current_a: [f64; DRIVES],
+    /// Mean |armature current| per drive over the measurement window [A] (sum; divide by
+    /// [`Recorder::window_scans`], see [`Recorder::mean_current_a`]).
+    current_sum_a: [f64; DRIVES],
+    /// Scans inside the measurement window.
+    pub window_scans: u64,
+    /// Servo error per jack over the measurement window in auto mode: the controller's
+    /// reference minus the TRUE jack travel (not the transducer reading, so that transducer
+    /// noise is not counted as error) [m].
+    pub servo_error: [Stat; JACKS],
     /// Interlock events, from the controller's interlock state after every scan.
     pub interlocks: Vec<InterlockEvent>,
     /// Decimated time series.
@@ -76,6 +87,7 @@ pub struct Recorder {
     /// Record every this many scans.
     pub decimate: u64,
     last_dac: [i16; DAC_CHANNELS],
+    last_moving: [bool; JACKS],
     last_active: Interlocks,
     last_latched: Interlocks,
 }
@@ -114,13 +126,31 @@ impl Recorder {
             focus_z: Stat::default(),
             motor_starts: [0; DRIVES],
             peak_current_a: [0.0; DRIVES],
+            current_sum_a: [0.0; DRIVES],
+            window_scans: 0,
+            servo_error: [Stat::default(); JACKS],
             interlocks: Vec::new(),
             series: TimeSeries::new(&COLUMNS),
             decimate: decimate.max(1),
             last_dac: [0; DAC_CHANNELS],
+            last_moving: [false; JACKS],
             last_active: Interlocks::empty(),
             last_latched: Interlocks::empty(),
         }
+    }
+
+    /// Mean |armature current| per drive over the measurement window [A].
+    pub fn mean_current_a(&self) -> [f64; DRIVES] {
+        let n = self.window_scans.max(1) as f64;
+        self.current_sum_a.map(|s| s / n)
+    }
+
+    /// Largest servo error of any jack over the window [m].
+    pub fn servo_error_max_m(&self) -> f64 {
+        self.servo_error
+            .iter()
+            .map(|s| s.max_abs)
+            .fold(0.0, f64::max)
     }
 
     fn interlock_events(&mut self, t_s: f64, active: Interlocks, latched: Interlocks) {
@@ -152,10 +182,21 @@ impl Recorder {
             self.focus_y.add(ey);
             self.focus_z.add(ez);
         }
+        let jacks = hil.controller.jacks();
+        for ((j, last), starts) in jacks
+            .iter()
+            .zip(self.last_moving.iter_mut())
+            .zip(self.motor_starts.iter_mut())
+        {
+            if j.moving() && !*last {
+                *starts += 1;
+            }
+            *last = j.moving();
+        }
         {
             let h = hil.harness.borrow();
             for (d, (&now, last)) in h.dac_words.iter().zip(self.last_dac.iter_mut()).enumerate() {
-                if *last == 0 && now != 0 && h.drive_powered(d) {
+                if d >= JACKS && *last == 0 && now != 0 && h.drive_powered(d) {
                     if let Some(c) = self.motor_starts.get_mut(d) {
                         *c += 1;
                     }
@@ -163,8 +204,21 @@ impl Recorder {
                 *last = now;
             }
         }
-        for (p, i) in self.peak_current_a.iter_mut().zip(plant.motor_currents_a()) {
+        let currents = plant.motor_currents_a();
+        for (p, i) in self.peak_current_a.iter_mut().zip(currents) {
             *p = p.max(i.abs());
+        }
+        if in_window {
+            self.window_scans += 1;
+            for (s, i) in self.current_sum_a.iter_mut().zip(currents) {
+                *s += i.abs();
+            }
+            if hil.controller.mode() == firmware::protocol::Mode::Auto {
+                let truth = plant.jack_positions_m();
+                for ((s, j), x) in self.servo_error.iter_mut().zip(jacks).zip(truth) {
+                    s.add(j.reference_m().to_f64() - x);
+                }
+            }
         }
         let il = hil.controller.interlocks();
         let (active, latched) = (il.active(), il.latched());

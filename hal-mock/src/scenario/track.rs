@@ -105,6 +105,10 @@ pub fn track_pass(
     let mut auto_at_s: Option<f64> = None;
     let mut left_auto_at_s: Option<f64> = None;
     let mut rot_last_outside_s = feed_change_s;
+    // Holding error of the ring: before the feed change against the start feed, after it from
+    // the first scan within the accuracy against the new one.
+    let mut rot_hold_max_deg: f64 = 0.0;
+    let mut rot_settled = false;
     let mut next_progress = 0.0;
     while hil.time_s() < duration_s {
         hil.step()?;
@@ -125,8 +129,19 @@ pub fn track_pass(
         if in_window && mode != Some(Mode::Auto) && left_auto_at_s.is_none() {
             left_auto_at_s = Some(t);
         }
-        if feed_changed && (hil.plant.pose().rotation_deg - top_angle).abs() > rot_accuracy_deg {
+        let ring = hil.plant.pose().rotation_deg;
+        if feed_changed && (ring - top_angle).abs() > rot_accuracy_deg {
             rot_last_outside_s = t;
+        }
+        if in_window {
+            if !feed_changed {
+                rot_hold_max_deg = rot_hold_max_deg.max((ring - start_angle).abs());
+            } else {
+                rot_settled |= (ring - top_angle).abs() <= rot_accuracy_deg;
+                if rot_settled {
+                    rot_hold_max_deg = rot_hold_max_deg.max((ring - top_angle).abs());
+                }
+            }
         }
         rec.record(&hil, in_window);
         if t >= next_progress {
@@ -263,6 +278,12 @@ pub fn track_pass(
             .collect()
     };
     let starts: Vec<f64> = rec.motor_starts.iter().map(|&n| n as f64).collect();
+    let window_h = (duration_s - window_start_s).max(1e-9) / 3600.0;
+    let starts_per_h: Vec<f64> = starts
+        .iter()
+        .map(|n| (n / window_h * 10.0).round() / 10.0)
+        .collect();
+    let servo: Vec<f64> = rec.servo_error.iter().map(|s| s.max_abs).collect();
     let mut out = Outcome::new("track", checks)
         .timed(hil.time_s(), wall_s)
         .cpu(cpu_s)
@@ -275,7 +296,12 @@ pub fn track_pass(
         .figure("linear_accuracy_m", accuracy_m)
         .figure("final_limit_violations", violations as u64)
         .figure("motor_starts", named(&starts))
+        .figure("motor_starts_per_hour", named(&starts_per_h))
+        .figure("servo_error_max_m", rec.servo_error_max_m())
+        .figure("servo_error_m", named(&servo))
         .figure("peak_current_a", named(&rec.peak_current_a))
+        .figure("mean_current_a", named(&rec.mean_current_a()))
+        .figure("rotation_hold_max_deg", rot_hold_max_deg)
         .figure("feed_start", plan.feed_start)
         .figure("feed_target", final_feed)
         .figure("feed_change_at_s", plan.feed_change.map(|f| f.at_s))
