@@ -352,6 +352,11 @@ impl Hil {
         self.target = Some(target);
     }
 
+    /// True when the scans run on a [`Target`] (processor-in-the-loop).
+    pub fn has_target(&self) -> bool {
+        self.target.is_some()
+    }
+
     /// Ends the target's run and returns its figures (none without a target).
     pub fn finish_target(&mut self) -> Result<Vec<(String, serde_json::Value)>, HilError> {
         match self.target.as_mut() {
