@@ -156,20 +156,10 @@ impl std::fmt::Display for HilError {
 
 impl std::error::Error for HilError {}
 
-/// The offset table sampled from the plant's deformation model (1° steps, 0..90°), in wire
-/// units.
+/// The offset table the SRC downloads for `plant` (1° steps, 0..90°), in wire units: the
+/// focus survey of [`crate::survey`] (for the ideal plant the deformation model sampled).
 pub fn table_from_plant(plant: &Assembly) -> Vec<TablePoint> {
-    let nm = |m: f64| (m * 1e9).round() as i32;
-    plant
-        .offset_table(0.0, 90.0, 91)
-        .unwrap_or_default()
-        .iter()
-        .map(|p| TablePoint {
-            elevation_udeg: (p.elevation_deg * 1e6).round() as i32,
-            y_nm: nm(p.y_m),
-            z_nm: nm(p.z_m),
-        })
-        .collect()
+    crate::survey::table(plant)
 }
 
 /// Copy a sensor sample onto the harness inputs.

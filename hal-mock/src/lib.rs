@@ -20,5 +20,6 @@ pub mod report;
 pub mod scenario;
 pub mod serial;
 pub mod src_sim;
+pub mod survey;
 pub mod watchdog;
 pub mod wiring;

@@ -59,6 +59,7 @@ fn track_with_defaults_passes_and_prints_the_summary_keys() {
     }
     assert_eq!(v["scenario"], "track");
     assert_eq!(v["passed"], true);
+    assert_eq!(v["plant"], "ideal", "ideal stays the default plant");
     assert!(v["focus_error_max_m"].as_f64().unwrap() <= 0.00005);
     assert!(v["sim_duration_s"].as_f64().unwrap() > 600.0);
     assert!(out.join("track.csv").is_file());
@@ -70,6 +71,52 @@ fn track_with_defaults_passes_and_prints_the_summary_keys() {
         .filter_map(|f| f.as_str())
         .collect();
     assert!(listed.contains(&"track.csv") && listed.contains(&"summary.json"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn track_on_the_realistic_plant_reports_the_plant_figures() {
+    let out = temp_dir("track-realistic");
+    let r = srp()
+        .args([
+            "track",
+            "--plant",
+            "realistic",
+            "--seed",
+            "3",
+            "--json",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("srp runs");
+    // a verdict either way (0 pass, 1 a check failed), never a usage or run error
+    assert!(
+        matches!(r.status.code(), Some(0 | 1)),
+        "exit {:?}: {}",
+        r.status,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).expect("JSON on stdout");
+    assert_eq!(doc["provenance"]["seed"], 3);
+    let v = &doc["runs"][0];
+    assert_eq!(v["plant"], "realistic");
+    for key in [
+        "focus_error_true_max_m",
+        "focus_error_true_rms_m",
+        "focus_error_true_x_max_m",
+        "servo_error_max_m",
+    ] {
+        assert!(v[key].is_number(), "{key} in {v}");
+    }
+    assert!(v["gain_loss_db"]["x_band"].is_number());
+    assert!(v["gain_loss_db"]["ka_band"].is_number());
+    // the realistic plant's strut geometry is not the firmware's small-angle map
+    let kin = v["kinematics_error_max_m"]
+        .as_array()
+        .expect("kinematics error");
+    assert!(kin.iter().any(|e| e.as_f64().unwrap() > 0.0), "{kin:?}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -110,6 +157,10 @@ fn bad_options_and_files_name_the_key_and_exit_2() {
         (
             vec!["faults".into(), "--latency-ms=-1".into()],
             "--latency-ms",
+        ),
+        (
+            vec!["track".into(), "--plant".into(), "perfect".into()],
+            "--plant",
         ),
     ];
     for (args, key) in cases {

@@ -33,8 +33,8 @@ fn report_is_one_self_contained_page_that_chromium_renders() {
     let html = std::fs::read_to_string(&page).expect("report.html");
     assert_eq!(
         html.matches("data:image/png;base64,").count(),
-        4,
-        "four track plots"
+        5,
+        "five track plots (focus against the table, true focus, elevation, jacks, rotation)"
     );
     assert!(
         !html.contains("src=\"http") && !html.contains("href=\"http"),
@@ -75,7 +75,7 @@ fn report_is_one_self_contained_page_that_chromium_renders() {
         .expect("chromium runs");
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert!(
-        dom.contains("data-images-ok=\"4/4\""),
+        dom.contains("data-images-ok=\"5/5\""),
         "chromium did not decode every plot: {}",
         dom.chars().take(300).collect::<String>()
     );

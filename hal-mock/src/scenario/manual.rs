@@ -99,8 +99,10 @@ impl MoveRun {
 
 /// A HIL of the antenna standing at 45° elevation: jacks at rest at 0, the ring at
 /// `rotation_deg`, the SRC commanding pose 0 with feed cone `feed` and asking for `mode`; no
-/// table download. With `article_drive` the jacks are the article's linear drives (no motor
-/// static friction, no amplifier current limit); otherwise the assembly's parameters apply.
+/// table download. With `article_drive` the jacks are the article's linear drives (the ideal
+/// plant without motor static friction or amplifier current limit, whatever
+/// [`Options::plant`] says: it is the reference the article's analysis is checked against);
+/// otherwise the options' plant and parameters apply.
 pub fn standing_hil(
     opts: &Options,
     settings: Settings,
@@ -111,6 +113,7 @@ pub fn standing_hil(
 ) -> Result<Hil, ScenarioError> {
     let mut o = opts.clone();
     if article_drive {
+        o.plant = plant_sim::assembly::PlantProfile::Ideal;
         o.assembly.load.motor_friction = false;
         // Positive and finite as the parameters require, and never reached.
         o.assembly.load.current_limit_a = 1.0e9;

@@ -20,7 +20,7 @@ pub mod steps;
 pub mod track;
 
 use firmware::settings::Settings;
-use plant_sim::assembly::{Assembly, AssemblyError, AssemblyParams};
+use plant_sim::assembly::{Assembly, AssemblyError, AssemblyParams, PlantProfile};
 use plant_sim::Params;
 
 pub use outcome::{Outcome, PlotSpec};
@@ -36,9 +36,12 @@ pub struct Options {
     pub article: Params,
     /// The assembly's parameters (illustrative numbers the article does not give).
     pub assembly: AssemblyParams,
+    /// Which plant: `ideal` (the article's model, the default) or `realistic`.
+    pub plant: PlantProfile,
     /// Controller settings.
     pub settings: Settings,
-    /// Seed of link impairments and transducer noise.
+    /// Seed of link impairments and of the plant (transducer noise; for the realistic plant
+    /// also the spread between the jacks, the wind's gusts and the survey's error).
     pub seed: u64,
     /// Simulated duration where a scenario allows one [s] (`None`: the scenario's default).
     pub duration_s: Option<f64>,
@@ -53,6 +56,7 @@ impl Default for Options {
         Self {
             article: Params::article(),
             assembly: AssemblyParams::builtin(),
+            plant: PlantProfile::Ideal,
             settings: Settings::default(),
             seed: 1,
             duration_s: None,
@@ -63,11 +67,12 @@ impl Default for Options {
 }
 
 impl Options {
-    /// A plant built from these options (noise seeded from [`Options::seed`]).
+    /// A plant of profile [`Options::plant`] built from these options (seeded from
+    /// [`Options::seed`]).
     pub fn plant(&self) -> Result<Assembly, ScenarioError> {
         let mut params = self.assembly.clone();
         params.simulation.seed = self.seed;
-        Assembly::new(&self.article, &params).map_err(ScenarioError::Plant)
+        Assembly::with_profile(&self.article, &params, self.plant).map_err(ScenarioError::Plant)
     }
 }
 

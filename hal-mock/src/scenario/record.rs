@@ -5,6 +5,8 @@ use firmware::image::DAC_CHANNELS;
 use firmware::interlocks::Interlocks;
 use plant_sim::assembly::{DRIVES, JACKS};
 
+use plant_sim::optics::{KA_BAND_HZ, X_BAND_HZ};
+
 use crate::hil::Hil;
 use crate::report::{InterlockEvent, TimeSeries};
 
@@ -65,6 +67,20 @@ pub struct Recorder {
     pub focus_y: Stat,
     /// Focus error z over the measurement window [m].
     pub focus_z: Stat,
+    /// Focus error y against the true focus over the window [m] (equal to `focus_y` for the
+    /// ideal plant, whose table is the truth; for the realistic plant `focus_y` is against the
+    /// table's focus, the true one plus the survey's error).
+    pub focus_true_y: Stat,
+    /// Focus error z against the true focus over the window [m].
+    pub focus_true_z: Stat,
+    /// Lateral x of the subreflector over the window [m]: its focus is x = 0, and neither the
+    /// table nor the survey has an x column.
+    pub focus_true_x: Stat,
+    /// Worst gain loss over the window at X-band (8.4 GHz) and Ka-band (32 GHz) [dB].
+    pub gain_loss_db: [f64; 2],
+    /// Largest error of the firmware's small-angle kinematics over the window, per axis x, y,
+    /// z [m] (0 for the ideal plant, whose map is the firmware's).
+    pub kinematics_error_m: [f64; 3],
     /// Motor starts per drive: a jack counts one each time the controller begins a move
     /// ([`firmware::controller::JackState::moving`] rising), a rotation drive each time its
     /// DAC word leaves zero with the drive powered (under PIL, whose controller state the host
@@ -95,7 +111,7 @@ pub struct Recorder {
 }
 
 /// Columns of the recorded time series.
-pub const COLUMNS: [&str; 22] = [
+pub const COLUMNS: [&str; 27] = [
     "t_s",
     "elevation_deg",
     "best_y_m",
@@ -118,6 +134,11 @@ pub const COLUMNS: [&str; 22] = [
     "current_rot_b_a",
     "mode",
     "active_interlocks",
+    "focus_error_true_y_m",
+    "focus_error_true_z_m",
+    "kinematics_error_z_m",
+    "wind_speed_m_per_s",
+    "pose_x_m",
 ];
 
 impl Recorder {
@@ -126,6 +147,11 @@ impl Recorder {
         Self {
             focus_y: Stat::default(),
             focus_z: Stat::default(),
+            focus_true_y: Stat::default(),
+            focus_true_z: Stat::default(),
+            focus_true_x: Stat::default(),
+            gain_loss_db: [0.0; 2],
+            kinematics_error_m: [0.0; 3],
             motor_starts: [0; DRIVES],
             peak_current_a: [0.0; DRIVES],
             current_sum_a: [0.0; DRIVES],
@@ -179,8 +205,23 @@ impl Recorder {
     pub fn record(&mut self, hil: &Hil, in_window: bool) {
         let t_s = hil.time_s();
         let plant = &hil.plant;
-        let (ey, ez) = plant.focus_error_m();
+        let (ey, ez) = plant.focus_error_vs_table_m();
+        let (true_y, true_z) = plant.focus_error_m();
+        let kin = plant.kinematics_error_m();
         if in_window {
+            self.focus_true_y.add(true_y);
+            self.focus_true_z.add(true_z);
+            self.focus_true_x.add(plant.pose().x_m);
+            for (worst, f) in self.gain_loss_db.iter_mut().zip([X_BAND_HZ, KA_BAND_HZ]) {
+                *worst = worst.max(plant.gain_loss_db(f));
+            }
+            for (worst, e) in self
+                .kinematics_error_m
+                .iter_mut()
+                .zip([kin.0, kin.1, kin.2])
+            {
+                *worst = worst.max(e.abs());
+            }
             self.focus_y.add(ey);
             self.focus_z.add(ez);
         }
@@ -249,6 +290,8 @@ impl Recorder {
             row.extend_from_slice(&j[..JACKS]);
             row.push(pose.rotation_deg);
             row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, f64::from(active.bits())]);
+            let wind = plant.mount().map_or(0.0, |m| m.wind().speed_m_per_s());
+            row.extend_from_slice(&[true_y, true_z, kin.2, wind, pose.x_m]);
             self.series.push(row);
         }
     }

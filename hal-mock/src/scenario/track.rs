@@ -242,6 +242,11 @@ pub fn track_pass(
             accuracy_m,
         )
         .why(focus_why("focus_error_z_m")),
+        Check::at_most(
+            "lateral x error, max [m] (Table 1)",
+            rec.focus_true_x.max_abs,
+            accuracy_m,
+        ),
         Check::at_most("interlock events", rec.interlocks.len() as f64, 0.0).why(interlock_why),
         Check::at_most("axes past a final limit", violations as f64, 0.0),
         Check::at_most(
@@ -291,11 +296,34 @@ pub fn track_pass(
         .map(|n| (n / window_h * 10.0).round() / 10.0)
         .collect();
     let servo: Vec<f64> = rec.servo_error.iter().map(|s| s.max_abs).collect();
+    let [gain_x_db, gain_ka_db] = rec.gain_loss_db;
+    let survey = &hil.plant.params().realistic.survey;
+    let survey_sigma_m = match opts.plant {
+        plant_sim::assembly::PlantProfile::Ideal => [0.0, 0.0],
+        plant_sim::assembly::PlantProfile::Realistic => [survey.sigma_y_m, survey.sigma_z_m],
+    };
     let mut out = Outcome::new("track", checks)
         .timed(hil.time_s(), wall_s)
         .cpu(cpu_s)
+        .figure("plant", opts.plant.name())
+        .figure("seed", opts.seed)
         .figure("focus_error_max_m", max_m)
         .figure("focus_error_rms_m", rms_m)
+        .figure(
+            "focus_error_true_max_m",
+            rec.focus_true_y.max_abs.max(rec.focus_true_z.max_abs),
+        )
+        .figure(
+            "focus_error_true_rms_m",
+            rec.focus_true_y.rms().max(rec.focus_true_z.rms()),
+        )
+        .figure("focus_error_true_x_max_m", rec.focus_true_x.max_abs)
+        .figure(
+            "gain_loss_db",
+            serde_json::json!({ "x_band": gain_x_db, "ka_band": gain_ka_db }),
+        )
+        .figure("kinematics_error_max_m", rec.kinematics_error_m.to_vec())
+        .figure("survey_error_sigma_m", survey_sigma_m.to_vec())
         .figure("focus_error_y_max_m", rec.focus_y.max_abs)
         .figure("focus_error_y_rms_m", rec.focus_y.rms())
         .figure("focus_error_z_max_m", rec.focus_z.max_abs)
@@ -435,7 +463,7 @@ fn track_plots(s: &TimeSeries, events: &[Event], ctx: &PlotContext) -> Vec<PlotS
     let acc_um = ctx.accuracy_m * 1e6;
     let focus = PlotSpec {
         file: "focus_error".into(),
-        title: format!("Focus error (pose − true best focus) against Table 1's ±{acc_um:.0} µm"),
+        title: format!("Focus error (pose − the table's focus) against Table 1's ±{acc_um:.0} µm"),
         x_label: "time [s]".into(),
         panels: vec![
             Panel::lines(
@@ -449,6 +477,21 @@ fn track_plots(s: &TimeSeries, events: &[Event], ctx: &PlotContext) -> Vec<PlotS
             )
             .band(acc_um, "Table 1"),
         ],
+        markers: markers.clone(),
+    };
+    let true_focus = PlotSpec {
+        file: "focus_error_true".into(),
+        title: "True focus error (pose − true best focus; x: pose − 0)".into(),
+        x_label: "time [s]".into(),
+        panels: vec![Panel::lines(
+            "error [µm]",
+            vec![
+                Line::new("y", scaled("focus_error_true_y_m", 1e6)),
+                Line::new("z", scaled("focus_error_true_z_m", 1e6)),
+                Line::new("x", scaled("pose_x_m", 1e6)),
+            ],
+        )
+        .band(acc_um, "Table 1")],
         markers: markers.clone(),
     };
     let elevation = PlotSpec::single(
@@ -544,5 +587,5 @@ fn track_plots(s: &TimeSeries, events: &[Event], ctx: &PlotContext) -> Vec<PlotS
         ],
         markers,
     };
-    vec![focus, elevation, jacks, rotation]
+    vec![focus, true_focus, elevation, jacks, rotation]
 }

@@ -43,7 +43,14 @@ pub struct CommonArgs {
     /// the built-in one.
     #[arg(long, value_name = "FILE")]
     pub assembly: Option<PathBuf>,
-    /// Seed of the link impairments and transducer noise.
+    /// Plant: `ideal` (the article's model exactly: identical lossless jacks, no wind, the
+    /// table is the truth) or `realistic` (drivetrain losses and brakes, spread between the
+    /// jacks, exact strut geometry and statics, compliance, wind, sensor errors, survey error).
+    #[arg(long, value_name = "PLANT", default_value = "ideal", allow_hyphen_values = true,
+          value_parser = ["ideal", "realistic"])]
+    pub plant: String,
+    /// Seed of the link impairments and of the plant (noise; realistic: spread, gusts,
+    /// survey).
     #[arg(long, default_value_t = 1, allow_hyphen_values = true,
           value_parser = Whole::new(0, u64::MAX))]
     pub seed: u64,
@@ -193,11 +200,15 @@ fn options(
             "frame_loss": common.frame_loss,
         })),
         params_not_used: not_used,
-        options: json!({ "duration_s": duration }),
+        options: json!({ "duration_s": duration, "plant": common.plant }),
     };
     let opts = Options {
         article,
         assembly,
+        plant: common
+            .plant
+            .parse()
+            .map_err(|e: String| CliError::usage(format!("--plant: {e}")))?,
         seed: common.seed,
         duration_s: duration,
         src_link: link,
