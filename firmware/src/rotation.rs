@@ -35,6 +35,10 @@ use crate::units::{
     DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Ratio, ScanPeriod, SecondsPerDegree,
 };
 
+/// Scans of a stop summed scan by scan in [`Rotation::stop`] (200 at the 4 deg/s and
+/// 1 deg/s² of Table 1); a longer one is finished in closed form.
+pub const STOP_SCANS_EXACT: u32 = 1024;
+
 /// Constants of the axis, derived once from the settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RotationGains {
@@ -162,6 +166,48 @@ impl Rotation {
     pub fn hold_at(&mut self, measured: Degrees) {
         self.disable(measured);
         self.target_deg = measured;
+    }
+
+    /// Stop as soon as the acceleration limit allows (entering manual): the target becomes
+    /// the profile's stopping point from its present speed, clamped to the limits, and `feed`
+    /// 0 (a free angle). The stopping point is where the profile lands decelerating by `a·T`
+    /// per scan (the discrete trapezoid of [`Rotation::step`], the same truncated `v·T` per
+    /// scan for the first [`STOP_SCANS_EXACT`] scans, the rest of a longer stop summed in
+    /// closed form). At rest it is the profile position itself.
+    pub fn stop(&mut self, g: &RotationGains) {
+        let step = g.accel_step;
+        let mut v = self.profile_speed;
+        let mut at = self.profile_deg;
+        let mut scans = 0;
+        while v != DegreesPerSecond::ZERO && scans < STOP_SCANS_EXACT {
+            v = if v > DegreesPerSecond::ZERO {
+                (v - step).max(DegreesPerSecond::ZERO)
+            } else {
+                (v + step).min(DegreesPerSecond::ZERO)
+            };
+            at = at + g.period.turn(v);
+            scans += 1;
+        }
+        if v != DegreesPerSecond::ZERO {
+            // Left at speed |v| = n·s + r (s = a·T): the next n scans run at |v| − k·s,
+            // k = 1..=n, then 0: Σ = n·|v| − s·n(n+1)/2. No deceleration at all (s = 0, a
+            // profile that could never have started): to the limit it is moving towards.
+            let (speed, s) = (i64::from(v.abs().to_bits()), i64::from(step.to_bits()));
+            let rest = match speed.checked_div(s) {
+                Some(n) if s > 0 => g.period.turn_of_sum(
+                    n.saturating_mul(speed)
+                        .saturating_sub(s.saturating_mul(n).saturating_mul(n + 1) / 2),
+                ),
+                _ => Degrees::MAX,
+            };
+            at = if v > DegreesPerSecond::ZERO {
+                at + rest
+            } else {
+                at - rest
+            };
+        }
+        self.target_deg = at.max(g.s.min_deg).min(g.s.max_deg);
+        self.feed = 0;
     }
 
     /// One scan with the drives enabled.
@@ -366,6 +412,141 @@ mod tests {
             "4.4 deg/s ≈ 6.52 V: {}",
             out.dac_a
         );
+    }
+
+    /// Steps an ideal axis (measured = profile) until it is at rest on its target; asserts the
+    /// speed changes by at most `a·T` a scan and only falls until the landing, and the profile
+    /// passes the target by no more than its landing tolerance.
+    /// Returns the scans it took.
+    fn run_to_rest(g: &RotationGains, r: &mut Rotation, max_scans: u32) -> u32 {
+        let target = r.target_deg();
+        let side = r.profile_deg() <= target;
+        let mut prev = r.profile_speed();
+        let mut scans = 0;
+        while !(r.profile_speed() == DegreesPerSecond::ZERO && r.profile_deg() == target) {
+            assert!(scans < max_scans, "not at rest after {scans} scans");
+            let m = r.profile_deg();
+            r.step(g, m, Inhibit::default());
+            let v = r.profile_speed();
+            assert!((v - prev).abs() <= g.accel_step, "{prev} to {v}");
+            if prev.abs() > g.accel_step {
+                // Braking (not yet the landing step's correction): the speed only falls.
+                assert!(v.abs() <= prev.abs(), "speed rose from {prev} to {v}");
+                assert!(
+                    (v >= DegreesPerSecond::ZERO) == (prev > DegreesPerSecond::ZERO),
+                    "reversed from {prev} to {v}"
+                );
+            }
+            let p = r.profile_deg();
+            // The profile's own landing tolerance (as in the trapezoid test): 0.0022 deg.
+            let past = if side { p - target } else { target - p };
+            assert!(
+                past <= deg(0.0022),
+                "passed {target}: {p} at {v}, scan {scans}"
+            );
+            prev = v;
+            scans += 1;
+        }
+        scans
+    }
+
+    #[test]
+    fn test_stop_targets_the_stopping_point_of_the_profile() {
+        let g = gains();
+        for goal in [120.0, -120.0] {
+            for scans in [0, 1, 37, 150, 400] {
+                let mut r = Rotation::default();
+                assert!(r.command(&g, deg(goal), 3));
+                for _ in 0..scans {
+                    let m = r.profile_deg();
+                    r.step(&g, m, Inhibit::default());
+                }
+                let from = r.profile_deg();
+                r.stop(&g);
+                assert_eq!(r.feed(), 0, "a free angle");
+                let target = r.target_deg();
+                let v = r.profile_speed().abs().to_f64();
+                // Lands on the stop in about |v|/(a·T) scans (a few more for the rounding of the
+                // braking curve and its landing).
+                let n = (v / g.accel_step.to_f64()).ceil() as u32;
+                let took = run_to_rest(&g, &mut r, n + 5);
+                assert!(took + 1 >= n, "goal {goal}, {scans} scans: {took} of {n}");
+                // Σ (v − k·a·T)·T = v²/2a − v·T/2 for the discrete trapezoid (a from the
+                // quantised a·T; each scan's v·T truncated).
+                let d = (target - from).abs().to_f64();
+                let a = g.accel_step.to_f64() / 0.02;
+                let want = v * v / (2.0 * a) - v * 0.01;
+                assert!(
+                    (d - want).abs() <= 2e-3,
+                    "{d} deg from {v} deg/s, not {want}"
+                );
+                // Landed: nothing moves further.
+                let m = r.profile_deg();
+                r.step(&g, m, Inhibit::default());
+                assert_eq!(r.profile_deg(), target);
+            }
+        }
+    }
+
+    #[test]
+    fn test_stop_is_clamped_to_the_limits_and_summed_in_closed_form_when_long() {
+        let g = gains();
+        let mut r = Rotation::default();
+        assert!(r.command(&g, deg(120.0), 1));
+        for _ in 0..400 {
+            let m = r.profile_deg();
+            r.step(&g, m, Inhibit::default());
+        }
+        // Limits just ahead of the ring: the stop is clamped to them.
+        let mut s = Settings::default();
+        s.rotation.max_deg = r.profile_deg() + deg(0.5);
+        let period = s.position_loop.scan_period().unwrap();
+        let narrow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        let mut c = r;
+        c.stop(&narrow);
+        assert_eq!(c.target_deg(), s.rotation.max_deg);
+        let mut c = r;
+        c.profile_speed = -c.profile_speed;
+        s.rotation.min_deg = r.profile_deg() - deg(0.5);
+        let narrow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        c.stop(&narrow);
+        assert_eq!(c.target_deg(), s.rotation.min_deg);
+        // A small acceleration: a stop longer than STOP_SCANS_EXACT scans, the tail in closed
+        // form, within one LSB of travel per scan of the exact sum.
+        let mut s = Settings::default();
+        s.rotation.accel_deg_per_s2 = DegreesPerSecondSquared::from_f64(0.02);
+        let slow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        for v in [0.5, -0.5] {
+            let mut r = Rotation {
+                profile_speed: DegreesPerSecond::from_f64(v),
+                ..Rotation::default()
+            };
+            r.stop(&slow);
+            let target = r.target_deg();
+            let n = (0.5 / slow.accel_step.to_f64()).ceil();
+            assert!(n > f64::from(STOP_SCANS_EXACT), "{n} scans");
+            let mut exact = Rotation {
+                profile_speed: DegreesPerSecond::from_f64(v),
+                ..Rotation::default()
+            };
+            let mut at = Degrees::ZERO;
+            while exact.profile_speed != DegreesPerSecond::ZERO {
+                let p = exact.profile_speed;
+                exact.profile_speed = if p > DegreesPerSecond::ZERO {
+                    (p - slow.accel_step).max(DegreesPerSecond::ZERO)
+                } else {
+                    (p + slow.accel_step).min(DegreesPerSecond::ZERO)
+                };
+                at = at + slow.period.turn(exact.profile_speed);
+            }
+            let lsb = (target - at).abs().to_bits();
+            assert!(
+                f64::from(lsb) <= n,
+                "closed form off by {lsb} LSB over {n} scans"
+            );
+            let a = slow.accel_step.to_f64() / 0.02;
+            assert!((at.to_f64() - v * v.abs() / (2.0 * a)).abs() < 0.05, "{at}");
+        }
     }
 
     #[test]

@@ -60,6 +60,13 @@ impl ScanPeriod {
         Degrees::from_bits(self.times_q32(w.to_bits()))
     }
 
+    /// The turn of a sum of per-scan angular rates `Σω` (raw `DegreesPerSecond` bits, which
+    /// may exceed one rate's range), `Σω·T` (Q32, truncated), saturated to the angle range.
+    pub fn turn_of_sum(self, rate_bits: i64) -> Degrees {
+        let t = (i128::from(rate_bits) * i128::from(self.q32)) >> 32;
+        Degrees::from_bits(i32::try_from(t).unwrap_or(if t < 0 { i32::MIN } else { i32::MAX }))
+    }
+
     /// The change of an angular rate over one scan at acceleration `a`, `a·T` (Q32,
     /// truncated).
     pub const fn speed_step(self, a: DegreesPerSecondSquared) -> DegreesPerSecond {
