@@ -12,7 +12,10 @@ use crate::units::{DegreesPerSecond, Metres, MetresPerSecond};
 impl Controller {
     /// Enter `next` (already allowed by [`mode::request`] or an acknowledge): targets and
     /// loops restart from where the axes are when the drives are enabled, jogs stop, a
-    /// rotation command waits for auto.
+    /// rotation command waits for auto. Entering manual from another mode holds every axis
+    /// where it is (PROTOCOL.md §3): the jack targets become the measured positions (the
+    /// position loop's acceleration limit brings a moving jack to rest), the rotation stops as
+    /// soon as its acceleration limit allows, and `feed` is 0.
     pub(super) fn enter_mode(&mut self, next: Mode) {
         let was = mode::drives_enabled(self.mode);
         if mode::drives_enabled(next) && !was {
@@ -31,7 +34,15 @@ impl Controller {
             Mode::Auto => {
                 self.rotation.pending = self.command.map(|c| self.rotation.goal(&c.rotation));
             }
-            Mode::Manual => self.rotation.pending = None,
+            Mode::Manual => {
+                self.rotation.pending = None;
+                if self.mode != Mode::Manual {
+                    for j in self.jacks.iter_mut() {
+                        j.target_m = j.measured_m;
+                    }
+                    self.rotation.profile.stop(&self.rotation.gains);
+                }
+            }
             _ => {}
         }
         for j in self.jacks.iter_mut() {
