@@ -174,6 +174,8 @@ impl Controller {
             return Err(ErrorCode::CommandOutsideTravel);
         }
         let rot_changed = self.command.map(|c| c.rotation) != Some(cmd.rotation);
+        let pose_changed =
+            self.command.map(|c| (c.x_nm, c.y_nm, c.z_nm)) != Some((cmd.x_nm, cmd.y_nm, cmd.z_nm));
         let mut pending = None;
         if rot_changed {
             let goal = self.rotation.goal(&cmd.rotation);
@@ -193,9 +195,11 @@ impl Controller {
         if pending.is_some() {
             self.rotation.pending = pending;
         }
-        if self.mode == Mode::Manual && !same {
-            // Manual: an absolute command is applied when it changes (jogs move the targets
-            // in between; the SRC repeating the same command does not undo them).
+        if self.mode == Mode::Manual && pose_changed {
+            // Manual, part by part (PROTOCOL.md §3): the pose is applied when it differs from
+            // the previous command's pose, the rotation (`pending`, above) when it differs from
+            // the previous rotation; jogs move the targets in between, and the SRC repeating
+            // a part does not undo them.
             self.set_pose_targets(self.command_pose);
         }
         Ok(())
