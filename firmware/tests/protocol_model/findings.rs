@@ -3,8 +3,9 @@
 //! link. One that fails today is `#[ignore]`d with its finding; run those with
 //! `cargo test -p firmware --test protocol_model findings -- --ignored`. When one passes, drop
 //! its `#[ignore]` and its tag from `tolerated()` in `main.rs`; it stays as a regression test.
-//! F1 and F3 were decided in PROTOCOL.md (§3 manual, §3/§5 FINAL_LIMIT) and pass as it reads
-//! now; F2, F4 and F5 are open.
+//! F1, F3 and F4 were decided in PROTOCOL.md (§3 manual, §3/§5 FINAL_LIMIT, §3 manual part by
+//! part) and F5 fixed in the controller (entering manual holds); they pass as it reads now, and
+//! the model tolerates no disagreement with them. F2 is open.
 //!
 //! Image of every scan unless said otherwise (the healthy image of issue 8): ADC words 0,
 //! limits 0, drive_ready 0xFF, e-stop closed, home switch actuated, `now_us` = 5 000 +
@@ -244,11 +245,14 @@ fn findings_f3_final_limit_active_while_held_acknowledgeable_after_its_edge() {
     assert!(s.latched_interlocks.contains(Interlocks::FINAL_LIMIT));
 }
 
-/// F4. §3: in manual "a command is the absolute target of the jacks and the rotation when it
-/// differs from the command before it". The controller re-aims the rotation only when the
-/// command's rotation part changes: a command that differs in x only, after a rotation jog,
-/// moves the jacks but leaves the ring at the jogged angle (status `feed` 0, not the
-/// command's cone 2).
+/// F4, decided. The controller re-aimed the rotation only when the command's rotation part
+/// changed, but re-targeted the jacks when any part changed. §3 now reads: in manual "the pose
+/// part (`x_nm`, `y_nm`, `z_nm`) is the absolute target of the jacks when it differs from the
+/// previous command's pose part; the rotation part (`feed`, `angle_udeg`) is the absolute
+/// target of the rotation when it differs from the previous command's rotation part". A
+/// command that changes x only, after a rotation jog, moves x and leaves the ring where the jog
+/// put it (`feed` 0); one that changes the feed only, after a jack jog, turns the ring and
+/// leaves the jogged jack where it is.
 ///
 /// | scan | image | SRC link | expected |
 /// |---|---|---|---|
@@ -257,10 +261,12 @@ fn findings_f3_final_limit_active_while_held_acknowledgeable_after_its_edge() {
 /// | 3 | same | mode manual (102) | |
 /// | 4-8 | same | jog rotation +100 ‰ (103-107) | the target turns, feed 0 |
 /// | 9 | same | jog rotation 0 (108) | stops |
-/// | 10 | same | position 1 mm, 0, 0, feed 2 (109) | feed 2, rotation target 0° |
+/// | 10 | same | position 1 mm, 0, 0, feed 2 (109) | x error 1 mm, rotation error unchanged, feed 0 |
+/// | 11-15 | same | jog y1 +500 ‰ (110-114) | the y1 target moves |
+/// | 16 | same | jog y1 0 (115) | stops |
+/// | 17 | same | position 1 mm, 0, 0, feed 1 (116) | feed 1, x and y1 errors unchanged |
 #[test]
-#[ignore = "finding F4: manual re-aims the rotation only when the command's rotation part changes"]
-fn findings_f4_manual_changed_command_sets_the_rotation_target() {
+fn findings_f4_manual_applies_each_part_of_a_command_when_that_part_changes() {
     let mut b = Bench::new();
     let scan = |b: &mut Bench, k: u32, msg_type: u8, body: &[u8]| {
         let f = wire::frame(msg_type, 99 + k as u16, body);
@@ -277,11 +283,8 @@ fn findings_f4_manual_changed_command_sets_the_rotation_target() {
     let s = scan(&mut b, 9, ty::JOG, &body::jog(6, 0));
     assert_eq!(s.mode, Mode::Manual);
     assert_eq!(s.feed, 0, "after a jog");
-    assert!(
-        s.rotation_error_udeg > 0,
-        "jogged: {}",
-        s.rotation_error_udeg
-    );
+    let jogged = s.rotation_error_udeg;
+    assert!(jogged > 0, "jogged: {jogged}");
     let s = scan(
         &mut b,
         10,
@@ -289,18 +292,38 @@ fn findings_f4_manual_changed_command_sets_the_rotation_target() {
         &body::position(1_000_000, 0, 0, 2, 0),
     );
     assert_eq!(s.mode, Mode::Manual);
-    assert!((s.jack_error_nm[0] - 1_000_000).abs() <= 60, "x applied");
-    assert_eq!(s.feed, 2, "the changed command's feed cone");
-    assert!(
-        s.rotation_error_udeg.abs() <= 2_216,
-        "target 0° (feed 2), measured 0°: error {}",
-        s.rotation_error_udeg
+    let x = s.jack_error_nm[0];
+    assert!((x - 1_000_000).abs() <= 60, "x applied: {x}");
+    assert_eq!(
+        s.feed, 0,
+        "the rotation part unchanged: still the jogged free angle"
     );
+    assert_eq!(
+        s.rotation_error_udeg, jogged,
+        "the rotation jog is not undone"
+    );
+    for k in 11..=15 {
+        scan(&mut b, k, ty::JOG, &body::jog(1, 500));
+    }
+    let s = scan(&mut b, 16, ty::JOG, &body::jog(1, 0));
+    let y1 = s.jack_error_nm[1];
+    assert!(y1 > 0, "y1 jogged: {y1}");
+    let s = scan(
+        &mut b,
+        17,
+        ty::POSITION,
+        &body::position(1_000_000, 0, 0, 1, 0),
+    );
+    assert_eq!(s.feed, 1, "the changed rotation part applied");
+    assert_eq!(s.jack_error_nm[1], y1, "the y1 jog is not undone");
+    assert_eq!(s.jack_error_nm[0], x, "the pose part unchanged");
 }
 
-/// F5. §3: "entering manual holds every axis where it is" (§5 `feed`: 0 "while held where it
-/// was on entering manual"). Entering manual from auto keeps the targets auto set: the jacks
-/// go on to the commanded pose and the ring to the commanded cone.
+/// F5, fixed. §3: "entering manual from another mode holds every axis where it is" (§5
+/// `feed`: 0 "while held where it was on entering manual"). Entering manual from auto kept the
+/// targets auto set: the jacks went on to the commanded pose and the ring to the commanded
+/// cone. Now the jack targets are the measured positions, the ring stops within its
+/// acceleration limit and `feed` is 0.
 ///
 /// | scan | image | SRC link | expected |
 /// |---|---|---|---|
@@ -309,7 +332,6 @@ fn findings_f4_manual_changed_command_sets_the_rotation_target() {
 /// | 3 | same | position 1 mm, 0, 0, feed 2 (102) + elevation (9) | auto: x to 1 mm, ring to 0° |
 /// | 4 | same | mode manual (103) + elevation (10) | held: feed 0, errors within stopping distance |
 #[test]
-#[ignore = "finding F5: entering manual from auto does not hold the axes where they are"]
 fn findings_f5_entering_manual_from_auto_holds() {
     let mut b = Bench::new();
     let ring_at_30 = |img: &mut InputImage| {

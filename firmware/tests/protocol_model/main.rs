@@ -32,7 +32,7 @@ fn tolerated() -> &'static [&'static str] {
     if std::env::var("PROTOCOL_MODEL_STRICT").is_ok_and(|v| v == "1") {
         &[]
     } else {
-        &["[F2]", "[F4]", "[F5]"]
+        &["[F2]"]
     }
 }
 

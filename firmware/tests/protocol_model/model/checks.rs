@@ -249,7 +249,7 @@ impl Model {
             for (j, &e) in s.jack_error_nm.iter().enumerate() {
                 if self.held_jacks[j] && i64::from(e).abs() > HELD_ERROR_NM {
                     v.push(format!(
-                        "[F5] status.jack_error_nm[{j}] {e} while held where it was on entering \
+                        "status.jack_error_nm[{j}] {e} while held where it was on entering \
                          manual from {:?} (at most {HELD_ERROR_NM})",
                         self.manual_from
                     ));
@@ -258,9 +258,9 @@ impl Model {
         }
         match self.feed {
             FeedRule::Unfixed => {}
-            FeedRule::Commanded { feed, tag } => {
+            FeedRule::Commanded { feed } => {
                 if feed != s.feed {
-                    v.push(format!("{tag}status.feed: expected {feed}, got {}", s.feed));
+                    v.push(format!("status.feed: expected {feed}, got {}", s.feed));
                 }
             }
             FeedRule::HeldOnEntry => {
@@ -269,7 +269,7 @@ impl Model {
                 let at = self.cone_at();
                 if s.feed != 0 && Some(s.feed) != at {
                     v.push(format!(
-                        "[F5] status.feed {} while held where it was on entering manual from {:?} \
+                        "status.feed {} while held where it was on entering manual from {:?} \
                          (at {:?} µdeg): expected 0{}",
                         s.feed,
                         self.manual_from,

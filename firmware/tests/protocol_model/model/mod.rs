@@ -205,25 +205,14 @@ pub struct Model {
 pub type Violations = Vec<String>;
 
 /// Disagreements between the controller and PROTOCOL.md / the module docs that the model found
-/// and that are reported with a reproducer (`findings.rs`): (tag, summary). F1 and F3 were
-/// decided in PROTOCOL.md (§3 manual, §3/§5 FINAL_LIMIT) and are modelled as it now reads.
-pub const FINDINGS: [(&str, &str); 3] = [
-    (
-        "[F2]",
-        "the rotation rate demand is not clamped to 4 deg/s when the angle lags the profile",
-    ),
-    (
-        "[F4]",
-        "manual: a command that differs from the one before it in x, y or z only does not set \
-         the rotation target (status.feed stays 0 where the rotation was held or jogged)",
-    ),
-    (
-        "[F5]",
-        "entering manual from auto or standby does not hold the axes where they are: the \
-         rotation goes on to the goal aimed at before (status.feed that cone, the ring not at \
-         it), the jacks from auto to their auto targets",
-    ),
-];
+/// and that are reported with a reproducer (`findings.rs`): (tag, summary). F1, F3 and F4 were
+/// decided in PROTOCOL.md (§3 manual, §3/§5 FINAL_LIMIT, §3 manual part by part) and F5 fixed
+/// in the controller (entering manual holds); they are modelled as it now reads, and a
+/// disagreement with them is a violation like any other.
+pub const FINDINGS: [(&str, &str); 1] = [(
+    "[F2]",
+    "the rotation rate demand is not clamped to 4 deg/s when the angle lags the profile",
+)];
 
 /// What the status `feed` must show (§5: "the feed cone the rotation is at or moving to,
 /// 1..=3; 0 for a free angle (also while held where it was on entering manual, or after a
@@ -233,11 +222,10 @@ enum FeedRule {
     /// Not fixed by the spec: off, standby, fault, auto before its first command, and manual
     /// while a rotation jog may still be moving a commanded target.
     Unfixed,
-    /// Set by a command (its feed, 0 for a free angle) or a rotation jog (0); a disagreement is
-    /// reported with `tag` (a [`FINDINGS`] tag, or "").
-    Commanded { feed: u8, tag: &'static str },
+    /// Set by a command (its feed, 0 for a free angle) or a rotation jog (0).
+    Commanded { feed: u8 },
     /// Manual, held where the rotation was on entry: 0, or the cone it is at (within the
-    /// rotation accuracy); any other cone is finding F5.
+    /// rotation accuracy).
     HeldOnEntry,
 }
 

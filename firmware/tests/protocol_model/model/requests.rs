@@ -192,18 +192,21 @@ impl Model {
                 self.last_command_us = Some(now);
                 let before = self.last_command.replace(cmd);
                 match self.mode {
-                    Mode::Auto => {
-                        self.feed = FeedRule::Commanded {
-                            feed: cmd.feed,
-                            tag: "",
+                    Mode::Auto => self.feed = FeedRule::Commanded { feed: cmd.feed },
+                    // §3: in manual the pose part (x, y, z) of a command is the absolute
+                    // target of the jacks when it differs from the previous command's pose
+                    // part, the rotation part the target of the rotation when it differs from
+                    // the previous rotation part (the previous command accepted in whatever
+                    // mode); a part repeated moves nothing (a jog of it is not undone).
+                    Mode::Manual => {
+                        let pose = |c: Command| (c.x, c.y, c.z);
+                        let rotation = |c: Command| (c.feed, c.angle);
+                        if before.map(pose) != Some(pose(cmd)) {
+                            self.held_jacks = [false; 6];
                         }
-                    }
-                    // §3: in manual a command is the absolute target of the jacks and the
-                    // rotation when it differs from the command before it (accepted in
-                    // whatever mode); the same command again moves nothing.
-                    Mode::Manual if before != Some(cmd) => {
-                        self.feed = self.manual_change(before, cmd);
-                        self.held_jacks = [false; 6];
+                        if before.map(rotation) != Some(rotation(cmd)) {
+                            self.feed = self.manual_change(cmd);
+                        }
                     }
                     _ => {}
                 }
@@ -262,7 +265,7 @@ impl Model {
                 if axis == JOG_AXIS_ROTATION {
                     if speed != 0 {
                         self.rotation_jog_new |= !self.rotation_jog;
-                        self.feed = FeedRule::Commanded { feed: 0, tag: "" };
+                        self.feed = FeedRule::Commanded { feed: 0 };
                     } else if self.rotation_jog_new {
                         // Started and stopped inside one scan: whether that was "a jog" for
                         // §5 `feed` (it may never have moved the target) is not fixed.
@@ -335,20 +338,15 @@ impl Model {
         }
     }
 
-    /// The status `feed` after a manual command `cmd` that differs from the one `before` it:
-    /// the command's (its rotation is the absolute target), unknown while a rotation jog may
-    /// still be turning the target on (§3 does not say whether a command stops a jog).
-    fn manual_change(&self, before: Option<Command>, cmd: Command) -> FeedRule {
+    /// The status `feed` after a manual command `cmd` whose rotation part differs from the
+    /// previous command's: the command's (its rotation is the absolute target), unknown while a
+    /// rotation jog may still be turning the target on (§3 does not say whether a command stops
+    /// a jog).
+    fn manual_change(&self, cmd: Command) -> FeedRule {
         if self.rotation_jog {
             return FeedRule::Unfixed;
         }
-        // A command that changes x, y or z only still sets the rotation target; the
-        // controller re-aims the rotation only when its part changes (finding F4).
-        let same_rotation = before.is_some_and(|b| (b.feed, b.angle) == (cmd.feed, cmd.angle));
-        FeedRule::Commanded {
-            feed: cmd.feed,
-            tag: if same_rotation { "[F4] " } else { "" },
-        }
+        FeedRule::Commanded { feed: cmd.feed }
     }
 
     /// §3 position command: x, y, z within the travel; in auto the y and z *sums* with the
