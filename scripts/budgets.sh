@@ -181,6 +181,7 @@ file=budgets/budgets.txt
 if (( update )); then
     table >"$file"
     echo "budgets: wrote $file"
+    scripts/readme-budgets.py --write
 elif [[ -f "$file" ]] && ! grep -q "release, $rustc_version\.\$" "$file"; then
     # Sizes and counts depend on the compiler (rustup's rustc vs Debian's on the fallback
     # route differ by up to ~35 % in the largest scan): compare like with like only.
@@ -202,4 +203,5 @@ else
     echo "budgets: $file missing; run scripts/budgets.sh --update" >&2
     status=1
 fi
+scripts/readme-budgets.py --check || status=1
 exit "$status"
