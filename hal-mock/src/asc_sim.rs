@@ -8,7 +8,7 @@ use firmware::protocol::{AscMessage, Message, TxSequence, ELEVATION_MAX_UDEG, MA
 
 use crate::serial::SharedLink;
 
-/// Period of the elevation frames [µs] (20 Hz).
+/// Period of the elevation frames \[µs\] (20 Hz).
 pub const ASC_PERIOD_US: u64 = 50_000;
 
 /// The simulated antenna servo controller.

@@ -30,7 +30,7 @@ pub enum CabinetFault {
     /// Every scan takes this much longer than nominal (overrun; beyond the watchdog time the
     /// board resets).
     SlowScan {
-        /// Extra execution time per scan [µs].
+        /// Extra execution time per scan \[µs\].
         extra_us: u32,
     },
 }
@@ -105,7 +105,7 @@ pub struct CabinetFaults {
     pub bit_error_rate: f64,
     /// The SRC downloads a bad offset table.
     pub bad_table_download: bool,
-    /// Extra execution time per scan [µs], 0 = none.
+    /// Extra execution time per scan \[µs\], 0 = none.
     pub slow_scan_extra_us: u32,
 }
 
@@ -135,7 +135,7 @@ impl CabinetFaults {
 /// One scheduled switching of a fault.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaultEvent {
-    /// Simulation time at which it takes effect [s].
+    /// Simulation time at which it takes effect \[s\].
     pub at_s: f64,
     /// The fault.
     pub fault: HilFault,
@@ -227,7 +227,7 @@ impl FaultSchedule {
         applied
     }
 
-    /// Time of the next event not yet applied [s], if any.
+    /// Time of the next event not yet applied \[s\], if any.
     pub fn next_event_s(&self) -> Option<f64> {
         self.events.get(self.next).map(|e| e.at_s)
     }

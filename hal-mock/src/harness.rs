@@ -27,17 +27,17 @@ pub enum AnalogInput {
 /// The signals of one drive cabinet, as seen at the controller board's connectors.
 #[derive(Clone, Debug)]
 pub struct Harness {
-    /// Simulation time [µs] since the start of the run (not wrapping; the clock wraps it).
+    /// Simulation time \[µs\] since the start of the run (not wrapping; the clock wraps it).
     pub time_us: u64,
-    /// Offset added to [`Harness::time_us`] before the clock wraps it to `u32` [µs], so a run
+    /// Offset added to [`Harness::time_us`] before the clock wraps it to `u32` \[µs\], so a run
     /// can start just before the wrap.
     pub clock_offset_us: u32,
-    /// Simulated execution time of the scan in progress [µs]: the clock reads the scan start on
+    /// Simulated execution time of the scan in progress \[µs\]: the clock reads the scan start on
     /// its first call of a scan and the start plus this on every later call.
     pub scan_exec_us: u32,
     /// Clock calls since the runner started the current scan.
     pub clock_calls_in_scan: u32,
-    /// The ADC inputs: six jack transducers [m] and the rotation encoder [deg].
+    /// The ADC inputs: six jack transducers \[m\] and the rotation encoder \[deg\].
     pub adc_inputs: [AnalogInput; ADC_CHANNELS],
     /// When set, the ADC's SPI bus reports an error on every transaction.
     pub adc_bus_fault: bool,
@@ -58,7 +58,7 @@ pub struct Harness {
     pub brakes_released: u8,
     /// Watchdog: time of the last feed [µs, simulation time].
     pub watchdog_last_feed_us: u64,
-    /// Watchdog timeout [µs]; a gap between feeds longer than this trips it.
+    /// Watchdog timeout \[µs\]; a gap between feeds longer than this trips it.
     pub watchdog_timeout_us: u64,
     /// Watchdog tripped (latched until the board is reset): the safety relay drops every
     /// enable and sets every brake, whatever the outputs say.
@@ -112,7 +112,7 @@ impl Harness {
         Rc::new(RefCell::new(self))
     }
 
-    /// The DAC output of channel `channel` [V] (0 for a channel that does not exist).
+    /// The DAC output of channel `channel` \[V\] (0 for a channel that does not exist).
     pub fn dac_volts(&self, channel: usize) -> f64 {
         self.dac_words
             .get(channel)

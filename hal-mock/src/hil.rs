@@ -53,14 +53,14 @@ pub type VirtualCabinet = Cabinet<
     MockWatchdog,
 >;
 
-/// The scan period [µs].
+/// The scan period \[µs\].
 pub const SCAN_PERIOD_US: u64 = 20_000;
 
-/// Boot time of the board after a watchdog reset [µs]. *Illustrative*: 100 ms (reset vector,
+/// Boot time of the board after a watchdog reset \[µs\]. *Illustrative*: 100 ms (reset vector,
 /// RAM init, settings validation); no scan runs meanwhile.
 pub const BOOT_US: u64 = 100_000;
 
-/// Simulated execution time of a normal scan [µs]. *Illustrative*: about 4,000 instructions on
+/// Simulated execution time of a normal scan \[µs\]. *Illustrative*: about 4,000 instructions on
 /// a Cortex-M4F at 100 MHz take 40 µs; 200 µs leaves room for the bus transfers.
 pub const NOMINAL_EXEC_US: u32 = 200;
 
@@ -264,7 +264,7 @@ pub struct Hil {
 }
 
 impl Hil {
-    /// A HIL of `plant` with `config`, the antenna following `elevation(t_s)` [deg].
+    /// A HIL of `plant` with `config`, the antenna following `elevation(t_s)` \[deg\].
     ///
     /// The plant is taken as it is (place its jacks first if it should not start at zero).
     pub fn new(
@@ -437,12 +437,12 @@ impl Hil {
         });
     }
 
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub fn time_s(&self) -> f64 {
         self.harness.borrow().time_us as f64 * 1e-6
     }
 
-    /// The antenna elevation now [deg].
+    /// The antenna elevation now \[deg\].
     pub fn elevation_deg(&self) -> f64 {
         (self.elevation)(self.time_s())
     }

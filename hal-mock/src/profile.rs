@@ -13,17 +13,17 @@ use crate::report::{CsvError, CsvTable};
 /// A rise-dwell-fall elevation pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PassProfile {
-    /// Elevation at the start and end of the pass [deg].
+    /// Elevation at the start and end of the pass \[deg\].
     pub low_deg: f64,
-    /// Highest elevation [deg].
+    /// Highest elevation \[deg\].
     pub high_deg: f64,
     /// Cruise rate of the rise and the fall [deg/s].
     pub rate_deg_per_s: f64,
     /// Acceleration into and out of the cruise [deg/s²].
     pub accel_deg_per_s2: f64,
-    /// Time at the low elevation before the rise starts [s].
+    /// Time at the low elevation before the rise starts \[s\].
     pub lead_in_s: f64,
-    /// Time at the top between rise and fall [s].
+    /// Time at the top between rise and fall \[s\].
     pub dwell_s: f64,
 }
 
@@ -39,7 +39,7 @@ impl PassProfile {
         dwell_s: 60.0,
     };
 
-    /// Duration of one ramp (rise or fall) [s].
+    /// Duration of one ramp (rise or fall) \[s\].
     pub fn ramp_s(&self) -> f64 {
         let d = (self.high_deg - self.low_deg).abs();
         let (v, a) = (self.rate_deg_per_s, self.accel_deg_per_s2);
@@ -51,7 +51,7 @@ impl PassProfile {
         }
     }
 
-    /// Duration of the whole pass [s].
+    /// Duration of the whole pass \[s\].
     pub fn duration_s(&self) -> f64 {
         self.lead_in_s + 2.0 * self.ramp_s() + self.dwell_s
     }
@@ -101,7 +101,7 @@ impl PassProfile {
         }
     }
 
-    /// Elevation at time `t_s` from the start of the pass [deg].
+    /// Elevation at time `t_s` from the start of the pass \[deg\].
     pub fn elevation_deg(&self, t_s: f64) -> f64 {
         let ramp = self.ramp_s();
         let rise_start = self.lead_in_s;
@@ -118,7 +118,7 @@ impl PassProfile {
         }
     }
 
-    /// Time at the middle of the dwell at the top [s].
+    /// Time at the middle of the dwell at the top \[s\].
     pub fn top_middle_s(&self) -> f64 {
         self.lead_in_s + self.ramp_s() + 0.5 * self.dwell_s
     }
@@ -128,14 +128,14 @@ impl PassProfile {
 /// rate budget, the cruise rate of [`PassProfile::TRACK`].
 pub const MAX_ELEVATION_RATE_DEG_PER_S: f64 = 0.25;
 
-/// Longest pass [s]: one day. Longer runs add nothing a day does not show and their CSV grows
+/// Longest pass \[s\]: one day. Longer runs add nothing a day does not show and their CSV grows
 /// without bound.
 pub const MAX_PASS_S: f64 = 86_400.0;
 
 /// Most samples in a profile file.
 pub const MAX_PROFILE_POINTS: usize = 100_000;
 
-/// Time before the focus error counts [s]: start-up, table download and the auto-mode request
+/// Time before the focus error counts \[s\]: start-up, table download and the auto-mode request
 /// take about 2 s; the default pass holds still for its 5 s lead-in.
 pub const WINDOW_START_S: f64 = 5.0;
 
@@ -214,12 +214,12 @@ impl SampledProfile {
         Ok(out)
     }
 
-    /// Time of the last sample [s].
+    /// Time of the last sample \[s\].
     pub fn duration_s(&self) -> f64 {
         self.t_s.last().copied().unwrap_or(0.0)
     }
 
-    /// Elevation at `t_s` [deg].
+    /// Elevation at `t_s` \[deg\].
     pub fn elevation_deg(&self, t_s: f64) -> f64 {
         let i = self.t_s.partition_point(|&t| t <= t_s);
         match (i.checked_sub(1), self.t_s.get(i)) {
@@ -232,7 +232,7 @@ impl SampledProfile {
         }
     }
 
-    /// Time of the highest elevation (the first, if it is held) [s].
+    /// Time of the highest elevation (the first, if it is held) \[s\].
     pub fn top_s(&self) -> f64 {
         let mut best = (0.0, f64::NEG_INFINITY);
         for (&t, &e) in self.t_s.iter().zip(&self.elevation_deg) {
@@ -254,7 +254,7 @@ pub enum Elevation {
 }
 
 impl Elevation {
-    /// Elevation at `t_s` [deg].
+    /// Elevation at `t_s` \[deg\].
     pub fn elevation_deg(&self, t_s: f64) -> f64 {
         match self {
             Elevation::Pass(p) => p.elevation_deg(t_s),
@@ -262,7 +262,7 @@ impl Elevation {
         }
     }
 
-    /// Duration [s].
+    /// Duration \[s\].
     pub fn duration_s(&self) -> f64 {
         match self {
             Elevation::Pass(p) => p.duration_s(),
@@ -274,7 +274,7 @@ impl Elevation {
 /// A feed change during the pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FeedChange {
-    /// When the SRC selects the new feed [s].
+    /// When the SRC selects the new feed \[s\].
     pub at_s: f64,
     /// The feed cone selected (1..=3).
     pub to: u8,
@@ -289,7 +289,7 @@ pub struct PassPlan {
     pub feed_start: u8,
     /// The feed change, if any.
     pub feed_change: Option<FeedChange>,
-    /// Start of the focus-error measurement [s].
+    /// Start of the focus-error measurement \[s\].
     pub window_start_s: f64,
     /// Named times of the pass (rise, top, fall), for plot markers.
     pub milestones: Vec<(f64, &'static str)>,
@@ -331,7 +331,7 @@ impl PassPlan {
         }
     }
 
-    /// Duration [s].
+    /// Duration \[s\].
     pub fn duration_s(&self) -> f64 {
         self.elevation.duration_s()
     }

@@ -206,7 +206,7 @@ impl Serialize for Check {
 /// An interlock appearing or going away, as the controller reported it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct InterlockEvent {
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub t_s: f64,
     /// Interlock name (the controller's).
     pub name: String,

@@ -26,7 +26,7 @@ pub type SharedLink = Rc<RefCell<Link>>;
 /// Impairments of one link (both directions).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinkConfig {
-    /// Fixed transport latency [µs].
+    /// Fixed transport latency \[µs\].
     pub latency_us: u64,
     /// Line rate [bit/s], 10 bits per byte; 0 = bytes arrive together.
     pub baud: u32,

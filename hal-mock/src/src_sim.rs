@@ -104,15 +104,15 @@ pub fn table_from_csv(text: &str) -> Result<Vec<TablePoint>, CsvError> {
 /// How the SRC behaves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SrcConfig {
-    /// Period of the position command [µs] (50 Hz).
+    /// Period of the position command \[µs\] (50 Hz).
     pub period_us: u64,
-    /// Time to wait for an acknowledgement before sending a control message again [µs].
+    /// Time to wait for an acknowledgement before sending a control message again \[µs\].
     pub ack_timeout_us: u64,
     /// Sends of one control message before the SRC gives up on it.
     pub max_attempts: u32,
     /// First sequence number (any: the SRDC's guard accepts the first frame it sees).
     pub first_seq: u16,
-    /// Least time between two mode requests [µs].
+    /// Least time between two mode requests \[µs\].
     pub mode_retry_us: u64,
     /// While nothing waits for an acknowledgement, decode the SRDC's frames only every this
     /// many ticks (the status display of an SRC refreshes at a few hertz; the skipped frames

@@ -17,48 +17,48 @@ use crate::position_loop::{
 };
 use crate::rate_loop::{dc_gain_rad_per_s_per_v, input, output, rate_loop, RateLoopOptions};
 
-/// The four step sizes of the article [m]: Fig. 11 (0.0001) and the measurements of Sec. V.C.
+/// The four step sizes of the article \[m\]: Fig. 11 (0.0001) and the measurements of Sec. V.C.
 pub const STEP_SIZES_M: [f64; 4] = [0.0000254, 0.0001, 0.000254, 0.00254];
-/// Length of the simulated step responses [s].
+/// Length of the simulated step responses \[s\].
 pub const STEP_DURATION_S: f64 = 4.0;
-/// Output grid of the simulated step responses [s].
+/// Output grid of the simulated step responses \[s\].
 pub const STEP_GRID_S: f64 = 0.001;
 
-/// Rate-loop figures (Fig. 7), command [V] to motor speed [rad/s].
+/// Rate-loop figures (Fig. 7), command \[V\] to motor speed [rad/s].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RateLoopFigures {
-    /// |H| at DC [dB].
+    /// |H| at DC \[dB\].
     pub dc_gain_db: f64,
-    /// First frequency where |H| falls through −3 dB absolute [Hz].
+    /// First frequency where |H| falls through −3 dB absolute \[Hz\].
     pub bandwidth_hz: Option<f64>,
-    /// Phase at that frequency [deg] (unwrapped from 0 at DC).
+    /// Phase at that frequency \[deg\] (unwrapped from 0 at DC).
     pub phase_at_bandwidth_deg: Option<f64>,
-    /// Frequency of the largest local maximum of |H| between 1 and 100 Hz [Hz].
+    /// Frequency of the largest local maximum of |H| between 1 and 100 Hz \[Hz\].
     pub resonance_hz: Option<f64>,
-    /// Its height relative to the DC gain [dB].
+    /// Its height relative to the DC gain \[dB\].
     pub resonance_rel_dc_db: Option<f64>,
 }
 
 /// Position-loop figures (Fig. 10, 11), position command to transducer position.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PositionLoopFigures {
-    /// |T| at DC [dB].
+    /// |T| at DC \[dB\].
     pub dc_gain_db: f64,
-    /// First frequency where |T| falls through −3 dB [Hz].
+    /// First frequency where |T| falls through −3 dB \[Hz\].
     pub bandwidth_hz: Option<f64>,
-    /// Smallest gain margin over all phase crossovers [dB].
+    /// Smallest gain margin over all phase crossovers \[dB\].
     pub gain_margin_db: Option<f64>,
-    /// Phase margin at the main (first) gain crossover [deg].
+    /// Phase margin at the main (first) gain crossover \[deg\].
     pub phase_margin_deg: Option<f64>,
-    /// Main gain crossover [Hz].
+    /// Main gain crossover \[Hz\].
     pub gain_crossover_hz: Option<f64>,
-    /// Phase crossover with the smallest gain margin [Hz].
+    /// Phase crossover with the smallest gain margin \[Hz\].
     pub phase_crossover_hz: Option<f64>,
     /// All crossings of the loop transfer (to show that aliased modes add none).
     pub crossings: Margins,
-    /// Largest local maximum of |T| between 1 Hz and Nyquist [Hz].
+    /// Largest local maximum of |T| between 1 Hz and Nyquist \[Hz\].
     pub resonance_hz: Option<f64>,
-    /// Its height relative to DC [dB].
+    /// Its height relative to DC \[dB\].
     pub resonance_rel_dc_db: Option<f64>,
     /// Largest closed-loop pole modulus (< 1: stable).
     pub spectral_radius: f64,
@@ -68,16 +68,16 @@ pub struct PositionLoopFigures {
     pub steps: Vec<StepMetrics>,
 }
 
-/// A Bode series: frequency [Hz], magnitude [dB], unwrapped phase [deg].
+/// A Bode series: frequency \[Hz\], magnitude \[dB\], unwrapped phase \[deg\].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Bode {
     /// Name of the variant.
     pub name: String,
-    /// Frequencies [Hz].
+    /// Frequencies \[Hz\].
     pub f_hz: Vec<f64>,
-    /// Magnitude [dB].
+    /// Magnitude \[dB\].
     pub mag_db: Vec<f64>,
-    /// Phase [deg], unwrapped.
+    /// Phase \[deg\], unwrapped.
     pub phase_deg: Vec<f64>,
 }
 
@@ -116,7 +116,7 @@ pub struct PaperReport {
     pub position_loop_variants: Vec<Variant<PositionLoopFigures>>,
     /// Fitted Kp for the article's 0.5 Hz bandwidth.
     pub fitted: Option<FittedGain>,
-    /// Open-loop natural frequencies of the jack [Hz] with damping ratios.
+    /// Open-loop natural frequencies of the jack \[Hz\] with damping ratios.
     pub natural_frequencies: Vec<(f64, f64)>,
     /// Rate-loop DC gain in closed form [rad/s per V].
     pub rate_loop_dc_rad_per_s_per_v: f64,

@@ -28,7 +28,7 @@ use crate::rate_loop::{rate_loop, AmplifierModel, RateLoopOptions};
 /// Size of the drive's state vector: the 7 states of eq. 23a and the amplifier lag state
 /// (unused and held at 0 without the lag).
 pub const DRIVE_STATES: usize = 8;
-/// Index of the amplifier lag state (its output voltage [V]).
+/// Index of the amplifier lag state (its output voltage \[V\]).
 pub const AMP_STATE: usize = 7;
 
 /// The constants of one jack drive that a step computes with outside its matrices (the sampled
@@ -42,9 +42,9 @@ pub struct DriveConstants {
     pub kr: f64,
     /// Back-EMF constant Kb [V s/rad] (Table 2).
     pub kb: f64,
-    /// Armature resistance Ra [Ω] (Table 2).
+    /// Armature resistance Ra \[Ω\] (Table 2).
     pub ra: f64,
-    /// Armature inductance La [H] (Table 2).
+    /// Armature inductance La \[H\] (Table 2).
     pub la: f64,
     /// Torque constant Kt [N m/A] (Table 2).
     pub kt: f64,
@@ -64,7 +64,7 @@ pub struct DriveConstants {
     pub nj: f64,
     /// Rate-loop input per DAC volt [rad/s per V] (article.toml `[hil]`).
     pub dac_rad_per_s_per_v: f64,
-    /// DAC full scale [V]: commands are clamped to ±this (Table 4's ±10 V input).
+    /// DAC full scale \[V\]: commands are clamped to ±this (Table 4's ±10 V input).
     pub full_scale_v: f64,
 }
 
@@ -98,9 +98,9 @@ pub struct DriveOptions {
     pub amplifier: AmplifierModel,
     /// Motor static friction (Table 2 Tf) on the motor shaft.
     pub static_friction: bool,
-    /// Armature voltage limit ±V [V] (e.g. the bus voltage).
+    /// Armature voltage limit ±V \[V\] (e.g. the bus voltage).
     pub voltage_limit_v: Option<f64>,
-    /// Armature current limit ±A [A] (e.g. peak torque / Kt).
+    /// Armature current limit ±A \[A\] (e.g. peak torque / Kt).
     pub current_limit_a: Option<f64>,
 }
 
@@ -330,7 +330,7 @@ impl Drive {
         va
     }
 
-    /// The sub-step [s].
+    /// The sub-step \[s\].
     pub fn dt_s(&self) -> f64 {
         self.dt_s
     }
@@ -345,7 +345,7 @@ impl Drive {
         self.opts
     }
 
-    /// Subreflector travel xo of this jack [m].
+    /// Subreflector travel xo of this jack \[m\].
     pub fn xo_m(&self) -> f64 {
         self.x[state::X_O]
     }
@@ -360,22 +360,22 @@ impl Drive {
         self.x[state::OMEGA_M]
     }
 
-    /// Motor angle θm [rad].
+    /// Motor angle θm \[rad\].
     pub fn theta_m_rad(&self) -> f64 {
         self.x[state::THETA_M]
     }
 
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub fn ia_a(&self) -> f64 {
         self.x[state::I_A]
     }
 
-    /// Resolver feedback voltage Kr·ωm [V].
+    /// Resolver feedback voltage Kr·ωm \[V\].
     pub fn resolver_v(&self) -> f64 {
         self.k.kr * self.x[state::OMEGA_M]
     }
 
-    /// Armature voltage applied over the last sub-step [V] (at its start, for the exact modes).
+    /// Armature voltage applied over the last sub-step \[V\] (at its start, for the exact modes).
     pub fn armature_voltage_v(&self) -> f64 {
         match (self.mode, self.opts.amplifier) {
             (Mode::Sampled, _) => self.last_va_v,
@@ -386,7 +386,7 @@ impl Drive {
         }
     }
 
-    /// Force of the jackscrew spring on the travel coordinate, Nj·Kj·(θc − Nj·xo) [N]
+    /// Force of the jackscrew spring on the travel coordinate, Nj·Kj·(θc − Nj·xo) \[N\]
     /// (what the drive train pushes the moving mass with; see eq. 15).
     pub fn spring_force_n(&self) -> f64 {
         self.k.nj * self.k.kj * (self.x[state::THETA_C] - self.k.nj * self.x[state::X_O])

@@ -11,7 +11,7 @@ use std::f64::consts::PI;
 
 use crate::lti::C64;
 
-/// `n` frequencies [Hz] evenly spaced in log from `f_lo_hz` to `f_hi_hz` (both included).
+/// `n` frequencies \[Hz\] evenly spaced in log from `f_lo_hz` to `f_hi_hz` (both included).
 pub fn log_grid(f_lo_hz: f64, f_hi_hz: f64, n: usize) -> Vec<f64> {
     let n = n.max(2);
     let (a, b) = (f_lo_hz.ln(), f_hi_hz.ln());
@@ -24,9 +24,9 @@ pub fn log_grid(f_lo_hz: f64, f_hi_hz: f64, n: usize) -> Vec<f64> {
 /// half-width, both in Hz.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mode {
-    /// Frequency of the peak [Hz].
+    /// Frequency of the peak \[Hz\].
     pub f_hz: f64,
-    /// Half-power half-width [Hz] (ζ·fn for a continuous mode).
+    /// Half-power half-width \[Hz\] (ζ·fn for a continuous mode).
     pub half_width_hz: f64,
 }
 
@@ -78,7 +78,7 @@ pub fn refine_grid(base: &[f64], modes: &[Mode]) -> Vec<f64> {
     g
 }
 
-/// Magnitude [dB] of a complex response.
+/// Magnitude \[dB\] of a complex response.
 pub fn db(h: C64) -> f64 {
     20.0 * h.norm().log10()
 }
@@ -198,9 +198,9 @@ pub fn unwrapped_phase_deg(h: &[C64]) -> Vec<f64> {
 /// A crossing found by [`margins`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Crossing {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub f_hz: f64,
-    /// Phase margin [deg] at a gain crossover, or gain margin [dB] at a phase crossover.
+    /// Phase margin \[deg\] at a gain crossover, or gain margin \[dB\] at a phase crossover.
     pub margin: f64,
 }
 
@@ -211,17 +211,17 @@ pub struct Margins {
     /// `180° + arg L` wrapped to (−180°, 180°].
     pub gain_crossovers: Vec<Crossing>,
     /// Every phase crossover (arg L = −180°: Im L changes sign with Re L < 0), with its gain
-    /// margin `−20 log₁₀|L|` [dB].
+    /// margin `−20 log₁₀|L|` \[dB\].
     pub phase_crossovers: Vec<Crossing>,
 }
 
 impl Margins {
-    /// Phase margin at the first (main) gain crossover [deg].
+    /// Phase margin at the first (main) gain crossover \[deg\].
     pub fn phase_margin_deg(&self) -> Option<f64> {
         self.gain_crossovers.first().map(|c| c.margin)
     }
 
-    /// The smallest gain margin over all phase crossovers [dB] (the distance to instability).
+    /// The smallest gain margin over all phase crossovers \[dB\] (the distance to instability).
     pub fn gain_margin_db(&self) -> Option<f64> {
         self.phase_crossovers
             .iter()
@@ -229,7 +229,7 @@ impl Margins {
             .reduce(f64::min)
     }
 
-    /// Frequency of the phase crossover with the smallest gain margin [Hz].
+    /// Frequency of the phase crossover with the smallest gain margin \[Hz\].
     pub fn phase_crossover_hz(&self) -> Option<f64> {
         self.phase_crossovers
             .iter()
@@ -237,7 +237,7 @@ impl Margins {
             .map(|c| c.f_hz)
     }
 
-    /// The smallest phase margin over all gain crossovers [deg].
+    /// The smallest phase margin over all gain crossovers \[deg\].
     pub fn worst_phase_margin_deg(&self) -> Option<f64> {
         self.gain_crossovers
             .iter()

@@ -34,7 +34,7 @@ pub struct DiscreteLti {
     pub c: DMatrix<f64>,
     /// Feed-through.
     pub d: DMatrix<f64>,
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub dt_s: f64,
 }
 

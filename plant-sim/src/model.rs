@@ -1,15 +1,15 @@
 //! The article's continuous single-jack model, eq. 17-25.
 //!
-//! States (eq. 23a): `[θm, ωm, θc, ωc, xo, ωo, Ia]` — motor angle [rad] and speed [rad/s],
-//! coupling angle [rad] and speed [rad/s], subreflector travel [m] and speed [m/s], armature
-//! current [A]. Input: armature voltage Va [V] (eq. 25a). Outputs in the order of the C matrix
+//! States (eq. 23a): `[θm, ωm, θc, ωc, xo, ωo, Ia]` — motor angle \[rad\] and speed [rad/s],
+//! coupling angle \[rad\] and speed [rad/s], subreflector travel \[m\] and speed [m/s], armature
+//! current \[A\]. Input: armature voltage Va \[V\] (eq. 25a). Outputs in the order of the C matrix
 //! of eq. 25b: `[xo, ωo, ωm, Ia]`. (Eq. 23b lists them as `[ωm, xo, ωo, Ia]`; the C matrix
 //! printed in eq. 25b is taken as the definition.)
 //!
 //! Constants: Je = Jm + Jg, Ke = KgKc/(Kg+Kc), Dm = the motor's viscous damping (Table 2, F_i),
 //! Nj = 2π·2667 rad/m, Ms = (6300 + 4300 kg)/jacks of the axis + 280 kg.
 //!
-//! **Extension (not in the article):** a second input, an external force F_load [N] on the
+//! **Extension (not in the article):** a second input, an external force F_load \[N\] on the
 //! moving mass, acting along +xo. Eq. 15 becomes `(Nj²Jj + Ms)ẍo + Nj²Kj·xo − NjKj·θc = F_load`,
 //! so B gains a column `1/(Nj²Jj + Ms)` on the ωo row. With F_load = 0 this is exactly the
 //! article's model. (Dividing eq. 14 by 1/Nj shows the force enters with the same 1/(Nj²Jj+Ms)
@@ -27,39 +27,39 @@ pub const OUTPUTS: usize = 4;
 
 /// State indices (eq. 23a).
 pub mod state {
-    /// Motor angle θm [rad].
+    /// Motor angle θm \[rad\].
     pub const THETA_M: usize = 0;
     /// Motor speed ωm [rad/s].
     pub const OMEGA_M: usize = 1;
-    /// Coupling angle θc [rad].
+    /// Coupling angle θc \[rad\].
     pub const THETA_C: usize = 2;
     /// Coupling speed ωc [rad/s].
     pub const OMEGA_C: usize = 3;
-    /// Subreflector travel xo [m].
+    /// Subreflector travel xo \[m\].
     pub const X_O: usize = 4;
     /// Subreflector speed ωo [m/s] (the article's name for ẋo).
     pub const OMEGA_O: usize = 5;
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub const I_A: usize = 6;
 }
 
 /// Output indices (rows of C, eq. 25b).
 pub mod output {
-    /// Subreflector travel xo [m].
+    /// Subreflector travel xo \[m\].
     pub const X_O: usize = 0;
     /// Subreflector speed ωo [m/s].
     pub const OMEGA_O: usize = 1;
     /// Motor speed ωm [rad/s].
     pub const OMEGA_M: usize = 2;
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub const I_A: usize = 3;
 }
 
 /// Input indices of [`JackModel::lti`].
 pub mod input {
-    /// Armature voltage Va [V] (the article's only input).
+    /// Armature voltage Va \[V\] (the article's only input).
     pub const V_A: usize = 0;
-    /// External force on the moving mass F_load [N] (extension).
+    /// External force on the moving mass F_load \[N\] (extension).
     pub const F_LOAD: usize = 1;
 }
 
@@ -76,9 +76,9 @@ pub struct JackModel {
     pub c: SMatrix<f64, OUTPUTS, STATES>,
     /// The axis whose jack this is.
     pub axis: Axis,
-    /// Moving mass Ms [kg].
+    /// Moving mass Ms \[kg\].
     pub moving_mass_kg: f64,
-    /// Translational inertia of eq. 15, Nj²Jj + Ms [kg].
+    /// Translational inertia of eq. 15, Nj²Jj + Ms \[kg\].
     pub effective_mass_kg: f64,
     params: Params,
 }
@@ -167,7 +167,7 @@ impl JackModel {
         }
     }
 
-    /// Stored energy [J]: kinetic ½Je·ωm² + ½Jc·ωc² + ½(Nj²Jj+Ms)·ωo², elastic
+    /// Stored energy \[J\]: kinetic ½Je·ωm² + ½Jc·ωc² + ½(Nj²Jj+Ms)·ωo², elastic
     /// ½Ke(θm/Ng − θc)² + ½Kj(θc − Nj·xo)², and magnetic ½La·Ia² weighted by Kt/Kb.
     ///
     /// The weight is needed because Table 2 gives Kt = 0.85 N m/A rms but Kb = 0.49 V rms s/rad

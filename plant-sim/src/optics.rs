@@ -31,18 +31,18 @@ use serde::{Deserialize, Serialize};
 
 /// Speed of light [m/s].
 pub const C_M_PER_S: f64 = 299_792_458.0;
-/// X-band downlink of the DSN [Hz].
+/// X-band downlink of the DSN \[Hz\].
 pub const X_BAND_HZ: f64 = 8.4e9;
-/// Ka-band downlink of the DSN [Hz].
+/// Ka-band downlink of the DSN \[Hz\].
 pub const KA_BAND_HZ: f64 = 32.0e9;
 
 /// `[optics]`: the classical-Cassegrain equivalent of the antenna (illustrative).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OpticsParams {
-    /// Main reflector diameter D [m].
+    /// Main reflector diameter D \[m\].
     pub main_diameter_m: f64,
-    /// Main reflector focal length F [m].
+    /// Main reflector focal length F \[m\].
     pub focal_length_m: f64,
     /// Subreflector magnification M.
     pub magnification: f64,
@@ -66,12 +66,12 @@ impl OpticsParams {
         Ok(())
     }
 
-    /// Edge angle of the main reflector ψ_e [rad].
+    /// Edge angle of the main reflector ψ_e \[rad\].
     pub fn edge_angle_rad(&self) -> f64 {
         2.0 * (self.main_diameter_m / (4.0 * self.focal_length_m)).atan()
     }
 
-    /// Edge angle at the feed θ_e [rad].
+    /// Edge angle at the feed θ_e \[rad\].
     pub fn feed_edge_angle_rad(&self) -> f64 {
         2.0 * ((0.5 * self.edge_angle_rad()).tan() / self.magnification).atan()
     }
@@ -118,7 +118,7 @@ impl DefocusGain {
         }
     }
 
-    /// Variance of the path error [m²] for an axial error `axial_m` and a lateral error of
+    /// Variance of the path error \[m²\] for an axial error `axial_m` and a lateral error of
     /// magnitude `lateral_m`.
     pub fn path_variance_m2(&self, axial_m: f64, lateral_m: f64) -> f64 {
         self.axial * axial_m * axial_m + self.lateral * lateral_m * lateral_m

@@ -295,7 +295,7 @@ impl Params {
         self.drivetrain.gear_ratio * self.nj_rad_per_m()
     }
 
-    /// Moving mass Ms of one jack of `axis` [kg]: (subreflector + torus) / jacks of the axis,
+    /// Moving mass Ms of one jack of `axis` \[kg\]: (subreflector + torus) / jacks of the axis,
     /// plus the 280 kg of spindle, motor, gearbox, clutch and universal joint.
     pub fn moving_mass_kg(&self, axis: Axis) -> f64 {
         let shared = self.positioner.subreflector_mass_kg + self.positioner.torus_mass_kg;

@@ -1,7 +1,7 @@
 //! The sampled position loop of Fig. 6 and its step responses.
 //!
-//! Every `T` = 0.02 s the loop samples the transducer (unity feedback, xo [m]), forms the error
-//! `e = r − xo` [m], multiplies by Kp = 10 1/s to a linear speed demand [m/s], optionally limits
+//! Every `T` = 0.02 s the loop samples the transducer (unity feedback, xo \[m\]), forms the error
+//! `e = r − xo` \[m\], multiplies by Kp = 10 1/s to a linear speed demand [m/s], optionally limits
 //! its magnitude (0.00127 m/s) and its change per sample (0.025 m/s² · T), and turns it into the
 //! motor-rate command `u = demand · Ng · Nj` [rad/s "as volts"], held until the next sample
 //! (zero-order hold) and applied to the rate loop of [`crate::rate_loop`]. By default the new
@@ -52,9 +52,9 @@ pub struct PositionLoopOptions {
 pub enum SimError {
     /// The output grid must be positive and divide the loop sample time.
     BadGrid {
-        /// Requested grid [s].
+        /// Requested grid \[s\].
         grid_s: f64,
-        /// Loop sample time [s].
+        /// Loop sample time \[s\].
         sample_s: f64,
     },
     /// Duration must be positive and finite.
@@ -84,17 +84,17 @@ impl std::error::Error for SimError {}
 /// A simulated step response on a uniform grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepResponse {
-    /// Step size r [m].
+    /// Step size r \[m\].
     pub size_m: f64,
-    /// Sample instants [s], from 0.
+    /// Sample instants \[s\], from 0.
     pub t_s: Vec<f64>,
-    /// Subreflector travel xo [m].
+    /// Subreflector travel xo \[m\].
     pub x_m: Vec<f64>,
     /// Motor speed ωm [rad/s].
     pub omega_m_rad_per_s: Vec<f64>,
-    /// Armature voltage Va [V].
+    /// Armature voltage Va \[V\].
     pub va_v: Vec<f64>,
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub ia_a: Vec<f64>,
     /// Linear speed demand after the limits [m/s].
     pub demand_m_per_s: Vec<f64>,
@@ -103,24 +103,24 @@ pub struct StepResponse {
 /// Step metrics in the article's terms.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StepMetrics {
-    /// Step size [m].
+    /// Step size \[m\].
     pub size_m: f64,
     /// With the speed and acceleration limits.
     pub limited: bool,
-    /// 2 % settling time [s]: the first grid instant after which |xo − r| ≤ 0.02·|r| for good
+    /// 2 % settling time \[s\]: the first grid instant after which |xo − r| ≤ 0.02·|r| for good
     /// (None if it does not settle within the run).
     pub settling_s: Option<f64>,
     /// Overshoot above r [% of r] (0 if none).
     pub overshoot_pct: f64,
-    /// 10 %-90 % rise time [s], interpolated between grid points.
+    /// 10 %-90 % rise time \[s\], interpolated between grid points.
     pub rise_time_s: Option<f64>,
     /// Peak |ωm| [r/min].
     pub peak_motor_speed_rpm: f64,
-    /// Peak |Va| [V] (the linear model does not limit it).
+    /// Peak |Va| \[V\] (the linear model does not limit it).
     pub peak_armature_v: f64,
-    /// Peak |Ia| [A].
+    /// Peak |Ia| \[A\].
     pub peak_current_a: f64,
-    /// |xo − r| at the end of the run [m].
+    /// |xo − r| at the end of the run \[m\].
     pub final_error_m: f64,
 }
 
@@ -173,12 +173,12 @@ impl PositionLoop {
         self.axis
     }
 
-    /// Loop gain from position error [m] to rate command: Kp·Ng·Nj [rad/s per m].
+    /// Loop gain from position error \[m\] to rate command: Kp·Ng·Nj [rad/s per m].
     pub fn loop_gain(&self) -> f64 {
         self.params.loops.position_gain_per_s * self.params.motor_rad_per_m()
     }
 
-    /// Sample time T [s].
+    /// Sample time T \[s\].
     pub fn sample_s(&self) -> f64 {
         self.params.loops.position_sample_s
     }

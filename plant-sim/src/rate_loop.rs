@@ -1,7 +1,7 @@
 //! The rate loop of Fig. 5: servo amplifier, motor and drive train, resolver feedback.
 //!
 //! The amplifier is a DC gain Ka = 0.45 V/V (Table 4; Sec. IV.A: "modeled as a DC gain") from
-//! its input, command minus resolver feedback [V], to the armature voltage:
+//! its input, command minus resolver feedback \[V\], to the armature voltage:
 //! `Va = Ka·(u − Kr·ωm)` with Kr = 8 V per 3600 r/min = 0.02122 V s/rad. The command `u` is,
 //! as in Fig. 5 and 6, a motor-rate command in rad/s fed in "as volts" (Fig. 6 feeds
 //! Kp·e·Ng·Nj straight in). Options, both off in the article's analysis:
@@ -43,21 +43,21 @@ pub struct RateLoopOptions {
 pub mod input {
     /// Rate command u [V, i.e. rad/s "as volts"] at the amplifier's summing junction.
     pub const COMMAND_V: usize = 0;
-    /// External load force on the moving mass [N] (extension, see [`crate::model`]).
+    /// External load force on the moving mass \[N\] (extension, see [`crate::model`]).
     pub const F_LOAD: usize = 1;
 }
 
 /// Output indices of the rate-loop system: those of eq. 25b, then the armature voltage.
 pub mod output {
-    /// Subreflector travel xo [m].
+    /// Subreflector travel xo \[m\].
     pub const X_O: usize = 0;
     /// Subreflector speed ωo [m/s].
     pub const OMEGA_O: usize = 1;
     /// Motor speed ωm [rad/s] (what Fig. 7 plots, as resolver volts).
     pub const OMEGA_M: usize = 2;
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub const I_A: usize = 3;
-    /// Armature voltage Va [V].
+    /// Armature voltage Va \[V\].
     pub const V_A: usize = 4;
 }
 
@@ -140,7 +140,7 @@ pub fn rate_loop(params: &Params, axis: Axis, opts: RateLoopOptions) -> Lti {
     Lti { a, b, c, d }
 }
 
-/// The DC gain of the rate loop from command [V] to motor speed [rad/s], in closed form:
+/// The DC gain of the rate loop from command \[V\] to motor speed [rad/s], in closed form:
 /// `Ka / (Kb + Ka·Kr + Ra·Dm/Kt)` (steady rotation: the springs carry no torque, so the motor
 /// current only covers viscous damping).
 pub fn dc_gain_rad_per_s_per_v(params: &Params) -> f64 {

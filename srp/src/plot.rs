@@ -16,7 +16,7 @@ use hal_mock::scenario::outcome::{Line, LineStyle, Marker, Panel, PlotSpec};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-/// Width of every plot [px].
+/// Width of every plot \[px\].
 pub const WIDTH_PX: u32 = 1200;
 /// Height of one weight unit of a panel [px].
 const UNIT_PX: u32 = 170;

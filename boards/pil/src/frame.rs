@@ -154,7 +154,7 @@ pub enum TargetFrame {
 pub struct Hello {
     /// [`FORMAT_VERSION`] of the target's build.
     pub version: u16,
-    /// SysTick clock [Hz].
+    /// SysTick clock \[Hz\].
     pub core_clock_hz: u32,
     /// SysTick ticks taken by a loop of [`Hello::calib_instructions`] instructions.
     pub calib_ticks: u32,
@@ -220,11 +220,11 @@ pub struct Final {
     /// Scans the target ran since its last boot.
     pub scans: u32,
     /// Stack in use when the scan loop starts: `main`'s frame, which holds the controller and
-    /// cabinet state [bytes].
+    /// cabinet state \[bytes\].
     pub stack_main_frame_bytes: u32,
     /// Deepest stack from the board's start-up to the scan loop [bytes, from the top].
     pub stack_startup_bytes: u32,
-    /// Deepest stack below the scan loop over every scan, exception frames included [bytes].
+    /// Deepest stack below the scan loop over every scan, exception frames included \[bytes\].
     pub stack_scan_bytes: u32,
 }
 

@@ -278,7 +278,7 @@ impl TargetProcess {
         }
     }
 
-    /// CPU time the process has used so far, user + system [s] (Linux; `None` elsewhere).
+    /// CPU time the process has used so far, user + system \[s\] (Linux; `None` elsewhere).
     pub fn cpu_s(&self) -> Option<f64> {
         let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.pid)).ok()?;
         // Fields after the command name (which is in parentheses and may hold spaces).

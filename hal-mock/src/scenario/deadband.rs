@@ -23,9 +23,9 @@ use crate::report::{Check, TimeSeries};
 
 /// Ramp rate of the slow-ramp case [m/s] (0.03 mm/s).
 pub const RAMP_M_PER_S: f64 = 3.0e-5;
-/// Ramp duration [s].
+/// Ramp duration \[s\].
 pub const RAMP_S: f64 = 60.0;
-/// The article's deadband [m].
+/// The article's deadband \[m\].
 pub const ARTICLE_DEADBAND_M: f64 = 0.00127;
 
 fn ramp(t: f64) -> f64 {

@@ -37,18 +37,18 @@ use crate::faults::{CabinetFault, FaultSchedule, HilFault, PlantFault};
 use crate::hil::{table_from_plant, Hil, HilConfig};
 use crate::report::{Check, InterlockEvent, TimeSeries};
 
-/// Fault switched on [s].
+/// Fault switched on \[s\].
 pub const FAULT_AT_S: f64 = 20.0;
-/// Fault switched off (repaired) [s].
+/// Fault switched off (repaired) \[s\].
 pub const REPAIR_AT_S: f64 = 26.0;
-/// SRC acknowledges [s].
+/// SRC acknowledges \[s\].
 pub const ACK_AT_S: f64 = 28.0;
-/// End of the run [s].
+/// End of the run \[s\].
 pub const END_S: f64 = 50.0;
-/// Start of the tracking check at the end [s].
+/// Start of the tracking check at the end \[s\].
 pub const RESUME_CHECK_FROM_S: f64 = 40.0;
 
-/// Detection limit of a fault the input image shows directly [s]: detection times are counted
+/// Detection limit of a fault the input image shows directly \[s\]: detection times are counted
 /// from the first scan whose inputs were sampled with the fault acting, so such a fault must
 /// trip in that very scan (0 s).
 pub const ONE_SCAN_S: f64 = 1e-6;
@@ -60,14 +60,14 @@ pub enum Expect {
     Latch {
         /// Acceptable bits.
         any_of: Interlocks,
-        /// Detection time limit [s].
+        /// Detection time limit \[s\].
         within_s: f64,
     },
     /// A non-latching interlock (any of these bits) becomes active within `within_s`.
     Inhibit {
         /// Acceptable bits.
         any_of: Interlocks,
-        /// Detection time limit [s].
+        /// Detection time limit \[s\].
         within_s: f64,
     },
     /// No safety interlock at all; frames are refused (the link's error counter rises).
@@ -75,7 +75,7 @@ pub enum Expect {
     /// The board's hardware watchdog trips within `within_s` (the safety relay opens, the
     /// board restarts with a fresh controller and the SRC downloads the table again).
     Reset {
-        /// Detection time limit [s].
+        /// Detection time limit \[s\].
         within_s: f64,
     },
 }

@@ -19,14 +19,14 @@ use super::outcome::{Line, LineStyle, Panel};
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::report::{Check, TimeSeries};
 
-/// Time allowed for a feed change [s]: the longest route the rotation limits leave between two
+/// Time allowed for a feed change \[s\]: the longest route the rotation limits leave between two
 /// feeds of the default settings is 240 deg (feed 1 at −120° to feed 3 at +120° cannot pass
 /// through ±180° inside ±185°), 60 s at 4 deg/s plus 4 s of 1 deg/s² ramps, plus margin.
 pub const SETTLE_LIMIT_S: f64 = 80.0;
-/// Holding time after settling [s] (two periods of the disturbance).
+/// Holding time after settling \[s\] (two periods of the disturbance).
 pub const HOLD_S: f64 = 20.0;
 
-/// The shortest signed route [deg] from `from` to `goal` that stays inside `[min, max]`.
+/// The shortest signed route \[deg\] from `from` to `goal` that stays inside `[min, max]`.
 pub fn shortest_route_deg(from: f64, goal: f64, min: f64, max: f64) -> Option<f64> {
     let mut d = (goal - from).rem_euclid(360.0);
     if d > 180.0 {
@@ -48,23 +48,23 @@ pub struct FeedRun {
     pub to: u8,
     /// Anti-backlash preload on.
     pub anti_backlash: bool,
-    /// Route the ring took: final − start angle [deg].
+    /// Route the ring took: final − start angle \[deg\].
     pub route_deg: f64,
-    /// Expected shortest route [deg].
+    /// Expected shortest route \[deg\].
     pub expected_route_deg: f64,
     /// Direction of the first motion (+1 / −1 / 0).
     pub first_direction: f64,
-    /// Settle time into the accuracy band [s] (`None`: never).
+    /// Settle time into the accuracy band \[s\] (`None`: never).
     pub settle_s: Option<f64>,
-    /// Largest |error| while holding [deg].
+    /// Largest |error| while holding \[deg\].
     pub hold_error_deg: f64,
-    /// RMS error while holding [deg].
+    /// RMS error while holding \[deg\].
     pub hold_rms_deg: f64,
     /// Interlock bits seen.
     pub interlocks_seen: Interlocks,
     /// Samples (t, angle) for plots.
     pub trace: Vec<(f64, f64)>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_s: f64,
 }
 

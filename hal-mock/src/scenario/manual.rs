@@ -59,11 +59,11 @@ impl PoseAxis {
 /// A commanded move and what the plant did.
 #[derive(Clone, Debug)]
 pub struct MoveRun {
-    /// Scan times [s] after the scan that first acted on the new command (0 = that scan).
+    /// Scan times \[s\] after the scan that first acted on the new command (0 = that scan).
     pub t_s: Vec<f64>,
-    /// True jack travels at those instants, relative to where they were at the command [m].
+    /// True jack travels at those instants, relative to where they were at the command \[m\].
     pub travel_m: Vec<[f64; JACKS]>,
-    /// The controller's target of the axis' first jack at those instants, relative [m].
+    /// The controller's target of the axis' first jack at those instants, relative \[m\].
     pub target_m: Vec<f64>,
     /// Motor starts per jack after the command (DAC word leaving zero).
     pub motor_starts: [u64; JACKS],
@@ -71,7 +71,7 @@ pub struct MoveRun {
     pub manual_reached: bool,
     /// Interlock bits active or latched at any scan.
     pub interlocks_seen: Interlocks,
-    /// Simulated time of the whole run [s].
+    /// Simulated time of the whole run \[s\].
     pub sim_s: f64,
 }
 
@@ -81,7 +81,7 @@ impl MoveRun {
         self.travel_m.iter().map(|t| t[j]).collect()
     }
 
-    /// Largest |target − travel| of the axis' first jack from `from_s` on [m].
+    /// Largest |target − travel| of the axis' first jack from `from_s` on \[m\].
     pub fn max_error_m(&self, j: usize, from_s: f64) -> f64 {
         self.t_s
             .iter()
@@ -91,7 +91,7 @@ impl MoveRun {
             .fold(0.0, f64::max)
     }
 
-    /// Final travel of jack `j` [m].
+    /// Final travel of jack `j` \[m\].
     pub fn final_travel_m(&self, j: usize) -> f64 {
         self.travel_m.last().map_or(0.0, |t| t[j])
     }
@@ -145,8 +145,8 @@ pub fn standing_hil(
     Ok(Hil::new(plant, config, Box::new(|_| 45.0))?)
 }
 
-/// Command profile of a manual move: position [m] along the axis as a function of time since
-/// the command was first sent [s].
+/// Command profile of a manual move: position \[m\] along the axis as a function of time since
+/// the command was first sent \[s\].
 pub type CommandProfile = Box<dyn Fn(f64) -> f64>;
 
 /// Run one manual move on `axis`: settle 2 s in manual mode, then follow `profile` for

@@ -43,7 +43,7 @@ pub struct Options {
     /// Seed of link impairments and of the plant (transducer noise; for the realistic plant
     /// also the spread between the jacks, the wind's gusts and the survey's error).
     pub seed: u64,
-    /// Simulated duration where a scenario allows one [s] (`None`: the scenario's default).
+    /// Simulated duration where a scenario allows one \[s\] (`None`: the scenario's default).
     pub duration_s: Option<f64>,
     /// SRC link impairments.
     pub src_link: LinkConfig,

@@ -170,7 +170,7 @@ impl PlotSpec {
 /// feed change, fault on, acknowledge).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Event {
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub t_s: f64,
     /// What happened.
     pub label: String,
@@ -189,13 +189,13 @@ pub struct Outcome {
     pub interlocks: Vec<InterlockEvent>,
     /// The scenario's own events (markers on its plots).
     pub events: Vec<Event>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_duration_s: f64,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_s: f64,
     /// Simulated time per wall-clock time.
     pub realtime_factor: f64,
-    /// CPU time of the run's thread [s] (`None` where the platform does not say).
+    /// CPU time of the run's thread \[s\] (`None` where the platform does not say).
     pub cpu_s: Option<f64>,
     /// Scenario-specific figures (merged into the JSON summary).
     pub figures: serde_json::Map<String, Value>,

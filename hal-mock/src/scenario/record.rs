@@ -63,30 +63,30 @@ pub fn interlock_names(mask: Interlocks) -> String {
 /// What a recorder accumulates.
 #[derive(Clone, Debug)]
 pub struct Recorder {
-    /// Focus error y over the measurement window [m].
+    /// Focus error y over the measurement window \[m\].
     pub focus_y: Stat,
-    /// Focus error z over the measurement window [m].
+    /// Focus error z over the measurement window \[m\].
     pub focus_z: Stat,
-    /// Focus error y against the true focus over the window [m] (equal to `focus_y` for the
+    /// Focus error y against the true focus over the window \[m\] (equal to `focus_y` for the
     /// ideal plant, whose table is the truth; for the realistic plant `focus_y` is against the
     /// table's focus, the true one plus the survey's error).
     pub focus_true_y: Stat,
-    /// Focus error z against the true focus over the window [m].
+    /// Focus error z against the true focus over the window \[m\].
     pub focus_true_z: Stat,
-    /// Lateral x of the subreflector over the window [m]: its focus is x = 0, and neither the
+    /// Lateral x of the subreflector over the window \[m\]: its focus is x = 0, and neither the
     /// table nor the survey has an x column.
     pub focus_true_x: Stat,
-    /// Worst gain loss over the window at X-band (8.4 GHz) and Ka-band (32 GHz) [dB].
+    /// Worst gain loss over the window at X-band (8.4 GHz) and Ka-band (32 GHz) \[dB\].
     pub gain_loss_db: [f64; 2],
     /// Largest error of the firmware's small-angle kinematics over the window, per axis x, y,
-    /// z [m] (0 for the ideal plant, whose map is the firmware's).
+    /// z \[m\] (0 for the ideal plant, whose map is the firmware's).
     pub kinematics_error_m: [f64; 3],
     /// Motor starts per drive: a jack counts one each time the controller begins a move
     /// ([`firmware::controller::JackState::moving`] rising), a rotation drive each time its
     /// DAC word leaves zero with the drive powered (under PIL, whose controller state the host
     /// cannot see, the jacks count the same way).
     pub motor_starts: [u64; DRIVES],
-    /// Peak |armature current| per drive [A].
+    /// Peak |armature current| per drive \[A\].
     pub peak_current_a: [f64; DRIVES],
     /// Mean |armature current| per drive over the measurement window [A] (sum; divide by
     /// [`Recorder::window_scans`], see [`Recorder::mean_current_a`]).
@@ -95,7 +95,7 @@ pub struct Recorder {
     pub window_scans: u64,
     /// Servo error per jack over the measurement window in auto mode: the controller's
     /// reference minus the TRUE jack travel (not the transducer reading, so that transducer
-    /// noise is not counted as error) [m]; not measured under PIL (the reference is the
+    /// noise is not counted as error) \[m\]; not measured under PIL (the reference is the
     /// target's own).
     pub servo_error: [Stat; JACKS],
     /// Interlock events, from the controller's interlock state after every scan.
@@ -167,13 +167,13 @@ impl Recorder {
         }
     }
 
-    /// Mean |armature current| per drive over the measurement window [A].
+    /// Mean |armature current| per drive over the measurement window \[A\].
     pub fn mean_current_a(&self) -> [f64; DRIVES] {
         let n = self.window_scans.max(1) as f64;
         self.current_sum_a.map(|s| s / n)
     }
 
-    /// Largest servo error of any jack over the window [m].
+    /// Largest servo error of any jack over the window \[m\].
     pub fn servo_error_max_m(&self) -> f64 {
         self.servo_error
             .iter()

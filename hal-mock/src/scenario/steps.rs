@@ -31,10 +31,10 @@ use super::outcome::{Line, LineStyle, Panel};
 use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::report::{Check, TimeSeries};
 
-/// The article's step sizes [m] (§V.C: 0.0000254, 0.0001, 0.000254, 0.00254).
+/// The article's step sizes \[m\] (§V.C: 0.0000254, 0.0001, 0.000254, 0.00254).
 pub const ARTICLE_STEPS_M: [f64; 4] = [0.0000254, 0.0001, 0.000254, 0.00254];
 
-/// Simulated time after each step [s].
+/// Simulated time after each step \[s\].
 pub const STEP_DURATION_S: f64 = 4.0;
 
 /// Largest allowed HIL − model difference, as a fraction of the step.
@@ -45,17 +45,17 @@ pub const AGREEMENT_FRACTION: f64 = 0.02;
 pub struct Comparison {
     /// Axis.
     pub axis: PoseAxis,
-    /// Step size [m].
+    /// Step size \[m\].
     pub size_m: f64,
-    /// Sample times [s].
+    /// Sample times \[s\].
     pub t_s: Vec<f64>,
-    /// HIL travel of the axis' first jack [m].
+    /// HIL travel of the axis' first jack \[m\].
     pub hil_m: Vec<f64>,
-    /// plant-sim's position-loop step response [m].
+    /// plant-sim's position-loop step response \[m\].
     pub model_m: Vec<f64>,
-    /// Largest |HIL − model| [m].
+    /// Largest |HIL − model| \[m\].
     pub max_diff_m: f64,
-    /// Time of the largest difference [s].
+    /// Time of the largest difference \[s\].
     pub max_diff_at_s: f64,
 }
 
@@ -120,7 +120,7 @@ pub fn compare_step(
     })
 }
 
-/// 2 % settling time of a response to a step of `size_m` [s] (`None`: not settled).
+/// 2 % settling time of a response to a step of `size_m` \[s\] (`None`: not settled).
 pub fn settling_s(t_s: &[f64], x_m: &[f64], size_m: f64) -> Option<f64> {
     let band = AGREEMENT_FRACTION * size_m.abs();
     let mut settled = Some(0.0);

@@ -24,10 +24,10 @@ use crate::hil::{table_from_plant, Hil, HilConfig, Target};
 use crate::profile::{PassPlan, PassProfile};
 use crate::report::{Check, TimeSeries, DRIVE_NAMES};
 
-/// Table 1 linear position accuracy [m] (the article's value; the checks use the one in the
+/// Table 1 linear position accuracy \[m\] (the article's value; the checks use the one in the
 /// parameters they are given).
 pub const LINEAR_ACCURACY_M: f64 = 0.00005;
-/// Table 1 rotation accuracy [deg] (the article's value; see [`LINEAR_ACCURACY_M`]).
+/// Table 1 rotation accuracy \[deg\] (the article's value; see [`LINEAR_ACCURACY_M`]).
 pub const ROTATION_ACCURACY_DEG: f64 = 0.0022;
 
 /// Feed cone selected at the start of the default pass.
@@ -36,7 +36,7 @@ pub const FEED_START: u8 = 1;
 pub const FEED_TOP: u8 = 2;
 
 /// Time allowed for a feed change beyond the least time of its route at the controller's
-/// speed and acceleration limits [s]: the default pass's 120° change takes 34 s at least and
+/// speed and acceleration limits \[s\]: the default pass's 120° change takes 34 s at least and
 /// is allowed 60 s.
 pub const FEED_SETTLE_MARGIN_S: f64 = 26.0;
 

@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 pub struct BrakeParams {
     /// Torque the engaged brake holds before it slips [N m].
     pub holding_torque_n_m: f64,
-    /// Coil energised → brake free [s].
+    /// Coil energised → brake free \[s\].
     pub release_delay_s: f64,
-    /// Coil de-energised → brake holding [s].
+    /// Coil de-energised → brake holding \[s\].
     pub engage_delay_s: f64,
 }
 
@@ -45,7 +45,7 @@ impl BrakeParams {
 pub struct BrakeSpan {
     /// Engaged at the start of the step.
     pub engaged_at_start: bool,
-    /// The brake changes state this long after the start of the step [s] (`None`: not in
+    /// The brake changes state this long after the start of the step \[s\] (`None`: not in
     /// this step).
     pub switches_after_s: Option<f64>,
 }

@@ -77,9 +77,9 @@ pub const ASSEMBLY_TOML: &str = include_str!("../../params/assembly.toml");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationParams {
-    /// Jack drive sub-step [s].
+    /// Jack drive sub-step \[s\].
     pub jack_substep_s: f64,
-    /// Rotation axis sub-step [s].
+    /// Rotation axis sub-step \[s\].
     pub rotation_substep_s: f64,
     /// Seed of the transducer noise generator.
     pub seed: u64,
@@ -95,7 +95,7 @@ pub struct LoadParams {
     pub estop_cuts_power: bool,
     /// Apply Table 2's motor static friction to every motor.
     pub motor_friction: bool,
-    /// Amplifier current limit [A].
+    /// Amplifier current limit \[A\].
     pub current_limit_a: f64,
 }
 
@@ -103,9 +103,9 @@ pub struct LoadParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsParams {
-    /// For every jack [m].
+    /// For every jack \[m\].
     pub jack: LimitMargins,
-    /// For the rotation axis [deg].
+    /// For the rotation axis \[deg\].
     pub rotation: LimitMargins,
 }
 
@@ -113,9 +113,9 @@ pub struct LimitsParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransducersParams {
-    /// Every jack's linear transducer [m].
+    /// Every jack's linear transducer \[m\].
     pub jack: TransducerSpec,
-    /// The rotation encoder [deg].
+    /// The rotation encoder \[deg\].
     pub encoder: TransducerSpec,
 }
 
@@ -123,13 +123,13 @@ pub struct TransducersParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotationParams {
-    /// Soft travel, negative end [deg].
+    /// Soft travel, negative end \[deg\].
     pub soft_min_deg: f64,
-    /// Soft travel, positive end [deg].
+    /// Soft travel, positive end \[deg\].
     pub soft_max_deg: f64,
     /// Motor radians per ring radian.
     pub gear_ratio: f64,
-    /// Total free play of each pinion, at the ring [deg].
+    /// Total free play of each pinion, at the ring \[deg\].
     pub backlash_deg: f64,
     /// Tooth-mesh stiffness of each pinion, at the ring [N m/rad].
     pub mesh_stiffness_n_m_per_rad: f64,
@@ -143,9 +143,9 @@ pub struct RotationParams {
     pub disturbance_constant_n_m: f64,
     /// Amplitude of the sinusoidal disturbance torque [N m].
     pub disturbance_amplitude_n_m: f64,
-    /// Period of the sinusoidal disturbance [s].
+    /// Period of the sinusoidal disturbance \[s\].
     pub disturbance_period_s: f64,
-    /// Half-width of the home switch window [deg].
+    /// Half-width of the home switch window \[deg\].
     pub home_window_deg: f64,
 }
 
@@ -153,9 +153,9 @@ pub struct RotationParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorsParams {
-    /// Every jack's linear transducer [m].
+    /// Every jack's linear transducer \[m\].
     pub jack: SensorParams,
-    /// The rotation encoder [deg].
+    /// The rotation encoder \[deg\].
     pub encoder: SensorParams,
 }
 

@@ -22,11 +22,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FocusCurve {
-    /// Best focus at the rigging elevation [m].
+    /// Best focus at the rigging elevation \[m\].
     pub at_rigging_m: f64,
-    /// Coefficient of `sin el − sin el0` [m].
+    /// Coefficient of `sin el − sin el0` \[m\].
     pub sin_coeff_m: f64,
-    /// Coefficient of `cos el − cos el0` [m].
+    /// Coefficient of `cos el − cos el0` \[m\].
     pub cos_coeff_m: f64,
 }
 
@@ -72,7 +72,7 @@ impl FocusCurve {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BestFocus {
-    /// Elevation at which the structure was rigged (no deformation) [deg].
+    /// Elevation at which the structure was rigged (no deformation) \[deg\].
     pub rigging_elevation_deg: f64,
     /// Lateral (y) curve.
     pub y: FocusCurve,
@@ -83,24 +83,24 @@ pub struct BestFocus {
 /// One row of an offset table: best focus at one elevation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OffsetPoint {
-    /// Elevation [deg].
+    /// Elevation \[deg\].
     pub elevation_deg: f64,
-    /// Best-focus y [m].
+    /// Best-focus y \[m\].
     pub y_m: f64,
-    /// Best-focus z [m].
+    /// Best-focus z \[m\].
     pub z_m: f64,
 }
 
 /// Why a deformation model or table request was refused.
 #[derive(Clone, Debug, PartialEq)]
 pub enum DeformationError {
-    /// The curve of `axis` leaves the travel (with margin) over 0°..90°: its extremes [m].
+    /// The curve of `axis` leaves the travel (with margin) over 0°..90°: its extremes \[m\].
     OutsideTravel {
         /// "y" or "z".
         axis: &'static str,
-        /// Smallest value over 0..90° [m].
+        /// Smallest value over 0..90° \[m\].
         min_m: f64,
-        /// Largest value over 0..90° [m].
+        /// Largest value over 0..90° \[m\].
         max_m: f64,
     },
     /// A coefficient is not finite (its key).
@@ -131,7 +131,7 @@ impl std::fmt::Display for DeformationError {
 impl std::error::Error for DeformationError {}
 
 impl BestFocus {
-    /// Best-focus `(y, z)` [m] at `elevation_deg`.
+    /// Best-focus `(y, z)` \[m\] at `elevation_deg`.
     pub fn at(&self, elevation_deg: f64) -> (f64, f64) {
         let el0 = self.rigging_elevation_deg.to_radians();
         let el = elevation_deg.to_radians();
@@ -145,7 +145,7 @@ impl BestFocus {
         (self.y.rate(el) * k, self.z.rate(el) * k)
     }
 
-    /// Extremes `((y_min, y_max), (z_min, z_max))` [m] over elevations 0°..90°.
+    /// Extremes `((y_min, y_max), (z_min, z_max))` \[m\] over elevations 0°..90°.
     pub fn extremes_m(&self) -> ((f64, f64), (f64, f64)) {
         let el0 = self.rigging_elevation_deg.to_radians();
         let hi = std::f64::consts::FRAC_PI_2;

@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrivetrainParams {
-    /// Lead angle of the worm λ [deg].
+    /// Lead angle of the worm λ \[deg\].
     pub worm_lead_angle_deg: f64,
     /// Worm mesh friction coefficient while sliding.
     pub worm_friction_running: f64,
@@ -303,7 +303,7 @@ impl Losses {
         )
     }
 
-    /// The jackscrew side's friction on the travel [N] under the load force `load_n` (coupling
+    /// The jackscrew side's friction on the travel \[N\] under the load force `load_n` (coupling
     /// broken: worm and ball screw only); `nj` is the jackscrew ratio [rad/m].
     pub fn at_jackscrew(&self, load_n: f64, nj: f64) -> DirectionalFriction {
         friction(

@@ -22,7 +22,7 @@ pub enum Fault {
         channel: usize,
     },
     /// The transducer reports a value far outside the physical travel
-    /// ([`super::TransducerParams::out_of_range_m`], or `..._deg` for the encoder).
+    /// ([`TransducerSpec::out_of_range_value`](super::transducer::TransducerSpec::out_of_range_value)).
     TransducerOutOfRange {
         /// Sensor channel 0..7.
         channel: usize,
@@ -67,7 +67,7 @@ pub enum Fault {
         switch: LimitSwitch,
     },
     /// The e-stop is pressed: its loop opens and (if
-    /// [`super::AssemblyParams::estop_cuts_power`]) the hard-wired chain disables every
+    /// [`LoadParams::estop_cuts_power`](super::config::LoadParams::estop_cuts_power)) the hard-wired chain disables every
     /// amplifier and sets every brake, whatever the controller writes.
     EStop,
 }

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use super::JACKS;
 
 /// `[realistic.geometry]`: attachment points and the centre of gravity, in the positioner's
-/// frame at the nominal pose [m] (axes as in [`super::gravity`]; origin at the torus centre).
+/// frame at the nominal pose \[m\] (axes as in [`super::gravity`]; origin at the torus centre).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeometryParams {
@@ -83,7 +83,7 @@ impl GeometryParams {
 /// The platform's displacement from the nominal pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StrutPose {
-    /// Translation of the reference point (torus centre) [m].
+    /// Translation of the reference point (torus centre) \[m\].
     pub translation_m: Vector3<f64>,
     /// Rotation about the reference point.
     pub rotation: UnitQuaternion<f64>,
@@ -104,7 +104,7 @@ impl StrutPose {
         }
     }
 
-    /// Tilts about x, y and twist about z [rad] (the rotation vector; small).
+    /// Tilts about x, y and twist about z \[rad\] (the rotation vector; small).
     pub fn tilts_rad(&self) -> Vector3<f64> {
         self.rotation.scaled_axis()
     }
@@ -129,7 +129,7 @@ pub struct Struts {
     nominal_m: [f64; JACKS],
 }
 
-/// Below this strut-length residual [m] the forward kinematics is converged.
+/// Below this strut-length residual \[m\] the forward kinematics is converged.
 pub const FK_TOLERANCE_M: f64 = 1e-12;
 /// Newton steps at most per solve (one or two are normal from the last pose).
 const FK_MAX_STEPS: usize = 8;
@@ -151,12 +151,12 @@ impl Struts {
         }
     }
 
-    /// Pin-to-pin length of every strut at the nominal pose [m].
+    /// Pin-to-pin length of every strut at the nominal pose \[m\].
     pub fn nominal_lengths_m(&self) -> [f64; JACKS] {
         self.nominal_m
     }
 
-    /// Strut lengths at `pose` [m] (inverse kinematics, exact).
+    /// Strut lengths at `pose` \[m\] (inverse kinematics, exact).
     pub fn lengths_m(&self, pose: &StrutPose) -> [f64; JACKS] {
         let r = pose.rotation.to_rotation_matrix();
         let mut l = [0.0; JACKS];
@@ -166,7 +166,7 @@ impl Struts {
         l
     }
 
-    /// The extension of every strut beyond its nominal length at `pose` [m].
+    /// The extension of every strut beyond its nominal length at `pose` \[m\].
     pub fn extensions_m(&self, pose: &StrutPose) -> [f64; JACKS] {
         let mut e = self.lengths_m(pose);
         for (e, n) in e.iter_mut().zip(self.nominal_m) {
@@ -176,7 +176,7 @@ impl Struts {
     }
 
     /// Where the platform point `p` (platform frame, e.g. the centre of gravity) is at `pose`,
-    /// relative to the reference point [m].
+    /// relative to the reference point \[m\].
     pub fn lever_m(pose: &StrutPose, p: &Vector3<f64>) -> Vector3<f64> {
         pose.rotation * p
     }
@@ -234,7 +234,7 @@ pub fn solve_pose(
     (pose, steps)
 }
 
-/// The firmware's small-angle map of six jack travels to (x, y, z) [m]: the x jack, the mean
+/// The firmware's small-angle map of six jack travels to (x, y, z) \[m\]: the x jack, the mean
 /// of the y jacks, the mean of the z jacks.
 pub fn small_angle_pose(travel_m: &[f64; JACKS]) -> (f64, f64, f64) {
     let [x, y1, y2, z1, z2, z3] = *travel_m;

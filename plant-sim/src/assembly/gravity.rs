@@ -39,7 +39,7 @@ pub const JACK_AXIS: [crate::params::Axis; JACKS] = {
     [X, Y, Y, Z, Z, Z]
 };
 
-/// The gravity components along the positioner's axes at an elevation [N].
+/// The gravity components along the positioner's axes at an elevation \[N\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GravityComponents {
     /// Along x (the elevation axis): always 0.
@@ -60,7 +60,7 @@ pub fn components(weight_n: f64, elevation_deg: f64) -> GravityComponents {
     }
 }
 
-/// Axial load on each jack [N], channel order, positive in the jack's positive direction.
+/// Axial load on each jack \[N\], channel order, positive in the jack's positive direction.
 pub fn jack_loads_n(weight_n: f64, elevation_deg: f64) -> [f64; JACKS] {
     let g = components(weight_n, elevation_deg);
     let mut loads = [0.0; JACKS];

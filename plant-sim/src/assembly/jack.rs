@@ -40,7 +40,7 @@ use super::motor::{current_decay, stick_slip_step, MotorConsts, MotorDrive, Moto
 /// Commands and conditions of one jack for one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JackInput {
-    /// DAC command [V] (clamped to ±full scale).
+    /// DAC command \[V\] (clamped to ±full scale).
     pub command_v: f64,
     /// Amplifier powered, enabled and not faulted.
     pub powered: bool,
@@ -127,7 +127,7 @@ pub struct Jack {
 impl Jack {
     /// A jack of `axis` at rest at travel 0, with the article's parameters, the motor constants
     /// of the assembly (friction switch, current limit), its switch/stop positions and the fine
-    /// sub-step target [s].
+    /// sub-step target \[s\].
     pub fn new(
         params: &Params,
         axis: Axis,
@@ -574,7 +574,7 @@ impl Jack {
         self.x[state::THETA_C] = nj * xo;
     }
 
-    /// Travel xo [m].
+    /// Travel xo \[m\].
     pub fn position_m(&self) -> f64 {
         self.x[state::X_O]
     }
@@ -589,7 +589,7 @@ impl Jack {
         self.x[state::OMEGA_M]
     }
 
-    /// Armature current Ia [A].
+    /// Armature current Ia \[A\].
     pub fn current_a(&self) -> f64 {
         self.x[state::I_A]
     }
@@ -599,7 +599,7 @@ impl Jack {
         self.x
     }
 
-    /// Force of the jackscrew spring on the moving mass, Nj·Kj·(θc − Nj·xo) [N].
+    /// Force of the jackscrew spring on the moving mass, Nj·Kj·(θc − Nj·xo) \[N\].
     pub fn spring_force_n(&self) -> f64 {
         self.k.nj * self.k.kj * (self.x[state::THETA_C] - self.k.nj * self.x[state::X_O])
     }
@@ -609,7 +609,7 @@ impl Jack {
         self.last_kind
     }
 
-    /// The jack's switch and stop positions [m].
+    /// The jack's switch and stop positions \[m\].
     pub fn limits(&self) -> &AxisLimits {
         &self.limits
     }

@@ -105,13 +105,13 @@ pub const SENSOR_CHANNELS: usize = 7;
 /// What the cabinet applies to the plant for one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AssemblyInputs {
-    /// DAC commands [V]: six jacks, rotation A, rotation B (clamped to ±10 V).
+    /// DAC commands \[V\]: six jacks, rotation A, rotation B (clamped to ±10 V).
     pub command_v: [f64; DRIVES],
     /// Drive enables (bit i = drive i enabled).
     pub enables: u8,
     /// Brake releases (bit i = brake of drive i released; clear = brake set).
     pub brakes_released: u8,
-    /// True antenna elevation [deg] (0..=90).
+    /// True antenna elevation \[deg\] (0..=90).
     pub elevation_deg: f64,
 }
 
@@ -130,9 +130,9 @@ impl Default for AssemblyInputs {
 /// What the cabinet reads back from the field.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorSample {
-    /// Jack transducer readings [m] (`None` = no valid reading).
+    /// Jack transducer readings \[m\] (`None` = no valid reading).
     pub jack_m: [Option<f64>; JACKS],
-    /// Rotation encoder reading [deg] (`None` = no valid reading).
+    /// Rotation encoder reading \[deg\] (`None` = no valid reading).
     pub rotation_deg: Option<f64>,
     /// Limit switches per axis as their wires read (tripped, or an open wire).
     pub limits: [LimitSwitches; LIMIT_AXES],
@@ -147,17 +147,17 @@ pub struct SensorSample {
 /// The subreflector's pose from its jacks, in the convention of [`gravity`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
-    /// x [m]: the x jack.
+    /// x \[m\]: the x jack.
     pub x_m: f64,
-    /// y [m]: mean of y1 and y2.
+    /// y \[m\]: mean of y1 and y2.
     pub y_m: f64,
-    /// z [m]: mean of z1, z2, z3.
+    /// z \[m\]: mean of z1, z2, z3.
     pub z_m: f64,
-    /// y1 − y2 [m] (skew of the y pair).
+    /// y1 − y2 \[m\] (skew of the y pair).
     pub y_skew_m: f64,
-    /// Largest minus smallest z jack [m] (tilt of the torus).
+    /// Largest minus smallest z jack \[m\] (tilt of the torus).
     pub z_skew_m: f64,
-    /// Rotation about z [deg].
+    /// Rotation about z \[deg\].
     pub rotation_deg: f64,
 }
 
@@ -463,12 +463,12 @@ impl Assembly {
         &self.faults
     }
 
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub fn time_s(&self) -> f64 {
         self.time_s
     }
 
-    /// Places every jack at rest at the given travels [m] under the current load, with its
+    /// Places every jack at rest at the given travels \[m\] under the current load, with its
     /// drive train at equilibrium (initial conditions).
     pub fn place_jacks_m(&mut self, travel_m: [f64; JACKS]) {
         let el = self.inputs.elevation_deg;
@@ -650,7 +650,7 @@ impl Assembly {
         }
     }
 
-    /// True travel of every jack [m].
+    /// True travel of every jack \[m\].
     pub fn jack_positions_m(&self) -> [f64; JACKS] {
         let mut x = [0.0; JACKS];
         for (x, j) in x.iter_mut().zip(&self.jacks) {
@@ -673,12 +673,12 @@ impl Assembly {
         self.jacks.get(i)
     }
 
-    /// Axial gravity load on every jack at the current elevation [N].
+    /// Axial gravity load on every jack at the current elevation \[N\].
     pub fn jack_loads_n(&self) -> [f64; JACKS] {
         self.loads_n
     }
 
-    /// Armature current of every drive [A] (six jacks, rotation A, B).
+    /// Armature current of every drive \[A\] (six jacks, rotation A, B).
     pub fn motor_currents_a(&self) -> [f64; DRIVES] {
         let mut i = [0.0; DRIVES];
         for (i, j) in i.iter_mut().zip(&self.jacks) {
@@ -746,7 +746,7 @@ impl Assembly {
     }
 
     /// The error of the firmware's small-angle kinematics against the exact pose `(x, y, z)`
-    /// [m] (what it makes of the struts' extensions now, minus where the subreflector is);
+    /// \[m\] (what it makes of the struts' extensions now, minus where the subreflector is);
     /// zero for the ideal plant, whose pose is that map.
     pub fn kinematics_error_m(&self) -> (f64, f64, f64) {
         self.mount
@@ -754,13 +754,13 @@ impl Assembly {
             .map_or((0.0, 0.0, 0.0), |m| m.kinematics_error_m())
     }
 
-    /// The survey's error `(y, z)` at `elevation_deg` [m]: where the table puts the focus
+    /// The survey's error `(y, z)` at `elevation_deg` \[m\]: where the table puts the focus
     /// minus the true focus (zero for the ideal plant).
     pub fn survey_error_m(&self, elevation_deg: f64) -> (f64, f64) {
         self.survey_error.at(elevation_deg)
     }
 
-    /// Focus error against the surveyed focus `(y, z)` [m] at the current elevation: where the
+    /// Focus error against the surveyed focus `(y, z)` \[m\] at the current elevation: where the
     /// subreflector is minus where the table means it to be (true focus plus survey error).
     /// Equal to [`Assembly::focus_error_m`] for the ideal plant.
     pub fn focus_error_vs_table_m(&self) -> (f64, f64) {
@@ -769,7 +769,7 @@ impl Assembly {
         (ey - sy, ez - sz)
     }
 
-    /// Gain loss at `frequency_hz` [dB] from the subreflector's true misplacement now: axial
+    /// Gain loss at `frequency_hz` \[dB\] from the subreflector's true misplacement now: axial
     /// z against the true focus, lateral x (against 0) and y ([`crate::optics`]).
     pub fn gain_loss_db(&self, frequency_hz: f64) -> f64 {
         let (ey, ez) = self.focus_error_m();
@@ -782,7 +782,7 @@ impl Assembly {
         &self.gain
     }
 
-    /// Where the subreflector `(x, y, z)` [m] rests when the transducers read `readings_m`
+    /// Where the subreflector `(x, y, z)` \[m\] rests when the transducers read `readings_m`
     /// at `elevation_deg` with the ring at `rotation_deg`, under survey conditions (calm, no
     /// ice): what a focus survey finds the controller's coordinates to mean. For the ideal
     /// plant the readings are the travels and the pose their small-angle map.
@@ -817,12 +817,12 @@ impl Assembly {
         &self.params.deformation
     }
 
-    /// True best focus `(y, z)` [m] at the current elevation.
+    /// True best focus `(y, z)` \[m\] at the current elevation.
     pub fn best_focus_m(&self) -> (f64, f64) {
         self.params.deformation.at(self.inputs.elevation_deg)
     }
 
-    /// Focus error `(pose.y − best y, pose.z − best z)` [m] at the current elevation.
+    /// Focus error `(pose.y − best y, pose.z − best z)` \[m\] at the current elevation.
     pub fn focus_error_m(&self) -> (f64, f64) {
         let p = self.pose();
         let (y, z) = self.best_focus_m();

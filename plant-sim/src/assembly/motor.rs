@@ -29,7 +29,7 @@ pub struct MotorConsts {
     pub drive: DriveConstants,
     /// Coulomb (static) friction [N m], 0 = off.
     pub friction_n_m: f64,
-    /// Amplifier current limit [A].
+    /// Amplifier current limit \[A\].
     pub current_limit_a: f64,
     /// 1 / Je [1/(kg m²)].
     pub inv_inertia: f64,
@@ -50,7 +50,7 @@ impl MotorConsts {
         }
     }
 
-    /// Steady no-load speed [rad/s] for a DAC command [V], friction and damping aside:
+    /// Steady no-load speed [rad/s] for a DAC command \[V\], friction and damping aside:
     /// `ω = g·r / (Kb + g·k_res)`.
     pub fn no_load_speed_rad_per_s(&self, command_v: f64) -> f64 {
         let r = command_v * self.drive.dac_rad_per_s_per_v;
@@ -61,7 +61,7 @@ impl MotorConsts {
 /// What drives a motor during one sub-step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MotorDrive {
-    /// DAC command [V] (clamped to full scale).
+    /// DAC command \[V\] (clamped to full scale).
     pub command_v: f64,
     /// Amplifier powered, enabled and not faulted.
     pub powered: bool,
@@ -76,11 +76,11 @@ pub struct MotorDrive {
 /// State of one motor.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MotorState {
-    /// Shaft angle [rad].
+    /// Shaft angle \[rad\].
     pub angle_rad: f64,
     /// Shaft speed [rad/s].
     pub speed_rad_per_s: f64,
-    /// Armature current [A].
+    /// Armature current \[A\].
     pub current_a: f64,
 }
 

@@ -23,9 +23,9 @@ use super::statics::{strut_forces_n, ExternalLoads};
 use super::wind::Wind;
 use super::JACKS;
 
-/// The kept inverse Jacobian is refreshed when the pose has translated this far [m] ...
+/// The kept inverse Jacobian is refreshed when the pose has translated this far \[m\] ...
 pub const J_REFRESH_M: f64 = 1e-4;
-/// ... or turned this far [rad] since it was computed.
+/// ... or turned this far \[rad\] since it was computed.
 pub const J_REFRESH_RAD: f64 = 1e-4;
 
 /// What the survey is done under: calm and ice-free (the table knows no wind and no ice).
@@ -106,7 +106,7 @@ impl Mount {
         &self.pose
     }
 
-    /// The strut forces of the last [`Mount::update_forces`] [N] (positive in compression).
+    /// The strut forces of the last [`Mount::update_forces`] \[N\] (positive in compression).
     pub fn forces_n(&self) -> [f64; JACKS] {
         self.forces_n
     }
@@ -161,7 +161,7 @@ impl Mount {
     }
 
     /// Solves the strut forces at the current pose (operating conditions) and returns each
-    /// jack's load along its travel, `−f` [N].
+    /// jack's load along its travel, `−f` \[N\].
     pub fn update_forces(&mut self, elevation_deg: f64, ring_rad: f64) -> [f64; JACKS] {
         self.refresh_jacobian();
         let w = self
@@ -258,7 +258,7 @@ impl Mount {
         forces.map(|f| -f)
     }
 
-    /// The error of the firmware's small-angle map `(x, y, z)` [m]: what it makes of the
+    /// The error of the firmware's small-angle map `(x, y, z)` \[m\]: what it makes of the
     /// struts' extensions now minus the exact pose.
     pub fn kinematics_error_m(&self) -> (f64, f64, f64) {
         let ext = self.struts.extensions_m(&self.pose);

@@ -34,7 +34,7 @@ use super::motor::{coulomb_step, current_decay, MotorConsts, MotorDrive, MotorSt
 /// Inputs of one rotation drive for a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RotationDriveInput {
-    /// DAC command [V].
+    /// DAC command \[V\].
     pub command_v: f64,
     /// Amplifier powered (enabled, no fault, e-stop closed).
     pub powered: bool,
@@ -139,7 +139,7 @@ impl RotationAxis {
         }
     }
 
-    /// The sub-step [s].
+    /// The sub-step \[s\].
     pub fn substep_s(&self) -> f64 {
         self.h_s
     }
@@ -212,7 +212,7 @@ impl RotationAxis {
         }
     }
 
-    /// Ring angle [deg].
+    /// Ring angle \[deg\].
     pub fn angle_deg(&self) -> f64 {
         self.ring_rad.to_degrees()
     }
@@ -237,18 +237,18 @@ impl RotationAxis {
         self.disturbance_n_m
     }
 
-    /// The axis's switch and stop positions [deg].
+    /// The axis's switch and stop positions \[deg\].
     pub fn limits(&self) -> &AxisLimits {
         &self.limits
     }
 
-    /// Pinion position within its play, `θ_motor/N − θ_ring` [deg], for A (0) and B (1).
+    /// Pinion position within its play, `θ_motor/N − θ_ring` \[deg\], for A (0) and B (1).
     pub fn pinion_offsets_deg(&self) -> [f64; 2] {
         let off = |d: &MotorState| (d.angle_rad / self.ratio - self.ring_rad).to_degrees();
         [off(&self.drives[0]), off(&self.drives[1])]
     }
 
-    /// Stored energy [J]: kinetic energy of ring and motors plus mesh spring energy.
+    /// Stored energy \[J\]: kinetic energy of ring and motors plus mesh spring energy.
     pub fn energy_j(&self) -> f64 {
         let mut e = 0.5 * self.ring_inertia * self.ring_rad_per_s.powi(2);
         for d in &self.drives {

@@ -24,7 +24,7 @@ pub struct SpreadParams {
     pub amplifier_gain_tolerance: f64,
     /// The transducer's gradient error: reading = offset + (1 + scale)·travel, |scale| ≤ this.
     pub transducer_scale_tolerance: f64,
-    /// The transducer's zero error [m], |offset| ≤ this.
+    /// The transducer's zero error \[m\], |offset| ≤ this.
     pub transducer_offset_tolerance_m: f64,
 }
 
@@ -72,7 +72,7 @@ pub struct JackSpread {
     pub amplifier_gain_factor: f64,
     /// Transducer gradient error (reading = offset + (1 + scale)·travel).
     pub transducer_scale: f64,
-    /// Transducer zero error [m].
+    /// Transducer zero error \[m\].
     pub transducer_offset_m: f64,
 }
 

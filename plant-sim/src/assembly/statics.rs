@@ -71,18 +71,18 @@ impl ComplianceParams {
     }
 }
 
-/// The external loads on the platform, in the positioner's frame [N].
+/// The external loads on the platform, in the positioner's frame \[N\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExternalLoads {
     /// Weight (and ice) as a force vector.
     pub weight_n: Vector3<f64>,
-    /// Where it acts, platform frame, before the rotation axis turns it [m].
+    /// Where it acts, platform frame, before the rotation axis turns it \[m\].
     pub centre_of_gravity_m: Vector3<f64>,
     /// Wind force.
     pub wind_n: Vector3<f64>,
-    /// Where it acts, platform frame [m].
+    /// Where it acts, platform frame \[m\].
     pub centre_of_pressure_m: Vector3<f64>,
-    /// Angle of the rotation axis [rad] (turns the centre of gravity about z).
+    /// Angle of the rotation axis \[rad\] (turns the centre of gravity about z).
     pub ring_rad: f64,
 }
 
@@ -100,7 +100,7 @@ impl ExternalLoads {
     }
 }
 
-/// The strut forces [N] (positive in compression) that balance `wrench`, given the inverse of
+/// The strut forces \[N\] (positive in compression) that balance `wrench`, given the inverse of
 /// the Jacobian at (or next to) the pose: `f = −J⁻ᵀ·w`.
 pub fn strut_forces_n(j_inv: &Matrix6<f64>, wrench: &Vector6<f64>) -> [f64; JACKS] {
     let f = -(j_inv.transpose() * wrench);

@@ -19,9 +19,9 @@ use super::deformation::{BestFocus, FocusCurve};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurveyParams {
-    /// RMS over 0°..90° of the lateral (y) error [m].
+    /// RMS over 0°..90° of the lateral (y) error \[m\].
     pub sigma_y_m: f64,
-    /// RMS over 0°..90° of the axial (z) error [m].
+    /// RMS over 0°..90° of the axial (z) error \[m\].
     pub sigma_z_m: f64,
 }
 
@@ -88,12 +88,12 @@ impl SurveyError {
         }
     }
 
-    /// The error `(y, z)` [m] at `elevation_deg`: table focus minus true focus.
+    /// The error `(y, z)` \[m\] at `elevation_deg`: table focus minus true focus.
     pub fn at(&self, elevation_deg: f64) -> (f64, f64) {
         self.curves.at(elevation_deg)
     }
 
-    /// Its RMS `(y, z)` [m] over 0°..90° (1° steps).
+    /// Its RMS `(y, z)` \[m\] over 0°..90° (1° steps).
     pub fn rms_m(&self) -> (f64, f64) {
         let el0 = self.curves.rigging_elevation_deg;
         (rms_of(&self.curves.y, el0), rms_of(&self.curves.z, el0))

@@ -22,11 +22,11 @@ use serde::{Deserialize, Serialize};
 pub struct WindParams {
     /// Mean wind speed at the subreflector [m/s] (0 = calm).
     pub mean_speed_m_per_s: f64,
-    /// Horizontal direction the wind blows towards, from the antenna's azimuth towards +x [deg].
+    /// Horizontal direction the wind blows towards, from the antenna's azimuth towards +x \[deg\].
     pub direction_deg: f64,
     /// Turbulence intensity σ_u / V.
     pub turbulence_intensity: f64,
-    /// Integral length scale of the longitudinal gusts L [m].
+    /// Integral length scale of the longitudinal gusts L \[m\].
     pub length_scale_m: f64,
     /// Air density ρ [kg/m³].
     pub air_density_kg_per_m3: f64,
@@ -105,14 +105,14 @@ impl Wind {
         self.params.mean_speed_m_per_s + self.gust_m_per_s
     }
 
-    /// Drag on the subreflector now, along the wind [N].
+    /// Drag on the subreflector now, along the wind \[N\].
     pub fn drag_n(&self) -> f64 {
         let p = &self.params;
         let s = self.speed_m_per_s();
         0.5 * p.air_density_kg_per_m3 * p.drag_coefficient * self.area_m2 * s * s.abs()
     }
 
-    /// The drag as a force vector in the positioner's frame at `elevation_deg` [N] (x, y, z).
+    /// The drag as a force vector in the positioner's frame at `elevation_deg` \[N\] (x, y, z).
     pub fn force_n(&self, elevation_deg: f64) -> [f64; 3] {
         let d = self.drag_n();
         let (sb, cb) = self.params.direction_deg.to_radians().sin_cos();

@@ -75,7 +75,7 @@ pub struct CommonArgs {
     #[arg(long, value_name = "P", default_value_t = 0.0, allow_hyphen_values = true,
           value_parser = Real::new(0.0, 1.0))]
     pub bit_error_rate: f64,
-    /// Transport latency on both links [ms] (0..1000).
+    /// Transport latency on both links in ms (0..1000).
     #[arg(long, value_name = "MS", default_value_t = 0.0, allow_hyphen_values = true,
           value_parser = Real::new(0.0, 1000.0).unit("ms"))]
     pub latency_ms: f64,
@@ -95,7 +95,7 @@ pub struct TrackArgs {
     /// Shared options.
     #[command(flatten)]
     pub common: CommonArgs,
-    /// Duration of the default pass [s] (699..86400): a longer one runs the same pass at a
+    /// Duration of the default pass in s (699..86400): a longer one runs the same pass at a
     /// lower elevation rate.
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = duration_range(),
           conflicts_with = "profile")]
@@ -108,7 +108,7 @@ pub struct TrackArgs {
     /// in; see examples/offset_table.csv); default: sampled from the plant's deformation.
     #[arg(long, value_name = "FILE")]
     pub table: Option<PathBuf>,
-    /// When the SRC selects the new feed cone [s] (default: at the highest elevation).
+    /// When the SRC selects the new feed cone in s (default: at the highest elevation).
     #[arg(long, value_name = "S", allow_hyphen_values = true,
           value_parser = Real::new(0.0, MAX_PASS_S).unit("s"))]
     pub feed_change_at: Option<f64>,
@@ -132,7 +132,7 @@ pub struct AllArgs {
     /// Shared options (`--out` is the parent folder of the scenario folders).
     #[command(flatten)]
     pub common: CommonArgs,
-    /// Duration of the track pass [s] (see `srp track --duration`).
+    /// Duration of the track pass in s (see `srp track --duration`).
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = duration_range())]
     pub duration: Option<f64>,
 }

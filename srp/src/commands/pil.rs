@@ -32,7 +32,7 @@ pub struct Args {
     /// The emulator.
     #[arg(long, value_name = "PROGRAM", default_value = "qemu-system-arm")]
     pub qemu: PathBuf,
-    /// Longest wait for the target's answer to one scan [s]; past it the run fails with the
+    /// Longest wait for the target's answer to one scan in s; past it the run fails with the
     /// target's last output.
     #[arg(long, value_name = "S", default_value_t = 10.0, allow_hyphen_values = true,
           value_parser = Real::new(0.01, 3600.0).unit("s"))]

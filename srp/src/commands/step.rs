@@ -29,7 +29,7 @@ pub const MAX_SAMPLES: f64 = 1_000_000.0;
 /// Options of `srp step`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Step size [m], within the travel of the analysis axis (z: -0.1143..0.10668 m), at least
+    /// Step size in m, within the travel of the analysis axis (z: -0.1143..0.10668 m), at least
     /// 1 nm in size (the article uses 0.0000254, 0.0001, 0.000254 and 0.00254).
     #[arg(long, value_name = "M", allow_hyphen_values = true,
           value_parser = Real::new(-0.1778, 0.127).unit("m").min_magnitude(1e-9))]
@@ -46,11 +46,11 @@ pub struct Args {
     /// Print the metrics as the JSON document.
     #[arg(long)]
     pub json: bool,
-    /// Length of the response [s] (above 0, at most 600).
+    /// Length of the response in s (above 0, at most 600).
     #[arg(long, value_name = "S", default_value_t = 4.0, allow_hyphen_values = true,
           value_parser = Real::above(0.0, 600.0).unit("s"))]
     pub duration: f64,
-    /// Output grid [s] (0.0001..0.02); must divide the 0.02 s loop sample (default: one row
+    /// Output grid in s (0.0001..0.02); must divide the 0.02 s loop sample (default: one row
     /// per sample).
     #[arg(long, value_name = "S", allow_hyphen_values = true,
           value_parser = Real::new(1e-4, 0.02).unit("s"))]
@@ -202,7 +202,7 @@ pub fn render(args: &Args) -> Result<String, CliError> {
     Ok(out)
 }
 
-/// Table 1's travel of `axis` [m].
+/// Table 1's travel of `axis` in m.
 pub fn travel(p: &Params, axis: plant_sim::Axis) -> (f64, f64) {
     let t = &p.positioner;
     match axis {
