@@ -184,6 +184,7 @@ pub struct SrcSim {
     wanted_mode: Option<Mode>,
     last_mode_request_us: Option<u64>,
     last_rejection: Option<Ack>,
+    last_answer: Option<Ack>,
     stats: SrcStats,
 }
 
@@ -209,6 +210,7 @@ impl SrcSim {
             wanted_mode: None,
             last_mode_request_us: None,
             last_rejection: None,
+            last_answer: None,
             stats: SrcStats::default(),
         }
     }
@@ -306,6 +308,12 @@ impl SrcSim {
         self.last_rejection
     }
 
+    /// The acknowledgement that answered the SRC's last control message (matched by sequence
+    /// number and type), accepted or refused.
+    pub fn last_answer(&self) -> Option<Ack> {
+        self.last_answer
+    }
+
     /// Counters.
     pub fn stats(&self) -> SrcStats {
         self.stats
@@ -333,6 +341,7 @@ impl SrcSim {
         if ack.acked_seq != out.seq || ack.acked_type != out.message.msg_type() {
             return;
         }
+        self.last_answer = Some(ack);
         let out = self.outstanding.take();
         let is_table = matches!(out.as_ref().map(|o| &o.message), Some(SrcMessage::Table(_)));
         if let (Err(_), true) = (ack.result, is_table) {

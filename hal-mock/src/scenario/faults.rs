@@ -70,14 +70,30 @@ pub enum Expect {
         /// Detection time limit \[s\].
         within_s: f64,
     },
-    /// No safety interlock at all; frames are refused (the link's error counter rises).
-    Refuse,
+    /// No safety interlock at all; corrupted frames are refused (the links' error counters
+    /// rise).
+    RefuseFrames,
+    /// No safety interlock at all; a bad table download is refused message by message and the
+    /// active table stays as it was.
+    RefuseTable,
     /// The board's hardware watchdog trips within `within_s` (the safety relay opens, the
     /// board restarts with a fresh controller and the SRC downloads the table again).
     Reset {
         /// Detection time limit \[s\].
         within_s: f64,
     },
+}
+
+impl Expect {
+    /// The interlock bits that show the expected reaction (none for refusals and resets).
+    fn bits(self) -> Interlocks {
+        match self {
+            Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
+            Expect::RefuseFrames | Expect::RefuseTable | Expect::Reset { .. } => {
+                Interlocks::empty()
+            }
+        }
+    }
 }
 
 /// One fault scenario.
@@ -197,12 +213,12 @@ pub fn cases() -> Vec<FaultCase> {
             fault: HilFault::Cabinet(CabinetFault::CorruptFrames {
                 bit_error_rate: 1.0e-3,
             }),
-            expect: Refuse,
+            expect: RefuseFrames,
         },
         FaultCase {
             name: "fault-bad-table",
             fault: HilFault::Cabinet(CabinetFault::BadTableDownload),
-            expect: Refuse,
+            expect: RefuseTable,
         },
         FaultCase {
             // 70 ms of extra execution: the gap between two watchdog feeds exceeds the 60 ms
@@ -241,6 +257,268 @@ fn elevation(t: f64) -> f64 {
     (30.0 + 0.25 * t).min(88.0)
 }
 
+/// What one fault run has seen, scan by scan: the observer of [`run_case`]. Its checks come
+/// from [`CaseRecord::checks`], one set per [`Expect`] variant.
+#[derive(Default)]
+struct CaseRecord {
+    series: Option<TimeSeries>,
+    events: Vec<InterlockEvent>,
+    prev_active: Interlocks,
+    prev_latched: Interlocks,
+    /// First scan (at or after the fault) showing an expected bit [s].
+    first_hit_s: Option<f64>,
+    /// First scan after the plant began applying the fault [s].
+    onset_s: Option<f64>,
+    /// First scan with a hardware watchdog trip [s].
+    first_reset_s: Option<f64>,
+    unsafe_latched_scans: u64,
+    enabled_while_tripped: u64,
+    powered_while_tripped: u64,
+    moved_while_tripped_m: f64,
+    trip_pos: Option<[f64; JACKS]>,
+    hold_moved_m: f64,
+    hold_ref: Option<[f64; JACKS]>,
+    resume_err_m: f64,
+    safety_seen: Interlocks,
+    /// At the fault: the active table's CRC, the SRC and ASC rx error counters and the SRC's
+    /// table restarts.
+    at_fault: Option<(u32, (u16, u16), u64)>,
+}
+
+impl CaseRecord {
+    fn new() -> Self {
+        Self {
+            series: Some(TimeSeries::new(&[
+                "t_s",
+                "focus_error_y_m",
+                "focus_error_z_m",
+                "active",
+                "latched",
+                "enables",
+                "mode",
+            ])),
+            ..Self::default()
+        }
+    }
+
+    /// Before the scan at `t_scan`: what the checks compare against later.
+    fn before_scan(&mut self, hil: &Hil, t_scan: f64) {
+        if t_scan >= FAULT_AT_S && self.at_fault.is_none() {
+            let s = hil.controller.status();
+            self.at_fault = Some((
+                hil.controller.table().active().crc(),
+                (s.src_rx_errors, s.asc_rx_errors),
+                hil.src.stats().table_restarts,
+            ));
+        }
+    }
+
+    /// After the scan at `t_scan`.
+    fn after_scan(&mut self, hil: &Hil, case: &FaultCase, t_scan: f64, acked: bool) {
+        let (active, latched) = hil.interlocks();
+        self.safety_seen |= latched & Interlocks::SAFETY;
+        for (old, new, up, down) in [
+            (self.prev_active, active, "active", "cleared"),
+            (self.prev_latched, latched, "latched", "acknowledged"),
+        ] {
+            for b in 0..32 {
+                let m = 1u32 << b;
+                if new.bits() & m != old.bits() & m {
+                    self.events.push(InterlockEvent {
+                        t_s: t_scan,
+                        name: super::record::interlock_name(b),
+                        event: if new.bits() & m != 0 { up } else { down },
+                    });
+                }
+            }
+        }
+        self.prev_active = active;
+        self.prev_latched = latched;
+        if self.first_hit_s.is_none()
+            && t_scan >= FAULT_AT_S
+            && (active | latched).intersects(case.expect.bits())
+        {
+            self.first_hit_s = Some(t_scan);
+        }
+        let tripped = latched.intersects(Interlocks::SAFETY);
+        {
+            let h = hil.harness.borrow();
+            let safe =
+                h.dac_words.iter().all(|&w| w == 0) && h.enables == 0 && h.brakes_released == 0;
+            self.unsafe_latched_scans += u64::from(tripped && !safe);
+            self.enabled_while_tripped += u64::from(tripped && h.enables != 0);
+            self.powered_while_tripped +=
+                u64::from(h.watchdog_tripped && hil.plant.inputs().enables != 0);
+        }
+        if self.first_reset_s.is_none() && hil.watchdog_trips() > 0 {
+            self.first_reset_s = Some(t_scan);
+        }
+        if self.onset_s.is_none() && hil.faults_active() {
+            self.onset_s = Some(hil.time_s());
+        }
+        let pos = hil.plant.jack_positions_m();
+        let widest = |reference: &mut Option<[f64; JACKS]>, worst: &mut f64| {
+            let r = *reference.get_or_insert(pos);
+            for (p, q) in pos.iter().zip(r) {
+                *worst = worst.max((p - q).abs());
+            }
+        };
+        if let Some(hit) = self.first_hit_s {
+            let settled = t_scan >= hit + 0.2;
+            match case.expect {
+                Expect::Latch { .. } if settled && !acked => {
+                    widest(&mut self.trip_pos, &mut self.moved_while_tripped_m)
+                }
+                Expect::Inhibit { .. } if settled && t_scan < REPAIR_AT_S => {
+                    widest(&mut self.hold_ref, &mut self.hold_moved_m)
+                }
+                _ => {}
+            }
+        }
+        let (ey, ez) = hil.plant.focus_error_m();
+        if t_scan >= RESUME_CHECK_FROM_S {
+            self.resume_err_m = self.resume_err_m.max(ey.abs()).max(ez.abs());
+        }
+        if hil.scans().is_multiple_of(5) {
+            let mode = f64::from(hil.mode() as u8);
+            let en = f64::from(hil.harness.borrow().enables);
+            if let Some(series) = self.series.as_mut() {
+                series.push(vec![
+                    t_scan,
+                    ey,
+                    ez,
+                    f64::from(active.bits()),
+                    f64::from(latched.bits()),
+                    en,
+                    mode,
+                ]);
+            }
+        }
+    }
+
+    /// The checks of `case`'s expectation, then those every case shares.
+    fn checks(&self, hil: &Hil, case: &FaultCase, opts: &Options) -> Vec<Check> {
+        let safety_latched = f64::from(self.safety_seen.bits().count_ones());
+        let (crc_at_fault, (src0, asc0), restarts0) = self.at_fault.unwrap_or_default();
+        let mut checks = match case.expect {
+            Expect::Latch { any_of, within_s } => vec![
+                Check::at_most(
+                    format!(
+                        "expected interlock ({}) latched within [s]",
+                        interlock_names(any_of)
+                    ),
+                    detect_s(self.first_hit_s, self.onset_s),
+                    within_s,
+                ),
+                Check::at_most(
+                    "scans with a latched safety interlock and outputs not safe",
+                    self.unsafe_latched_scans as f64,
+                    0.0,
+                ),
+                Check::at_most(
+                    "largest jack motion from trip + 0.2 s to acknowledge [m]",
+                    self.moved_while_tripped_m,
+                    2.0e-6,
+                ),
+                Check::at_most(
+                    "scans with drives enabled while tripped",
+                    self.enabled_while_tripped as f64,
+                    0.0,
+                ),
+            ],
+            Expect::Inhibit { any_of, within_s } => vec![
+                Check::at_most(
+                    format!(
+                        "expected inhibit ({}) active within [s]",
+                        interlock_names(any_of)
+                    ),
+                    detect_s(self.first_hit_s, self.onset_s),
+                    within_s,
+                ),
+                Check::at_most("safety interlocks latched", safety_latched, 0.0),
+                Check::at_most(
+                    "largest jack motion while holding [m] (within the 20 um deadband start)",
+                    self.hold_moved_m,
+                    25.0e-6,
+                ),
+            ],
+            Expect::Reset { within_s } => vec![
+                Check::at_most(
+                    "hardware watchdog reset within [s]",
+                    detect_s(self.first_reset_s, self.onset_s),
+                    within_s,
+                ),
+                Check::at_most(
+                    "scans with the watchdog relay open and a drive powered",
+                    self.powered_while_tripped as f64,
+                    0.0,
+                ),
+                Check::holds(
+                    "table downloaded again after the restart",
+                    hil.controller.table().is_downloaded(),
+                ),
+            ],
+            Expect::RefuseFrames => {
+                let s = hil.controller.status();
+                vec![
+                    Check::at_most("safety interlocks latched", safety_latched, 0.0),
+                    Check::at_least(
+                        "corrupted frames refused (SRC + ASC rx error count)",
+                        f64::from(s.src_rx_errors.wrapping_sub(src0))
+                            + f64::from(s.asc_rx_errors.wrapping_sub(asc0)),
+                        1.0,
+                    ),
+                ]
+            }
+            Expect::RefuseTable => {
+                let refused = hil.src.stats().table_restarts - restarts0;
+                let last_is_table = hil.src.last_rejection().is_some_and(|a| {
+                    (firmware::protocol::TYPE_TABLE_BEGIN..=firmware::protocol::TYPE_TABLE_COMMIT)
+                        .contains(&a.acked_type)
+                });
+                vec![
+                    Check::at_most("safety interlocks latched", safety_latched, 0.0),
+                    Check::holds(
+                        "bad table refused: active table unchanged",
+                        self.at_fault.is_some()
+                            && crc_at_fault == hil.controller.table().active().crc(),
+                    ),
+                    Check::at_least(
+                        "bad table refused: table downloads answered with an error code after the fault",
+                        refused as f64,
+                        1.0,
+                    ),
+                    Check::holds(
+                        "bad table refused: the last refusal was a table message",
+                        last_is_table,
+                    ),
+                ]
+            }
+        };
+        let violations = hil
+            .plant
+            .final_limit_violations()
+            .iter()
+            .filter(|&&v| v)
+            .count();
+        checks.extend([
+            Check::at_most("axes past a final limit", violations as f64, 0.0),
+            Check::holds("back in auto mode at the end", hil.mode() == Mode::Auto),
+            Check::at_most(
+                "latched interlocks at the end",
+                f64::from(hil.interlocks().1.bits().count_ones()),
+                0.0,
+            ),
+            Check::at_most(
+                "focus error after resuming (last 10 s) [m] (Table 1: 0.05 mm)",
+                self.resume_err_m,
+                opts.article.positioner.linear_accuracy_m,
+            ),
+        ]);
+        checks
+    }
+}
+
 /// Run one fault case on the tracking timeline.
 pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioError> {
     let wall = Instant::now();
@@ -268,134 +546,17 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             .map_err(ScenarioError::Fault)?,
     );
 
-    let mut series = TimeSeries::new(&[
-        "t_s",
-        "focus_error_y_m",
-        "focus_error_z_m",
-        "active",
-        "latched",
-        "enables",
-        "mode",
-    ]);
-    let mut events: Vec<InterlockEvent> = Vec::new();
-    let (mut prev_active, mut prev_latched) = (Interlocks::empty(), Interlocks::empty());
-    let mut first_hit_s: Option<f64> = None;
-    // Time of the first scan after the plant began applying the fault.
-    let mut onset_s: Option<f64> = None;
-    let mut unsafe_latched_scans = 0u64;
-    let mut moved_while_tripped_m: f64 = 0.0;
-    let mut enabled_while_tripped = 0u64;
-    let mut trip_pos: Option<[f64; JACKS]> = None;
+    let mut rec = CaseRecord::new();
     let mut acked = false;
-    let mut resume_err: f64 = 0.0;
-    let mut hold_moved_m: f64 = 0.0;
-    let mut hold_ref: Option<[f64; JACKS]> = None;
-    let table_crc_before = std::cell::Cell::new(None);
-    let rx_errors_at_fault = std::cell::Cell::new(None);
-    let table_restarts_at_fault = std::cell::Cell::new(0u64);
-    let mut safety_seen = Interlocks::empty();
-    let mut first_trip_s: Option<f64> = None;
-    let mut powered_while_tripped = 0u64;
-    let expected_bits = match case.expect {
-        Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
-        Expect::Refuse | Expect::Reset { .. } => Interlocks::empty(),
-    };
     while hil.time_s() < END_S {
         let t_scan = hil.time_s();
         if !acked && t_scan >= ACK_AT_S {
             acked = true;
             hil.src.acknowledge(FaultAck::ALL.interlock_mask);
         }
-        if t_scan >= FAULT_AT_S && table_crc_before.get().is_none() {
-            table_crc_before.set(Some(hil.controller.table().active().crc()));
-            let s = hil.controller.status();
-            rx_errors_at_fault.set(Some((s.src_rx_errors, s.asc_rx_errors)));
-            table_restarts_at_fault.set(hil.src.stats().table_restarts);
-        }
+        rec.before_scan(&hil, t_scan);
         hil.step()?;
-        let il = hil.controller.interlocks();
-        let (active, latched) = (il.active(), il.latched());
-        safety_seen |= latched & Interlocks::SAFETY;
-        for (old, new, up, down) in [
-            (prev_active, active, "active", "cleared"),
-            (prev_latched, latched, "latched", "acknowledged"),
-        ] {
-            for b in 0..32 {
-                let m = 1u32 << b;
-                if new.bits() & m != old.bits() & m {
-                    events.push(InterlockEvent {
-                        t_s: t_scan,
-                        name: super::record::interlock_name(b),
-                        event: if new.bits() & m != 0 { up } else { down },
-                    });
-                }
-            }
-        }
-        prev_active = active;
-        prev_latched = latched;
-        if first_hit_s.is_none()
-            && t_scan >= FAULT_AT_S
-            && (active | latched).intersects(expected_bits)
-        {
-            first_hit_s = Some(t_scan);
-        }
-        {
-            let h = hil.harness.borrow();
-            let safe =
-                h.dac_words.iter().all(|&w| w == 0) && h.enables == 0 && h.brakes_released == 0;
-            if latched.intersects(Interlocks::SAFETY) && !safe {
-                unsafe_latched_scans += 1;
-            }
-            if latched.intersects(Interlocks::SAFETY) && h.enables != 0 {
-                enabled_while_tripped += 1;
-            }
-        }
-        if first_trip_s.is_none() && hil.watchdog_trips() > 0 {
-            first_trip_s = Some(t_scan);
-        }
-        if hil.harness.borrow().watchdog_tripped && hil.plant.inputs().enables != 0 {
-            powered_while_tripped += 1;
-        }
-        if onset_s.is_none() && hil.faults_active() {
-            onset_s = Some(hil.time_s());
-        }
-        let pos = hil.plant.jack_positions_m();
-        if let Some(s) = first_hit_s {
-            if matches!(case.expect, Expect::Latch { .. }) && !acked && t_scan >= s + 0.2 {
-                {
-                    let r = *trip_pos.get_or_insert(pos);
-                    for (p, q) in pos.iter().zip(r) {
-                        moved_while_tripped_m = moved_while_tripped_m.max((p - q).abs());
-                    }
-                }
-            }
-            if matches!(case.expect, Expect::Inhibit { .. })
-                && t_scan < REPAIR_AT_S
-                && t_scan >= s + 0.2
-            {
-                let r = *hold_ref.get_or_insert(pos);
-                for (p, q) in pos.iter().zip(r) {
-                    hold_moved_m = hold_moved_m.max((p - q).abs());
-                }
-            }
-        }
-        let (ey, ez) = hil.plant.focus_error_m();
-        if t_scan >= RESUME_CHECK_FROM_S {
-            resume_err = resume_err.max(ey.abs()).max(ez.abs());
-        }
-        if hil.scans().is_multiple_of(5) {
-            let mode = f64::from(hil.controller.mode() as u8);
-            let en = f64::from(hil.harness.borrow().enables);
-            series.push(vec![
-                t_scan,
-                ey,
-                ez,
-                f64::from(active.bits()),
-                f64::from(latched.bits()),
-                en,
-                mode,
-            ]);
-        }
+        rec.after_scan(&hil, case, t_scan, acked);
     }
 
     let violations = hil
@@ -404,140 +565,22 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         .iter()
         .filter(|&&v| v)
         .count();
-    let end_mode = hil.controller.mode();
-    let end_latched = hil.controller.interlocks().latched();
-    let mut checks = Vec::new();
-    match case.expect {
-        Expect::Latch { any_of, within_s } => {
-            checks.push(Check::at_most(
-                format!(
-                    "expected interlock ({}) latched within [s]",
-                    interlock_names(any_of)
-                ),
-                detect_s(first_hit_s, onset_s),
-                within_s,
-            ));
-            checks.push(Check::at_most(
-                "scans with a latched safety interlock and outputs not safe",
-                unsafe_latched_scans as f64,
-                0.0,
-            ));
-            checks.push(Check::at_most(
-                "largest jack motion from trip + 0.2 s to acknowledge [m]",
-                moved_while_tripped_m,
-                2.0e-6,
-            ));
-            checks.push(Check::at_most(
-                "scans with drives enabled while tripped",
-                enabled_while_tripped as f64,
-                0.0,
-            ));
-        }
-        Expect::Inhibit { any_of, within_s } => {
-            checks.push(Check::at_most(
-                format!(
-                    "expected inhibit ({}) active within [s]",
-                    interlock_names(any_of)
-                ),
-                detect_s(first_hit_s, onset_s),
-                within_s,
-            ));
-            checks.push(Check::at_most(
-                "safety interlocks latched",
-                f64::from(safety_seen.bits().count_ones()),
-                0.0,
-            ));
-            checks.push(Check::at_most(
-                "largest jack motion while holding [m] (within the 20 um deadband start)",
-                hold_moved_m,
-                25.0e-6,
-            ));
-        }
-        Expect::Reset { within_s } => {
-            checks.push(Check::at_most(
-                "hardware watchdog reset within [s]",
-                detect_s(first_trip_s, onset_s),
-                within_s,
-            ));
-            checks.push(Check::at_most(
-                "scans with the watchdog relay open and a drive powered",
-                powered_while_tripped as f64,
-                0.0,
-            ));
-            checks.push(Check::holds(
-                "table downloaded again after the restart",
-                hil.controller.table().is_downloaded(),
-            ));
-        }
-        Expect::Refuse => {
-            checks.push(Check::at_most(
-                "safety interlocks latched",
-                f64::from(safety_seen.bits().count_ones()),
-                0.0,
-            ));
-            let s = hil.controller.status();
-            let (src0, asc0) = rx_errors_at_fault.get().unwrap_or((0, 0));
-            if case.name == "fault-bad-table" {
-                checks.push(Check::holds(
-                    "bad table refused: active table unchanged",
-                    table_crc_before.get() == Some(hil.controller.table().active().crc()),
-                ));
-                let refused = hil.src.stats().table_restarts - table_restarts_at_fault.get();
-                let last_is_table = hil.src.last_rejection().is_some_and(|a| {
-                    (firmware::protocol::TYPE_TABLE_BEGIN..=firmware::protocol::TYPE_TABLE_COMMIT)
-                        .contains(&a.acked_type)
-                });
-                checks.push(Check::at_least(
-                    "bad table refused: table downloads answered with an error code after the fault",
-                    refused as f64,
-                    1.0,
-                ));
-                checks.push(Check::holds(
-                    "bad table refused: the last refusal was a table message",
-                    last_is_table,
-                ));
-            } else {
-                checks.push(Check::at_least(
-                    "corrupted frames refused (SRC + ASC rx error count)",
-                    f64::from(s.src_rx_errors.wrapping_sub(src0))
-                        + f64::from(s.asc_rx_errors.wrapping_sub(asc0)),
-                    1.0,
-                ));
-            }
-        }
-    }
-    checks.push(Check::at_most(
-        "axes past a final limit",
-        violations as f64,
-        0.0,
-    ));
-    checks.push(Check::holds(
-        "back in auto mode at the end",
-        end_mode == Mode::Auto,
-    ));
-    checks.push(Check::at_most(
-        "latched interlocks at the end",
-        f64::from(end_latched.bits().count_ones()),
-        0.0,
-    ));
-    checks.push(Check::at_most(
-        "focus error after resuming (last 10 s) [m] (Table 1: 0.05 mm)",
-        resume_err,
-        opts.article.positioner.linear_accuracy_m,
-    ));
+    let checks = rec.checks(&hil, case, opts);
     let mut out = Outcome::new(case.name, checks)
         .timed(hil.time_s(), wall.elapsed().as_secs_f64())
-        .figure("fault_onset_s", onset_s)
+        .figure("fault_onset_s", rec.onset_s)
         .figure(
             "detected_after_s",
-            first_hit_s.zip(onset_s).map(|(h, o)| h - o),
+            rec.first_hit_s.zip(rec.onset_s).map(|(h, o)| h - o),
         )
         .figure("final_limit_violations", violations as u64)
         .figure("src_retries", hil.src.stats().retries)
         .figure("watchdog_trips", hil.watchdog_trips())
         .figure("reboots", hil.reboots());
-    out.interlocks = events;
-    out.series.push(("fault".into(), series));
+    out.interlocks = std::mem::take(&mut rec.events);
+    if let Some(series) = rec.series.take() {
+        out.series.push(("fault".into(), series));
+    }
     Ok(out)
 }
 
@@ -558,6 +601,8 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
     .map_err(ScenarioError::Fault)?;
     hil.run_until(2.0, |_| {})?;
     let mut jog_sent = false;
+    // The SRDC's answer to the jog: accepted (code 0) or the refusal's code.
+    let mut jog_answer = None;
     let mut safety_seen = Interlocks::empty();
     let soft_max = opts.article.positioner.x_travel_max_m;
     let pre = hil
@@ -574,6 +619,11 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
             }));
         }
         hil.step()?;
+        if let Some(a) = hil.src.last_answer() {
+            if a.acked_type == firmware::protocol::TYPE_JOG {
+                jog_answer = Some(a.result);
+            }
+        }
         safety_seen |= hil.controller.interlocks().latched() & Interlocks::SAFETY;
         max_x = max_x.max(hil.plant.jack_positions_m()[0]);
     }
@@ -584,7 +634,15 @@ pub fn limit_switch_failed_open(opts: &Options) -> Result<Outcome, ScenarioError
         .filter(|&&v| v)
         .count();
     let checks = vec![
-        Check::holds("jog accepted in manual mode", jog_sent),
+        Check::holds(
+            "jog accepted in manual mode (acknowledged with code 0)",
+            jog_answer == Some(Ok(())),
+        )
+        .why(match jog_answer {
+            None if jog_sent => "no acknowledgement of the jog".to_string(),
+            None => "manual mode never reached: no jog sent".to_string(),
+            Some(r) => format!("the jog was answered {r:?}"),
+        }),
         Check::at_least(
             "x jog reached the soft limit [m] (-1 mm)",
             max_x,
