@@ -375,7 +375,9 @@ impl CaseRecord {
                 _ => {}
             }
         }
-        let (ey, ez) = hil.plant.focus_error_m();
+        // Against the table's focus, as the track pass checks it (the survey's error is not
+        // the controller's; for the ideal plant this is the true focus).
+        let (ey, ez) = hil.plant.focus_error_vs_table_m();
         if t_scan >= RESUME_CHECK_FROM_S {
             self.resume_err_m = self.resume_err_m.max(ey.abs()).max(ez.abs());
         }
