@@ -7,16 +7,18 @@
 //! scan of the trip is in the safe state with the bit latched and mode fault, and that no
 //! acknowledge before or in that scan clears it.
 
+mod common;
+
+use common::{decode_tx, is_safe};
 use firmware::controller::Controller;
 use firmware::image::{
-    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, ADC_FAULT_CODE, DAC_CHANNELS,
-    DRIVES, LIMIT_AXES,
+    Drives, InputImage, LimitSwitches, ADC_CHANNELS, ADC_FAULT_CODE, DRIVES, LIMIT_AXES,
 };
 use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
     AscMessage, ErrorCode, FaultAck, FeedCone, Message, PositionCommand, RotationCommand,
-    SrcMessage, SrdcDecoder, SrdcMessage, Status, DEFAULT_RESYNC_AFTER_US,
+    SrcMessage,
 };
 use firmware::settings::Settings;
 use proptest::prelude::*;
@@ -36,28 +38,6 @@ fn healthy(now_us: u32) -> InputImage {
     img.estop_ok = true;
     img.rotation_home = true;
     img
-}
-
-fn is_safe(out: &OutputImage) -> bool {
-    out.enables.is_empty() && out.brakes_released.is_empty() && out.dac_words == [0; DAC_CHANNELS]
-}
-
-/// What the SRC would read from one scan's transmission.
-fn decode_tx(out: &OutputImage) -> (Status, Vec<firmware::protocol::Ack>) {
-    let mut d = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
-    let mut status = None;
-    let mut acks = Vec::new();
-    for &b in out.src_tx.iter() {
-        match d.push(b, 0) {
-            Some(Ok(rx)) => match rx.message {
-                SrdcMessage::Status(s) => status = Some(s),
-                SrdcMessage::Ack(a) => acks.push(a),
-            },
-            Some(Err(e)) => panic!("the controller sent a bad frame: {e:?}"),
-            None => {}
-        }
-    }
-    (status.expect("a status every scan"), acks)
 }
 
 #[test]

@@ -13,13 +13,15 @@
 //! - §3/§5: `FINAL_LIMIT` is active while its switch is held, and from the scan after its edge
 //!   an acknowledge that names it is accepted.
 
+mod common;
+
 use firmware::controller::Controller;
 use firmware::image::{InputImage, LimitSwitches, ADC_CHANNELS, LIMIT_AXES};
 use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
     Ack, AscMessage, ErrorCode, FaultAck, FeedCone, Jog, JogAxis, Message, PositionCommand,
-    RotationCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status, DEFAULT_RESYNC_AFTER_US,
+    RotationCommand, SrcMessage, Status,
 };
 use firmware::settings::Settings;
 use firmware::units::DegreesPerSecond;
@@ -85,17 +87,7 @@ impl Bench {
                 *m += j.speed_m_per_s().to_f64() * 0.02;
             }
         }
-        let mut d = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
-        let (mut status, mut acks) = (None, Vec::new());
-        for &b in out.src_tx.iter() {
-            if let Some(Ok(rx)) = d.push(b, 0) {
-                match rx.message {
-                    SrdcMessage::Status(s) => status = Some(s),
-                    SrdcMessage::Ack(a) => acks.push(a),
-                }
-            }
-        }
-        (status.unwrap(), acks)
+        common::decode_tx(&out)
     }
 }
 

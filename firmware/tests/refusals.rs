@@ -2,13 +2,14 @@
 //! is counted in `src_rx_errors`; a frame that passed the codec spends its sequence number even
 //! when the controller refuses it; nothing else changes.
 
+mod common;
+
 use firmware::controller::Controller;
 use firmware::image::{Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, LIMIT_AXES};
 use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
-    Ack, ErrorCode, FaultAck, Message, SrcMessage, SrdcDecoder, SrdcMessage, Status, TableMessage,
-    DEFAULT_RESYNC_AFTER_US, TYPE_JOG,
+    Ack, ErrorCode, FaultAck, Message, SrcMessage, Status, TableMessage, TYPE_JOG,
 };
 use firmware::settings::Settings;
 
@@ -48,17 +49,7 @@ impl Bench {
         img.src_rx.extend_from_slice(bytes).unwrap();
         edit(&mut img);
         let out: OutputImage = self.c.step(&img).clone();
-        let mut d = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
-        let (mut status, mut acks) = (None, Vec::new());
-        for &b in out.src_tx.iter() {
-            if let Some(Ok(rx)) = d.push(b, 0) {
-                match rx.message {
-                    SrdcMessage::Status(s) => status = Some(s),
-                    SrdcMessage::Ack(a) => acks.push(a),
-                }
-            }
-        }
-        (status.unwrap(), acks)
+        common::decode_tx(&out)
     }
 }
 

@@ -31,6 +31,24 @@ pub const JACK_LSB_M: f64 = 1.0e-7;
 /// One encoder LSB \[deg] (0.0001°).
 pub const ROT_LSB_DEG: f64 = 1.0e-4;
 
+/// What the SRC reads from one scan's transmission: the status and the acknowledgements (a
+/// frame the SRC cannot decode fails the test: the controller must only send good ones).
+pub fn decode_tx(out: &OutputImage) -> (Status, Vec<Ack>) {
+    let mut d = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
+    let (mut status, mut acks) = (None, Vec::new());
+    for &b in out.src_tx.iter() {
+        match d.push(b, 0) {
+            Some(Ok(rx)) => match rx.message {
+                SrdcMessage::Status(s) => status = Some(s),
+                SrdcMessage::Ack(a) => acks.push(a),
+            },
+            Some(Err(e)) => panic!("the controller sent a bad frame: {e:?}"),
+            None => {}
+        }
+    }
+    (status.expect("a status frame every scan"), acks)
+}
+
 /// The transducer word nearest to `m`, and the position the controller reads from it.
 pub fn jack_word(m: Metres) -> (i32, Metres) {
     let raw = (m.to_f64() / JACK_LSB_M).round() as i32;
