@@ -117,10 +117,13 @@ fn the_realistic_pass_reports_true_focus_servo_and_rf_figures() {
     // the survey's 0.1 mm is in the true error, not in the error against the table
     assert!(true_max > 2.0 * table_max, "{true_max} vs {table_max}");
     assert!(f["servo_error_max_m"].as_f64().unwrap_or(0.0) > 0.0);
-    let starts = f["motor_starts_per_hour"]
-        .as_object()
-        .map_or(0, |m| m.len());
-    assert_eq!(starts, 8, "six jacks and two rotation drives");
+    let starts = f["motor_starts_per_hour"].as_array().map_or(0, Vec::len);
+    assert_eq!(starts, 6, "one per jack");
+    assert_eq!(f["jacks"][5], "z3");
+    let rot = f["rotation_motor_starts_per_hour"]
+        .as_array()
+        .map_or(0, Vec::len);
+    assert_eq!(rot, 2, "the two rotation drives");
     let x = f["gain_loss_db"]["x_band"].as_f64().unwrap_or(-1.0);
     let ka = f["gain_loss_db"]["ka_band"].as_f64().unwrap_or(-1.0);
     assert!(

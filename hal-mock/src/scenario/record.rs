@@ -81,10 +81,11 @@ pub struct Recorder {
     /// Largest error of the firmware's small-angle kinematics over the window, per axis x, y,
     /// z \[m\] (0 for the ideal plant, whose map is the firmware's).
     pub kinematics_error_m: [f64; 3],
-    /// Motor starts per drive: a jack counts one each time the controller begins a move
-    /// ([`firmware::controller::JackState::moving`] rising), a rotation drive each time its
-    /// DAC word leaves zero with the drive powered (under PIL, whose controller state the host
-    /// cannot see, the jacks count the same way).
+    /// Motor starts per drive inside the measurement window: a jack counts one each time the
+    /// controller begins a move ([`firmware::controller::JackState::moving`] rising), a
+    /// rotation drive each time its DAC word leaves zero with the drive powered (under PIL,
+    /// whose controller state the host cannot see, the jacks count the same way). Edges are
+    /// tracked from the first scan, so a move begun before the window is not counted in it.
     pub motor_starts: [u64; DRIVES],
     /// Peak |armature current| per drive \[A\].
     pub peak_current_a: [f64; DRIVES],
@@ -233,7 +234,7 @@ impl Recorder {
                 .zip(self.last_moving.iter_mut())
                 .zip(self.motor_starts.iter_mut())
             {
-                if j.moving() && !*last {
+                if in_window && j.moving() && !*last {
                     *starts += 1;
                 }
                 *last = j.moving();
@@ -242,7 +243,8 @@ impl Recorder {
         {
             let h = hil.harness.borrow();
             for (d, (&now, last)) in h.dac_words.iter().zip(self.last_dac.iter_mut()).enumerate() {
-                if (on_target || d >= JACKS) && *last == 0 && now != 0 && h.drive_powered(d) {
+                let counted = on_target || d >= JACKS;
+                if in_window && counted && *last == 0 && now != 0 && h.drive_powered(d) {
                     if let Some(c) = self.motor_starts.get_mut(d) {
                         *c += 1;
                     }

@@ -23,6 +23,7 @@ use super::{Options, Outcome, PlotSpec, Progress, ScenarioError};
 use crate::hil::{table_from_plant, Hil, HilConfig, Target};
 use crate::profile::{PassPlan, PassProfile};
 use crate::report::{Check, TimeSeries, DRIVE_NAMES};
+use plant_sim::assembly::JACKS;
 
 /// Table 1 linear position accuracy \[m\] (the article's value; the checks use the one in the
 /// parameters they are given).
@@ -289,12 +290,10 @@ pub fn track_pass(
             .map(|(n, x)| ((*n).to_string(), serde_json::Value::from(*x)))
             .collect()
     };
-    let starts: Vec<f64> = rec.motor_starts.iter().map(|&n| n as f64).collect();
+    // Starts are counted inside the window, so the rate is per hour of measured pass.
     let window_h = (duration_s - window_start_s).max(1e-9) / 3600.0;
-    let starts_per_h: Vec<f64> = starts
-        .iter()
-        .map(|n| (n / window_h * 10.0).round() / 10.0)
-        .collect();
+    let per_h = |n: &u64| (*n as f64 / window_h * 10.0).round() / 10.0;
+    let (jack_starts, rot_starts) = rec.motor_starts.split_at(JACKS);
     let servo: Vec<f64> = rec.servo_error.iter().map(|s| s.max_abs).collect();
     let [gain_x_db, gain_ka_db] = rec.gain_loss_db;
     let survey = &hil.plant.params().realistic.survey;
@@ -330,8 +329,21 @@ pub fn track_pass(
         .figure("focus_error_z_rms_m", rec.focus_z.rms())
         .figure("linear_accuracy_m", accuracy_m)
         .figure("final_limit_violations", violations as u64)
-        .figure("motor_starts", named(&starts))
-        .figure("motor_starts_per_hour", named(&starts_per_h))
+        // the order of every per-jack array below
+        .figure(
+            "jacks",
+            DRIVE_NAMES.get(..JACKS).unwrap_or_default().to_vec(),
+        )
+        .figure("motor_starts", jack_starts.to_vec())
+        .figure(
+            "motor_starts_per_hour",
+            jack_starts.iter().map(per_h).collect::<Vec<_>>(),
+        )
+        .figure("rotation_motor_starts", rot_starts.to_vec())
+        .figure(
+            "rotation_motor_starts_per_hour",
+            rot_starts.iter().map(per_h).collect::<Vec<_>>(),
+        )
         // Under PIL the reference is the target's own: no servo error from here.
         .figure(
             "servo_error_max_m",
