@@ -987,6 +987,56 @@ mod tests {
     }
 
     #[test]
+    fn a_coupling_broken_while_moving_lets_the_built_in_worm_run_away_under_load() {
+        // The built-in worm locks at rest (the test above, broken coupling included) but not
+        // once sliding: a coupling that breaks while the jack moves with its load leaves the
+        // jackscrew side driven by the load, at the rate where the worm shaft's viscous drag
+        // takes what the load leaves over the running friction. No brake acts on it (the
+        // motor's is on the far side of the coupling): the realistic fault-broken-coupling
+        // scenario's jack keeps moving after the trip for this reason.
+        let d = builtin_drivetrain();
+        let p = Params::article();
+        let k = DriveConstants::new(&p);
+        let losses = Losses::new(&d, 1.0, 1.0, k.ng);
+        // half a z jack's share of Table 1's weight and ice at zenith (the worm's no-load drag
+        // alone is 6.7 kN at the travel, so a light load stops even a sliding jackscrew)
+        let load = -50_000.0;
+        let fj = losses.at_jackscrew(load, k.nj);
+        let expect = -(load.abs() - fj.running_for(-1.0)) / losses.viscous_at_jackscrew(k.nj);
+        assert!(expect < -1e-4, "it does run away: {expect} m/s");
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.09, load);
+        j.settle_brake(false);
+        // driven down with the load at a tenth of full speed, then the coupling breaks
+        let driven = JackInput {
+            load_n: load,
+            ..moving(-0.7)
+        };
+        run(&mut j, &driven, 100);
+        assert!(j.speed_m_per_s() < -1e-5, "moving: {}", j.speed_m_per_s());
+        let broken = JackInput {
+            powered: false,
+            brake_set: true,
+            broken_coupling: true,
+            ..driven
+        };
+        run(&mut j, &broken, 500); // 10 s: fifteen time constants of mass over drag
+        let x0 = j.position_m();
+        run(&mut j, &broken, 50);
+        let rate = (j.position_m() - x0) / 1.0;
+        assert!(
+            (rate - expect).abs() < 0.01 * expect.abs(),
+            "decoupled while moving: {rate} m/s vs {expect} m/s"
+        );
+        // broken at rest instead, the same jack holds
+        let mut j = realistic_jack(&d);
+        j.set_at_rest(0.09, load);
+        let x0 = j.position_m();
+        run(&mut j, &broken, 150);
+        assert!((j.position_m() - x0).abs() < 1e-9, "at rest it locks");
+    }
+
+    #[test]
     fn break_away_is_above_running_friction() {
         // a torque between running and break-away friction: at rest it holds, moving it keeps
         // sliding. Powered with a zero rate command the rate loop would hold it anyway, so the
