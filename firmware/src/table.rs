@@ -189,11 +189,17 @@ fn push_point(
     }
 }
 
-/// CRC-32 of `points` appended to a table CRC `so_far` (0 for the empty table).
-fn crc_continue(so_far: u32, points: &[TablePoint]) -> u32 {
+/// A CRC-32/ISO-HDLC digest that continues a finished CRC `so_far` (0 for no bytes yet): a
+/// download's CRC is kept chunk by chunk, never over the whole at once.
+pub(crate) fn crc32_resume(so_far: u32) -> crc::Digest<'static, u32> {
     // ISO-HDLC is reflected with final XOR 0xFFFFFFFF: the register behind a finished value v
     // is v ^ 0xFFFFFFFF, and `digest_with_initial` reflects the value it is given.
-    let mut digest = TABLE_CRC.digest_with_initial((so_far ^ 0xFFFF_FFFF).reverse_bits());
+    TABLE_CRC.digest_with_initial((so_far ^ 0xFFFF_FFFF).reverse_bits())
+}
+
+/// CRC-32 of `points` appended to a table CRC `so_far` (0 for the empty table).
+fn crc_continue(so_far: u32, points: &[TablePoint]) -> u32 {
+    let mut digest = crc32_resume(so_far);
     for p in points {
         digest.update(&p.to_wire());
     }
@@ -269,6 +275,14 @@ impl OffsetTable {
         self.nodes
             .iter()
             .map(|n| (n.elevation, Offsets { y: n.y, z: n.z }))
+    }
+
+    /// True when every point's offsets lie within `limits` (inclusive), as a download is
+    /// checked: new travel limits must still hold the active table.
+    pub fn fits(&self, limits: &OffsetLimits) -> bool {
+        self.points().all(|(_, o)| {
+            o.y >= limits.y_min && o.y <= limits.y_max && o.z >= limits.z_min && o.z <= limits.z_max
+        })
     }
 
     /// The offsets at `elevation`: linear between points, held beyond the ends.

@@ -256,7 +256,8 @@ pub struct Hil {
     /// Booting after a watchdog reset until this time [µs].
     boot_until_us: Option<u64>,
     reboots: u64,
-    /// A reboot happened; the SRC downloads the table again once the status shows it gone.
+    /// A reboot happened; the SRC downloads the settings and the table again once the status
+    /// shows them gone.
     redownload_pending: bool,
     /// The processor that runs the scan, if not this host's controller.
     target: Option<Box<dyn Target>>,
@@ -272,7 +273,11 @@ impl Hil {
         config: HilConfig,
         elevation: Box<dyn Fn(f64) -> f64>,
     ) -> Result<Self, HilError> {
-        let controller = Controller::new(config.settings).map_err(HilError::Settings)?;
+        // The SRDC starts on its built-in settings and the SRC downloads the configured ones
+        // through the protocol, as in the field; a set the firmware would refuse is an error
+        // here, before the run, rather than a run on the defaults.
+        config.settings.validate().map_err(HilError::Settings)?;
+        let controller = Controller::new(Settings::default()).map_err(HilError::Settings)?;
         let harness = Harness::new().shared();
         harness.borrow_mut().watchdog_timeout_us = u64::from(config.settings.timeouts.watchdog_us);
         let src_link = Link::new(config.src_link, config.seed).shared();
@@ -288,6 +293,7 @@ impl Hil {
         };
         let cabinet = Cabinet::new(pins, d.adc, d.dac, d.src, d.asc, d.clock, d.watchdog);
         let mut src = SrcSim::new(src_link.clone(), SrcConfig::default(), config.command);
+        src.download_settings(&config.settings);
         if let Some(t) = &config.table {
             src.download_table(t, table_crc(t));
         }
@@ -481,7 +487,7 @@ impl Hil {
     /// The end of the boot: a fresh controller (as after power-up: off, built-in table), the
     /// watchdog re-armed and its relay closed.
     fn boot(&mut self, now_us: u64) -> Result<(), HilError> {
-        self.controller = Controller::new(self.settings).map_err(HilError::Settings)?;
+        self.controller = Controller::new(Settings::default()).map_err(HilError::Settings)?;
         if let Some(t) = self.target.as_mut() {
             t.restart()?;
             self.last_target_scan = None;
@@ -491,7 +497,7 @@ impl Hil {
         h.watchdog_last_feed_us = now_us;
         self.boot_until_us = None;
         self.reboots += 1;
-        self.redownload_pending = self.table.is_some();
+        self.redownload_pending = true;
         Ok(())
     }
 
@@ -576,11 +582,15 @@ impl Hil {
         if self.redownload_pending {
             let gone = self.src.last_status().is_some_and(|s| {
                 !s.flags
-                    .contains(firmware::protocol::StatusFlags::TABLE_DOWNLOADED)
+                    .contains(firmware::protocol::StatusFlags::SETTINGS_DOWNLOADED)
             });
-            if let (true, Some(t)) = (gone, &self.table) {
-                // The SRC sees the SRDC came back without its table: download it again.
-                self.src.download_table(t, table_crc(t));
+            if gone {
+                // The SRC sees the SRDC came back on its built-in settings (and so without
+                // its table): download both again, the settings first.
+                self.src.download_settings(&self.settings);
+                if let Some(t) = &self.table {
+                    self.src.download_table(t, table_crc(t));
+                }
                 self.redownload_pending = false;
             }
         }

@@ -19,6 +19,7 @@ pub mod profile;
 pub mod report;
 pub mod scenario;
 pub mod serial;
+pub mod settings_file;
 pub mod src_sim;
 pub mod survey;
 pub mod watchdog;

@@ -18,9 +18,12 @@ use std::collections::VecDeque;
 
 use firmware::interlocks::Interlocks;
 use firmware::protocol::{
-    Ack, FaultAck, Message, Mode, PositionCommand, SrcMessage, SrdcDecoder, SrdcMessage, Status,
-    TableChunk, TableMessage, TxSequence, CHUNK_POINTS, DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
+    Ack, FaultAck, Message, Mode, PositionCommand, SettingsMessage, SrcMessage, SrdcDecoder,
+    SrdcMessage, Status, TableChunk, TableMessage, TxSequence, CHUNK_POINTS,
+    DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
 };
+use firmware::settings::download::download_messages;
+use firmware::settings::Settings;
 use firmware::table::TablePoint;
 
 use crate::report::{CsvError, CsvTable};
@@ -163,6 +166,10 @@ pub struct SrcStats {
     pub tables_committed: u64,
     /// Table downloads restarted after a refused table message.
     pub table_restarts: u64,
+    /// Settings downloads completed (commit acknowledged).
+    pub settings_committed: u64,
+    /// Settings downloads restarted after a refused settings message.
+    pub settings_restarts: u64,
 }
 
 /// The simulated SRC.
@@ -180,6 +187,7 @@ pub struct SrcSim {
     outstanding: Option<Outstanding>,
     table: Vec<TablePoint>,
     table_crc: u32,
+    settings: Option<Settings>,
     last_status: Option<Status>,
     wanted_mode: Option<Mode>,
     last_mode_request_us: Option<u64>,
@@ -206,12 +214,27 @@ impl SrcSim {
             outstanding: None,
             table: Vec::new(),
             table_crc: 0,
+            settings: None,
             last_status: None,
             wanted_mode: None,
             last_mode_request_us: None,
             last_rejection: None,
             last_answer: None,
             stats: SrcStats::default(),
+        }
+    }
+
+    /// Queue a whole settings download (begin, chunks, commit: PROTOCOL.md §10), as the SRC
+    /// does before anything else after the SRDC starts. The SRDC takes it only in off.
+    pub fn download_settings(&mut self, settings: &Settings) {
+        self.settings = Some(*settings);
+        self.queue_settings();
+    }
+
+    fn queue_settings(&mut self) {
+        if let Some(s) = &self.settings {
+            self.queue
+                .extend(download_messages(s).map(SrcMessage::Settings));
         }
     }
 
@@ -344,7 +367,20 @@ impl SrcSim {
         self.last_answer = Some(ack);
         let out = self.outstanding.take();
         let is_table = matches!(out.as_ref().map(|o| &o.message), Some(SrcMessage::Table(_)));
-        if let (Err(_), true) = (ack.result, is_table) {
+        let is_settings = matches!(
+            out.as_ref().map(|o| &o.message),
+            Some(SrcMessage::Settings(_))
+        );
+        if let (Err(_), true) = (ack.result, is_settings) {
+            // As for the table: drop the rest of this download and start it again, first.
+            self.queue.retain(|m| !matches!(m, SrcMessage::Settings(_)));
+            self.stats.settings_restarts += 1;
+            if self.stats.settings_restarts <= u64::from(self.config.max_attempts) {
+                let rest: Vec<SrcMessage> = self.queue.drain(..).collect();
+                self.queue_settings();
+                self.queue.extend(rest);
+            }
+        } else if let (Err(_), true) = (ack.result, is_table) {
             // A refused table message: drop the rest of this download and start it again.
             self.queue.retain(|m| !matches!(m, SrcMessage::Table(_)));
             self.stats.table_restarts += 1;
@@ -354,11 +390,14 @@ impl SrcSim {
                 self.queue_table(crc);
                 self.queue.extend(rest);
             }
-        } else if matches!(
-            (ack.result, out.map(|o| o.message)),
-            (Ok(()), Some(SrcMessage::Table(TableMessage::Commit)))
-        ) {
-            self.stats.tables_committed += 1;
+        } else if ack.result.is_ok() {
+            match out.map(|o| o.message) {
+                Some(SrcMessage::Table(TableMessage::Commit)) => self.stats.tables_committed += 1,
+                Some(SrcMessage::Settings(SettingsMessage::Commit)) => {
+                    self.stats.settings_committed += 1
+                }
+                _ => {}
+            }
         }
     }
 

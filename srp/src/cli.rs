@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::commands::{completions, hil, paper, pil, report, step};
+use crate::commands::{completions, hil, paper, pil, report, settings, step};
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
 
@@ -40,6 +40,8 @@ pub enum Command {
     Scenarios(hil::AllArgs),
     /// One self-contained HTML page (plots, checks, provenance) for a run folder.
     Report(report::Args),
+    /// Print the controller settings file (every key, unit and meaning) or check one.
+    Settings(settings::Args),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
     Completions(completions::Args),
 }
@@ -74,6 +76,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Faults(a) => hil::run_named("faults", a),
         Command::Scenarios(a) => hil::run_all(a),
         Command::Report(a) => report::run(a),
+        Command::Settings(a) => settings::run(a),
         Command::Completions(a) => completions::run(a),
     }
 }

@@ -1,10 +1,11 @@
 //! Which `--params` entries a command does not read, so that an edit of one is reported
 //! instead of silently changing nothing.
 //!
-//! Table entries the article prints but no equation uses are read by no command; the HIL
-//! commands also ignore the loop constants the firmware holds as its own settings (Kp, the
-//! 20 ms sample) and the figures only the analysis compares with. A changed value of any of
-//! these is listed on stderr and in the summary's `provenance.params_not_used`.
+//! Table entries the article prints but no equation uses are read by no command, and the HIL
+//! commands ignore the figures only the analysis compares with: a changed value of any of
+//! these is listed on stderr and in the summary's `provenance.params_not_used`. The loop
+//! constants the firmware holds as its own settings (Kp, the 20 ms sample) are refused for the
+//! HIL commands instead ([`refuse_controller_owned`]): they belong in a `--settings` file.
 
 use plant_sim::Params;
 use serde_json::{json, Value};
@@ -40,22 +41,38 @@ pub const NEVER_READ: [&str; 17] = [
 ];
 
 /// Entries the HIL commands do not read, with the reason.
-pub const NOT_READ_BY_HIL: [(&str, &str); 3] = [
+pub const NOT_READ_BY_HIL: [(&str, &str); 1] = [(
+    "motor.max_operating_speed_rpm",
+    "only `srp paper` compares the peak motor speed with it",
+)];
+
+/// Entries of `article.toml` that in the loop belong to the controller: for the HIL
+/// commands they are settings of the firmware, so an edit of one here is refused, naming
+/// the key of the settings file that holds it.
+pub const CONTROLLER_OWNED: [(&str, &str); 2] = [
     (
         "loops.position_gain_per_s",
-        "the controller in the loop uses the firmware's own Kp setting (10 1/s); only the \
-         steps scenario's float reference model reads this, so its comparison will differ",
+        "position_loop.position_gain_per_s",
     ),
-    (
-        "loops.position_sample_s",
-        "the controller in the loop scans every 20 ms (firmware setting); only the steps \
-         scenario's float reference model reads this",
-    ),
-    (
-        "motor.max_operating_speed_rpm",
-        "only `srp paper` compares the peak motor speed with it",
-    ),
+    ("loops.position_sample_s", "position_loop.scan_period_us"),
 ];
+
+/// `Err` naming the first controller-owned entry of `given` that differs from the article's.
+pub fn refuse_controller_owned(given: &Params) -> Result<(), String> {
+    let article = Params::article().entries();
+    for ((key, value), (_, a)) in given.entries().into_iter().zip(article) {
+        if let Some((_, setting)) = CONTROLLER_OWNED.iter().find(|(k, _)| *k == key) {
+            if value != a {
+                return Err(format!(
+                    "{key} = {value} (article {a}) is a setting of the controller in the loop, \
+                     not of the plant: set `{setting}` in a --settings file instead \
+                     (`srp settings` prints one to start from)"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
 
 /// Entries the analysis commands do not read, with the reason.
 pub const NOT_READ_BY_ANALYSIS: [(&str, &str); 6] = [
@@ -130,13 +147,29 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_changed_unread_entry_is_reported_and_an_unchanged_one_is_not() {
+    fn an_edit_of_a_controller_owned_entry_is_refused_naming_the_setting() {
+        assert_eq!(refuse_controller_owned(&Params::article()), Ok(()));
         let text = plant_sim::params::ARTICLE_TOML
             .replace("position_gain_per_s = 10.0", "position_gain_per_s = 5.0");
+        let why = refuse_controller_owned(&Params::from_toml_str(&text).unwrap()).unwrap_err();
+        assert!(why.contains("loops.position_gain_per_s = 5"), "{why}");
+        assert!(why.contains("`position_loop.position_gain_per_s`"), "{why}");
+        let text = plant_sim::params::ARTICLE_TOML
+            .replace("position_sample_s = 0.02", "position_sample_s = 0.01");
+        let why = refuse_controller_owned(&Params::from_toml_str(&text).unwrap()).unwrap_err();
+        assert!(why.contains("`position_loop.scan_period_us`"), "{why}");
+    }
+
+    #[test]
+    fn a_changed_unread_entry_is_reported_and_an_unchanged_one_is_not() {
+        let text = plant_sim::params::ARTICLE_TOML.replace(
+            "max_operating_speed_rpm = 3600.0",
+            "max_operating_speed_rpm = 3000.0",
+        );
         let p = Params::from_toml_str(&text).unwrap();
         let n = not_used(&p, Reader::Hil);
         assert_eq!(n.len(), 1);
-        assert_eq!(n[0]["key"], "loops.position_gain_per_s");
+        assert_eq!(n[0]["key"], "motor.max_operating_speed_rpm");
         assert!(not_used(&p, Reader::Analysis).is_empty());
         assert!(not_used(&Params::article(), Reader::Hil).is_empty());
         let entries = Params::article().entries();

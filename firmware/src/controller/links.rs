@@ -2,14 +2,17 @@
 //! and, through the offset table, the offsets; every SRC frame is validated, applied or
 //! refused (a refused frame changes nothing) and answered; then the SRC timeout.
 
-use super::Controller;
+use super::{Controller, Derived};
+use crate::elevation::ElevationTracker;
 use crate::image::InputImage;
 use crate::interlocks::{Axes, Interlocks};
 use crate::kinematics::Pose;
 use crate::mode::{self, Mode, Readiness};
 use crate::protocol::{
-    Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SrcMessage, TYPE_POSITION,
+    Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
+    SrcMessage, TYPE_POSITION,
 };
+use crate::settings::{Settings, SettingsError};
 use crate::units::Metres;
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
@@ -144,7 +147,47 @@ impl Controller {
             }
             SrcMessage::Jog(j) => self.accept_jog(j, now),
             SrcMessage::Table(t) => self.table.apply(t, &self.offset_limits),
+            SrcMessage::Settings(m) => self.accept_settings(m),
         }
+    }
+
+    /// A settings download message; a completed download becomes the settings in force,
+    /// only in `Off` (drives disabled, brakes set: no loop is running on the old gains).
+    /// Not inlined: its frame (a whole `Settings` and the constants derived from it) is then
+    /// on the stack only in the scans that carry a settings message, not in every scan.
+    fn accept_settings(&mut self, msg: &SettingsMessage) -> Result<(), ErrorCode> {
+        if matches!(msg, SettingsMessage::Commit) && self.mode != Mode::Off {
+            return Err(ErrorCode::NotAllowedInMode);
+        }
+        match self.settings_download.apply(msg)? {
+            Some(s) => self.apply_settings(&s),
+            None => Ok(()),
+        }
+    }
+
+    #[inline(never)]
+    fn apply_settings(&mut self, s: &Settings) -> Result<(), ErrorCode> {
+        // The scan period is the board's timer, fixed when it is built: a download must agree.
+        if s.position_loop.scan_period_us != self.settings.position_loop.scan_period_us {
+            return Err(ErrorCode::InvalidSetting(SettingsError::ScanPeriod));
+        }
+        let d = Derived::new(s).map_err(ErrorCode::InvalidSetting)?;
+        if !self.table.active().fits(&d.offset_limits) {
+            return Err(ErrorCode::TableOffsetOutsideTravel);
+        }
+        if s.elevation != self.settings.elevation {
+            self.tracker = ElevationTracker::new(s.elevation);
+            self.elevation = None;
+        }
+        self.gains = d.gains;
+        self.kin = d.kin;
+        self.offset_limits = d.offset_limits;
+        self.period = d.period;
+        self.rotation.set_gains(d.rot_gains);
+        self.settings = *s;
+        self.settings_downloaded = true;
+        crate::log_info!("settings downloaded");
+        Ok(())
     }
 
     fn accept_position(&mut self, cmd: &PositionCommand, now: u32) -> Result<(), ErrorCode> {

@@ -43,6 +43,7 @@ use crate::protocol::{
     Ack, AscDecoder, PositionCommand, SrcDecoder, TxSequence, DEFAULT_RESYNC_AFTER_US,
 };
 use crate::rotation::RotationGains;
+use crate::settings::download::SettingsDownload;
 use crate::settings::{Settings, SettingsError};
 use crate::stats::CycleStats;
 use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
@@ -57,6 +58,9 @@ pub struct Controller {
     kin: Kinematics,
     offset_limits: OffsetLimits,
     period: ScanPeriod,
+    settings_download: SettingsDownload,
+    /// The settings in force came from a download (clear: the built-in defaults).
+    settings_downloaded: bool,
 
     mode: Mode,
     interlocks: InterlockState,
@@ -95,27 +99,20 @@ pub struct Controller {
 impl Controller {
     /// A controller in `Off`, with a flat (zero) offset table, or the settings' error.
     pub fn new(settings: Settings) -> Result<Self, SettingsError> {
-        settings.validate()?;
-        let period = settings
-            .position_loop
-            .scan_period()
-            .ok_or(SettingsError::ScanPeriod)?;
-        let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
-            .ok_or(SettingsError::DacScaling)?;
-        let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)
-            .ok_or(SettingsError::RotationPreload)?;
-        let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
-        let t = &settings.travel;
+        let Derived {
+            gains,
+            rot_gains,
+            kin,
+            offset_limits,
+            period,
+        } = Derived::new(&settings)?;
         Ok(Self {
             gains,
             kin,
-            offset_limits: OffsetLimits {
-                y_min: t.y.min_m,
-                y_max: t.y.max_m,
-                z_min: t.z.min_m,
-                z_max: t.z.max_m,
-            },
+            offset_limits,
             period,
+            settings_download: SettingsDownload::default(),
+            settings_downloaded: false,
             mode: Mode::Off,
             interlocks: InterlockState::default(),
             stats: CycleStats::default(),
@@ -185,6 +182,43 @@ impl Controller {
         self.send_status();
         self.first_scan = false;
         &self.out
+    }
+}
+
+/// The constants a controller derives from its settings once, when they are given.
+struct Derived {
+    gains: LoopGains,
+    rot_gains: RotationGains,
+    kin: Kinematics,
+    offset_limits: OffsetLimits,
+    period: ScanPeriod,
+}
+
+impl Derived {
+    fn new(settings: &Settings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        let period = settings
+            .position_loop
+            .scan_period()
+            .ok_or(SettingsError::ScanPeriod)?;
+        let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
+            .ok_or(SettingsError::DacScaling)?;
+        let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)
+            .ok_or(SettingsError::RotationPreload)?;
+        let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
+        let t = &settings.travel;
+        Ok(Self {
+            gains,
+            rot_gains,
+            kin,
+            offset_limits: OffsetLimits {
+                y_min: t.y.min_m,
+                y_max: t.y.max_m,
+                z_min: t.z.min_m,
+                z_max: t.z.max_m,
+            },
+            period,
+        })
     }
 }
 

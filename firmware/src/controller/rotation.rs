@@ -42,10 +42,20 @@ pub(super) struct RotationAxis {
 
 impl RotationAxis {
     /// The axis at rest at 0°, nothing commanded.
+    /// The profile speed above which the axis counts as driven.
+    fn driven_deg_per_s(gains: &RotationGains) -> DegreesPerSecond {
+        gains.settings().speed_limit_deg_per_s / DRIVEN_FRACTION_OF_SPEED_LIMIT
+    }
+
+    /// New gains (new settings), the run state kept.
+    pub(super) fn set_gains(&mut self, gains: RotationGains) {
+        self.driven_deg_per_s = Self::driven_deg_per_s(&gains);
+        self.gains = gains;
+    }
+
     pub(super) fn new(gains: RotationGains) -> Self {
         Self {
-            driven_deg_per_s: gains.settings().speed_limit_deg_per_s
-                / DRIVEN_FRACTION_OF_SPEED_LIMIT,
+            driven_deg_per_s: Self::driven_deg_per_s(&gains),
             gains,
             profile: Rotation::default(),
             measured_deg: Degrees::ZERO,

@@ -50,6 +50,11 @@ impl Controller {
             StatusFlags::POSITION_ACCEPTED,
             self.last_position_seq.is_some(),
         );
+        f.set(StatusFlags::SETTINGS_DOWNLOADED, self.settings_downloaded);
+        f.set(
+            StatusFlags::SETTINGS_LOADING,
+            self.settings_download.in_progress(),
+        );
         f
     }
 

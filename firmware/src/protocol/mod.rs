@@ -30,9 +30,11 @@ pub use error::ErrorCode;
 pub use frame::{FRAME_CRC, MAX_BODY, MAX_FRAME, MAX_PAYLOAD};
 pub use seq::{SequenceGuard, TxSequence, DEFAULT_RESYNC_AFTER_US, SEQUENCE_WINDOW};
 pub use src::{
-    FaultAck, FeedCone, Jog, JogAxis, PositionCommand, RotationCommand, SrcMessage, TableChunk,
-    TableMessage, CHUNK_POINTS, ROTATION_ANGLE_MAX_UDEG, TYPE_FAULT_ACK, TYPE_JOG,
-    TYPE_MODE_REQUEST, TYPE_POSITION, TYPE_TABLE_BEGIN, TYPE_TABLE_CHUNK, TYPE_TABLE_COMMIT,
+    FaultAck, FeedCone, Jog, JogAxis, PositionCommand, RotationCommand, SettingsMessage,
+    SrcMessage, TableChunk, TableMessage, CHUNK_POINTS, ROTATION_ANGLE_MAX_UDEG,
+    SETTINGS_CHUNK_WORDS, TYPE_FAULT_ACK, TYPE_JOG, TYPE_MODE_REQUEST, TYPE_POSITION,
+    TYPE_SETTINGS_BEGIN, TYPE_SETTINGS_CHUNK, TYPE_SETTINGS_COMMIT, TYPE_TABLE_BEGIN,
+    TYPE_TABLE_CHUNK, TYPE_TABLE_COMMIT,
 };
 pub use srdc::{Ack, SrdcMessage, Status, StatusFlags, TYPE_ACK, TYPE_STATUS};
 

@@ -4,6 +4,7 @@ use super::wire::{Reader, Writer};
 use super::{ErrorCode, Message, Mode};
 use crate::image::Jack;
 use crate::interlocks::Interlocks;
+use crate::settings::wire::SETTINGS_LAYOUT;
 use crate::table::{TablePoint, TABLE_MAX_POINTS};
 
 /// Type byte of [`SrcMessage::Position`].
@@ -20,6 +21,14 @@ pub const TYPE_TABLE_BEGIN: u8 = 0x10;
 pub const TYPE_TABLE_CHUNK: u8 = 0x11;
 /// Type byte of [`TableMessage::Commit`].
 pub const TYPE_TABLE_COMMIT: u8 = 0x12;
+/// Type byte of [`SettingsMessage::Begin`].
+pub const TYPE_SETTINGS_BEGIN: u8 = 0x30;
+/// Type byte of [`SettingsMessage::Chunk`].
+pub const TYPE_SETTINGS_CHUNK: u8 = 0x31;
+/// Type byte of [`SettingsMessage::Commit`].
+pub const TYPE_SETTINGS_COMMIT: u8 = 0x32;
+/// Most words in one settings chunk (4 bytes each): 50 words are 7 chunks.
+pub const SETTINGS_CHUNK_WORDS: usize = 8;
 
 /// Most points in one table chunk (12 bytes each). Small on purpose: a chunk is decoded,
 /// converted, validated and CRC'd in the scan that receives it, about 230 target instructions
@@ -141,6 +150,27 @@ pub enum TableMessage {
     Commit,
 }
 
+/// Controller-settings download, in three steps (see [`crate::settings::download`]); the words
+/// are those of [`crate::settings::wire`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SettingsMessage {
+    /// Start a download (discards any download in progress). On the wire the layout number
+    /// comes first; only [`SETTINGS_LAYOUT`] is accepted.
+    Begin {
+        /// CRC-32/ISO-HDLC over all words' little-endian bytes in index order.
+        crc: u32,
+    },
+    /// The next words.
+    Chunk {
+        /// Index of the first word (0-based).
+        first_index: u16,
+        /// The words, 1..=[`SETTINGS_CHUNK_WORDS`] of them.
+        words: heapless::Vec<i32, SETTINGS_CHUNK_WORDS>,
+    },
+    /// Validate the whole set and, in `off`, make it the controller's settings.
+    Commit,
+}
+
 /// Everything the SRC sends to the SRDC.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum SrcMessage {
@@ -154,6 +184,8 @@ pub enum SrcMessage {
     Jog(Jog),
     /// 0x10-0x12: offset-table download.
     Table(TableMessage),
+    /// 0x30-0x32: controller-settings download.
+    Settings(SettingsMessage),
 }
 
 fn jack_from_wire(v: u8) -> Option<Jack> {
@@ -181,6 +213,9 @@ impl Message for SrcMessage {
             SrcMessage::Table(TableMessage::Begin { .. }) => TYPE_TABLE_BEGIN,
             SrcMessage::Table(TableMessage::Chunk(_)) => TYPE_TABLE_CHUNK,
             SrcMessage::Table(TableMessage::Commit) => TYPE_TABLE_COMMIT,
+            SrcMessage::Settings(SettingsMessage::Begin { .. }) => TYPE_SETTINGS_BEGIN,
+            SrcMessage::Settings(SettingsMessage::Chunk { .. }) => TYPE_SETTINGS_CHUNK,
+            SrcMessage::Settings(SettingsMessage::Commit) => TYPE_SETTINGS_COMMIT,
         }
     }
 
@@ -273,6 +308,34 @@ impl Message for SrcMessage {
                 r.finish()?;
                 SrcMessage::Table(TableMessage::Commit)
             }
+            TYPE_SETTINGS_BEGIN => {
+                let layout = r.u16()?;
+                let crc = r.u32()?;
+                r.finish()?;
+                if layout != SETTINGS_LAYOUT {
+                    return Err(ErrorCode::FieldOutOfRange);
+                }
+                SrcMessage::Settings(SettingsMessage::Begin { crc })
+            }
+            TYPE_SETTINGS_CHUNK => {
+                let first_index = r.u16()?;
+                let count = r.u8()?;
+                if count == 0 || usize::from(count) > SETTINGS_CHUNK_WORDS {
+                    return Err(ErrorCode::FieldOutOfRange);
+                }
+                let mut words = heapless::Vec::new();
+                for _ in 0..count {
+                    words
+                        .push(r.i32()?)
+                        .map_err(|_| ErrorCode::FieldOutOfRange)?;
+                }
+                r.finish()?;
+                SrcMessage::Settings(SettingsMessage::Chunk { first_index, words })
+            }
+            TYPE_SETTINGS_COMMIT => {
+                r.finish()?;
+                SrcMessage::Settings(SettingsMessage::Commit)
+            }
             _ => return Err(ErrorCode::UnknownType),
         };
         Ok(msg)
@@ -321,6 +384,19 @@ impl Message for SrcMessage {
                 Ok(())
             }
             SrcMessage::Table(TableMessage::Commit) => Ok(()),
+            SrcMessage::Settings(SettingsMessage::Begin { crc }) => {
+                w.u16(SETTINGS_LAYOUT)?;
+                w.u32(*crc)
+            }
+            SrcMessage::Settings(SettingsMessage::Chunk { first_index, words }) => {
+                w.u16(*first_index)?;
+                w.u8(u8::try_from(words.len()).map_err(|_| ErrorCode::FieldOutOfRange)?)?;
+                for v in words {
+                    w.i32(*v)?;
+                }
+                Ok(())
+            }
+            SrcMessage::Settings(SettingsMessage::Commit) => Ok(()),
         }
     }
 }

@@ -37,6 +37,11 @@ bitflags::bitflags! {
         const ROTATION_IN_POSITION = 1 << 9;
         /// A position command was accepted since start: `last_position_seq` is valid.
         const POSITION_ACCEPTED = 1 << 10;
+        /// The settings in force were downloaded (clear: the built-in defaults, e.g. after a
+        /// restart; the SRC downloads them again).
+        const SETTINGS_DOWNLOADED = 1 << 11;
+        /// A settings download is in progress (begun, not yet committed).
+        const SETTINGS_LOADING = 1 << 12;
     }
 }
 

@@ -345,6 +345,15 @@ impl Bench {
         assert_ne!(self.c.mode(), Mode::Fault, "{what}");
     }
 
+    /// Downloads and commits controller settings (each step acknowledged with 0).
+    pub fn download_settings(&mut self, s: &Settings) {
+        for m in firmware::settings::download::download_messages(s) {
+            self.send(SrcMessage::Settings(m));
+            self.scan();
+            assert_eq!(self.ack(), Ok(()));
+        }
+    }
+
     /// Downloads and commits an offset table (each step acknowledged with 0).
     pub fn download(&mut self, points: &[TablePoint]) {
         self.send(SrcMessage::Table(TableMessage::Begin {

@@ -27,6 +27,12 @@ pub mod ty {
     pub const CHUNK: u8 = 0x11;
     /// Table commit.
     pub const COMMIT: u8 = 0x12;
+    /// §10: settings begin.
+    pub const SETTINGS_BEGIN: u8 = 0x30;
+    /// §10: settings chunk.
+    pub const SETTINGS_CHUNK: u8 = 0x31;
+    /// §10: settings commit.
+    pub const SETTINGS_COMMIT: u8 = 0x32;
     /// §4: elevation (the ASC link's only type).
     pub const ELEVATION: u8 = 0x20;
 }

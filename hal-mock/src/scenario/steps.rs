@@ -5,8 +5,8 @@
 //!
 //! 1. **the article's chain**: deadband off, the article's linear drive (no motor friction, no
 //!    amplifier current limit), and every sample of the first jack of the axis compared with plant-sim's own simulation of
-//!    the same loop (`plant_sim::position_loop`, Kp = 10 1/s, T = 0.02 s, the speed and
-//!    acceleration limits of Table 1, which the firmware always applies). They must agree
+//!    the same loop (`plant_sim::position_loop` with the controller's settings: by default
+//!    Kp = 10 1/s, T = 0.02 s and the speed and acceleration limits of Table 1). They must agree
 //!    within 2 % of the step at every sample: this checks the firmware's fixed-point loop, the
 //!    ADC and DAC word formats and the DAC scaling against the float model;
 //! 2. **the product**: default deadband and the assembly's drive (motor static friction, the
@@ -84,11 +84,20 @@ pub fn compare_step(
         Box::new(move |_| size_m),
         STEP_DURATION_S,
     )?;
+    // The float reference runs the loop of the controller's settings (the `--settings` file),
+    // not the article's constants: only then does the comparison check the arithmetic.
+    let pl = &opts.settings.position_loop;
+    let mut reference = opts.article.clone();
+    reference.loops.position_gain_per_s = pl.kp_per_s.to_f64();
+    reference.loops.position_sample_s = f64::from(pl.scan_period_us) * 1e-6;
     let model = PositionLoop::new(
-        &opts.article,
+        &reference,
         axis.plant_axis(),
         PositionLoopOptions {
-            limits: Some(DemandLimits::article(&opts.article)),
+            limits: Some(DemandLimits {
+                speed_m_per_s: pl.speed_limit_m_per_s.to_f64(),
+                accel_m_per_s2: pl.accel_limit_m_per_s2.to_f64(),
+            }),
             ..PositionLoopOptions::default()
         },
     )

@@ -172,6 +172,10 @@ pub fn track_pass(
         s.flags
             .contains(firmware::protocol::StatusFlags::TABLE_DOWNLOADED)
     });
+    let settings_ok = status.is_some_and(|s| {
+        s.flags
+            .contains(firmware::protocol::StatusFlags::SETTINGS_DOWNLOADED)
+    });
     let rot_err = (hil.plant.pose().rotation_deg - top_angle).abs();
     let feed_settle_s = rot_last_outside_s - feed_change_s;
     let route_deg = shortest_route_deg(
@@ -219,6 +223,10 @@ pub fn track_pass(
         .map(|e| format!("first: {} {} at {:.2} s", e.name, e.event, e.t_s))
         .unwrap_or_default();
     let mut checks = vec![
+        Check::holds("controller settings downloaded and in force", settings_ok).why(format!(
+            "{} settings commits, {} restarts{links}",
+            src.settings_committed, src.settings_restarts
+        )),
         Check::holds("offset table downloaded and active", table_ok).why(table_why),
         Check::at_most(
             "auto mode reached before the measured pass [s]",

@@ -11,9 +11,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use firmware::settings::Settings;
 use hal_mock::profile::{FeedChange, PassPlan, PassProfile, SampledProfile, MAX_PASS_S};
 use hal_mock::scenario::{self, Options, Outcome, ScenarioError};
 use hal_mock::serial::LinkConfig;
+use hal_mock::settings_file::{self, default_file};
 use indicatif::{ProgressBar, ProgressStyle};
 use plant_sim::assembly::{AssemblyParams, ASSEMBLY_TOML};
 use plant_sim::params::ARTICLE_TOML;
@@ -43,6 +45,10 @@ pub struct CommonArgs {
     /// the built-in one.
     #[arg(long, value_name = "FILE")]
     pub assembly: Option<PathBuf>,
+    /// Controller settings file (TOML, the format `srp settings` prints); the SRC downloads
+    /// it to the firmware through the protocol. Default: the firmware's built-in settings.
+    #[arg(long, value_name = "FILE")]
+    pub settings: Option<PathBuf>,
     /// Plant: `ideal` (the article's model exactly: identical lossless jacks, no wind, the
     /// table is the truth) or `realistic` (drivetrain losses and brakes, spread between the
     /// jacks, exact strut geometry and statics, compliance, wind, sensor errors, survey error).
@@ -182,6 +188,24 @@ fn options(
             (a, Input::file("--assembly", p, text.as_bytes()))
         }
     };
+    params_use::refuse_controller_owned(&article)
+        .map_err(|why| CliError::usage(format!("--params: {why}")))?;
+    let (settings, settings_input) = match &common.settings {
+        None => (
+            Settings::default(),
+            Input::builtin(
+                "--settings",
+                "the firmware's built-in settings",
+                &default_file(),
+            ),
+        ),
+        Some(p) => {
+            let text = read_input("--settings", p)?;
+            let s = settings_file::from_toml_str(&text)
+                .map_err(|e| CliError::usage(format!("--settings {}: {e}", p.display())))?;
+            (s, Input::file("--settings", p, text.as_bytes()))
+        }
+    };
     let not_used = params_use::not_used(&article, Reader::Hil);
     printer::err(&params_use::warnings(command, &not_used));
     let link = LinkConfig {
@@ -192,7 +216,7 @@ fn options(
     };
     let provenance = Provenance {
         seed: Some(common.seed),
-        inputs: vec![params_input, assembly_input],
+        inputs: vec![params_input, assembly_input, settings_input],
         impairments: Some(json!({
             "links": "SRC and elevation links alike",
             "latency_ms": common.latency_ms,
@@ -213,7 +237,7 @@ fn options(
         duration_s: duration,
         src_link: link,
         asc_link: link,
-        ..Options::default()
+        settings,
     };
     Ok((opts, provenance))
 }

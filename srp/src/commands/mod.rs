@@ -5,4 +5,5 @@ pub mod hil;
 pub mod paper;
 pub mod pil;
 pub mod report;
+pub mod settings;
 pub mod step;

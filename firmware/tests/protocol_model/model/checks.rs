@@ -157,6 +157,12 @@ impl Model {
             false,
         );
         f.set(flag::TABLE_LOADING, self.download.is_some(), false);
+        f.set(flag::SETTINGS_DOWNLOADED, false, false);
+        f.set(
+            flag::SETTINGS_LOADING,
+            self.settings_download.is_some(),
+            false,
+        );
         f.set(flag::SRC_TIMEOUT, tmo_must, tmo_may);
         f.set(flag::DRIVES_ENABLED, !obs.out.enables.is_empty(), false);
         f.set(

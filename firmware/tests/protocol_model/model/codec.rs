@@ -48,6 +48,9 @@ pub(super) enum Msg {
     Begin { count: u16, crc: u32 },
     Chunk { first: u16, points: Vec<Point> },
     Commit,
+    SettingsBegin { crc: u32 },
+    SettingsChunk { first: u16, words: Vec<i32> },
+    SettingsCommit,
     Elevation(i32),
 }
 
@@ -113,6 +116,9 @@ impl Model {
                     | ty::BEGIN
                     | ty::CHUNK
                     | ty::COMMIT
+                    | ty::SETTINGS_BEGIN
+                    | ty::SETTINGS_CHUNK
+                    | ty::SETTINGS_COMMIT
             ),
             Link::Asc => msg_type == ty::ELEVATION,
         };
@@ -121,6 +127,13 @@ impl Model {
         }
         // A chunk's count is range-checked before the length it implies (§2).
         if msg_type == ty::CHUNK && body.len() >= 3 && !(1..=2).contains(&body[2]) {
+            return refuse(seq, msg_type, code::FIELD_OUT_OF_RANGE);
+        }
+        // §10: so is a settings chunk's.
+        if msg_type == ty::SETTINGS_CHUNK
+            && body.len() >= 3
+            && !(1..=SETTINGS_CHUNK_WORDS).contains(&body[2])
+        {
             return refuse(seq, msg_type, code::FIELD_OUT_OF_RANGE);
         }
         let want = match msg_type {
@@ -132,9 +145,14 @@ impl Model {
             ty::CHUNK if body.len() >= 3 => 3 + 12 * usize::from(body[2]),
             ty::CHUNK => 3,
             ty::COMMIT => 0,
+            ty::SETTINGS_BEGIN => 6,
+            ty::SETTINGS_CHUNK if body.len() >= 3 => 3 + 4 * usize::from(body[2]),
+            ty::SETTINGS_CHUNK => 3,
+            ty::SETTINGS_COMMIT => 0,
             _ => 4,
         };
-        if body.len() != want || (msg_type == ty::CHUNK && body.len() < 3) {
+        let chunk = matches!(msg_type, ty::CHUNK | ty::SETTINGS_CHUNK);
+        if body.len() != want || (chunk && body.len() < 3) {
             return refuse(seq, msg_type, code::BAD_LENGTH);
         }
         let range = |ok: bool| -> Result<(), Stage1> {
@@ -191,6 +209,20 @@ impl Model {
                 points: body[3..].chunks(12).map(Point::parse).collect(),
             }),
             ty::COMMIT => Ok(Msg::Commit),
+            ty::SETTINGS_BEGIN => {
+                let layout = u16::from_le_bytes([body[0], body[1]]);
+                range(layout == SETTINGS_LAYOUT).map(|()| Msg::SettingsBegin {
+                    crc: i32_at(2) as u32,
+                })
+            }
+            ty::SETTINGS_CHUNK => Ok(Msg::SettingsChunk {
+                first: u16::from_le_bytes([body[0], body[1]]),
+                words: body[3..]
+                    .chunks(4)
+                    .map(|w| i32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+                    .collect(),
+            }),
+            ty::SETTINGS_COMMIT => Ok(Msg::SettingsCommit),
             _ => {
                 let e = i32_at(0);
                 range((0..=90_000_000).contains(&e)).map(|()| Msg::Elevation(e))

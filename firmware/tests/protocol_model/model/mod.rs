@@ -27,7 +27,7 @@ use crate::wire;
 
 pub use codec::CODEC_REFUSAL;
 use codec::{Command, SeqGuard};
-use requests::{Download, Table};
+use requests::{Download, SettingsDownload, Table};
 use spec::*;
 pub use spec::{bit, JACK_AXIS, TRAVEL_NM};
 
@@ -169,6 +169,8 @@ pub struct Model {
     /// checked against the offsets of the previous scan or of this one.
     prev_envelope: Option<[(i64, i64); 2]>,
     download: Option<Download>,
+    /// §10: an open settings download (none of this traffic completes one).
+    settings_download: Option<SettingsDownload>,
     held_words: [Option<i32>; 7],
     /// The last accepted position command, in any mode (§3: manual applies a command when it
     /// differs from the command before it).
@@ -300,6 +302,7 @@ impl Model {
             live_tables: Vec::new(),
             prev_envelope: None,
             download: None,
+            settings_download: None,
             held_words: [None; 7],
             last_command: None,
             feed: FeedRule::Unfixed,

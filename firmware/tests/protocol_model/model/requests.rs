@@ -86,6 +86,12 @@ pub(super) struct Download {
     points: Vec<Point>,
 }
 
+/// §10: a settings download: the announced CRC and the words so far.
+pub(super) struct SettingsDownload {
+    crc: u32,
+    words: Vec<i32>,
+}
+
 impl Model {
     pub(super) fn src_frame(&mut self, x: Vec<u8>, ctx: &mut Ctx) {
         let stage1 = self.codec(&x, Link::Src, ctx.img.now_us);
@@ -333,6 +339,47 @@ impl Model {
                 });
                 self.stats.tables_activated += 1;
                 0
+            }
+            Msg::SettingsBegin { crc } => {
+                self.settings_download = Some(SettingsDownload {
+                    crc,
+                    words: Vec::new(),
+                });
+                0
+            }
+            Msg::SettingsChunk { first, words } => {
+                let Some(d) = self.settings_download.as_mut() else {
+                    return code::SETTINGS_NOT_BEGUN;
+                };
+                if usize::from(first) != d.words.len() {
+                    return code::SETTINGS_CHUNK_OUT_OF_ORDER;
+                }
+                if d.words.len() + words.len() > SETTINGS_WORDS {
+                    return code::SETTINGS_CHUNK_BEYOND_COUNT;
+                }
+                d.words.extend_from_slice(&words);
+                0
+            }
+            Msg::SettingsCommit => {
+                // §10: only in off, and a refused commit keeps the download
+                if self.mode != Mode::Off {
+                    return code::NOT_ALLOWED_IN_MODE;
+                }
+                let Some(d) = self.settings_download.take() else {
+                    return code::SETTINGS_NOT_BEGUN;
+                };
+                if d.words.len() < SETTINGS_WORDS {
+                    self.settings_download = Some(d);
+                    return code::SETTINGS_INCOMPLETE;
+                }
+                let bytes: Vec<u8> = d.words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                if wire::CRC32.checksum(&bytes) != d.crc {
+                    return code::SETTINGS_CRC_MISMATCH;
+                }
+                // Applying a set would need the model to follow the new settings: the traffic
+                // never completes a download with a matching CRC (7 chunks in order and a
+                // CRC over them), so reaching this is a defect of the traffic, not a finding.
+                panic!("the protocol model does not follow a committed settings download");
             }
             Msg::Elevation(_) => unreachable!("not on the SRC link"),
         }

@@ -100,6 +100,10 @@ pub mod flag {
     pub const ROTATION_IN_POSITION: u16 = 1 << 9;
     /// A position command was accepted since start.
     pub const POSITION_ACCEPTED: u16 = 1 << 10;
+    /// The settings in force came from a download.
+    pub const SETTINGS_DOWNLOADED: u16 = 1 << 11;
+    /// A settings download is open.
+    pub const SETTINGS_LOADING: u16 = 1 << 12;
 }
 
 /// Error codes, PROTOCOL.md §7.
@@ -136,6 +140,16 @@ pub mod code {
     pub const ELEVATION_OUT_OF_RANGE: u8 = 15;
     /// Chunk past the point count.
     pub const TABLE_CHUNK_BEYOND_COUNT: u8 = 17;
+    /// §10: settings chunk or commit without a begin.
+    pub const SETTINGS_NOT_BEGUN: u8 = 18;
+    /// §10: settings chunk not at the next word.
+    pub const SETTINGS_CHUNK_OUT_OF_ORDER: u8 = 19;
+    /// §10: settings chunk past the last word.
+    pub const SETTINGS_CHUNK_BEYOND_COUNT: u8 = 20;
+    /// §10: settings commit before the last word.
+    pub const SETTINGS_INCOMPLETE: u8 = 21;
+    /// §10: settings CRC differs.
+    pub const SETTINGS_CRC_MISMATCH: u8 = 22;
     /// Not allowed in the present mode.
     pub const NOT_ALLOWED_IN_MODE: u8 = 32;
     /// Outside the travel.
@@ -143,6 +157,13 @@ pub mod code {
     /// An interlock forbids it.
     pub const INTERLOCK_ACTIVE: u8 = 34;
 }
+
+/// §10: words in a settings download, most words in one chunk, the one layout.
+pub const SETTINGS_WORDS: usize = 50;
+/// §10: most words in one settings chunk.
+pub const SETTINGS_CHUNK_WORDS: u8 = 8;
+/// §10: the settings layout the begin must name.
+pub const SETTINGS_LAYOUT: u16 = 1;
 
 // ---- Settings::default(), as documented -------------------------------------------------
 

@@ -15,6 +15,9 @@
 //! integer arithmetic: 18 643 681 counts per m/s, i.e. full speed 0.00127 m/s ≈ 23 678 counts
 //! ≈ 7.23 V.
 
+pub mod download;
+pub mod wire;
+
 use crate::elevation::ElevationConfig;
 use crate::image::Jack;
 use crate::units::{
@@ -381,7 +384,7 @@ impl Default for Settings {
 
 /// Why a [`Settings`] value was refused: one code per field (the discriminant is stable and is
 /// what a status or log reports).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum SettingsError {
@@ -448,6 +451,52 @@ pub enum SettingsError {
     /// `elevation`: negative rate bound, horizon zero or beyond the stale time, stale time
     /// shorter than a scan, or rate baselines inverted.
     Elevation = 30,
+}
+
+impl SettingsError {
+    /// Every code, in order (for tests and the wire's code table).
+    pub const ALL: [SettingsError; 30] = [
+        Self::TorusRadius,
+        Self::YJackBaseline,
+        Self::TravelX,
+        Self::TravelY,
+        Self::TravelZ,
+        Self::Kp,
+        Self::SpeedLimit,
+        Self::AccelLimit,
+        Self::ScanPeriod,
+        Self::Deadband,
+        Self::DacScaling,
+        Self::SkewTolerance,
+        Self::TransducerMargin,
+        Self::DrivenSpeed,
+        Self::StuckScans,
+        Self::Following,
+        Self::SrcTimeout,
+        Self::WatchdogTimeout,
+        Self::OverrunTrip,
+        Self::RotationLimits,
+        Self::RotationFeed,
+        Self::RotationSpeed,
+        Self::RotationAccel,
+        Self::RotationInPosition,
+        Self::RotationKp,
+        Self::RotationDac,
+        Self::RotationPreload,
+        Self::RotationTolerance,
+        Self::RotationHome,
+        Self::Elevation,
+    ];
+
+    /// The code (1..=30).
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The error with code `code`; `None` for an unassigned one.
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.iter().copied().find(|e| e.code() == code)
+    }
 }
 
 fn in_range<T: PartialOrd>(v: T, lo_exclusive: T, hi_inclusive: T) -> bool {
