@@ -38,7 +38,16 @@ fn the_example_profile_and_table_run_and_pass() {
         .iter()
         .filter_map(|i| i["option"].as_str())
         .collect();
-    assert_eq!(inputs, ["--params", "--assembly", "--profile", "--table"]);
+    assert_eq!(
+        inputs,
+        [
+            "--params",
+            "--assembly",
+            "--settings",
+            "--profile",
+            "--table"
+        ]
+    );
     // The run folder holds what the document lists, and a second run with --no-plots leaves
     // no plot of the first behind.
     for f in doc["files"].as_array().unwrap() {
