@@ -216,12 +216,16 @@ pub fn solve_pose(
         Vector6::from_fn(|i, _| e[i] - extensions_m[i])
     };
     let mut r = residual(&pose);
+    let mut r_max = r.amax();
     let mut steps = 0;
-    while r.amax() > FK_TOLERANCE_M && steps < FK_MAX_STEPS {
-        let next = pose.moved(&(-(*j_inv) * r));
+    while r_max > FK_TOLERANCE_M && steps < FK_MAX_STEPS {
+        // −(J⁻¹·r), not (−J⁻¹)·r: the same numbers (negation is exact) without negating and
+        // copying the whole matrix every step
+        let next = pose.moved(&-(&*j_inv * r));
         let r_next = residual(&next);
+        let next_max = r_next.amax();
         steps += 1;
-        if r_next.amax() > 0.1 * r.amax() && r.amax() > 1e-9 {
+        if next_max > 0.1 * r_max && r_max > 1e-9 {
             // a stale Jacobian: refresh it where we are and step again
             if let Some(inv) = struts.jacobian(&pose).try_inverse() {
                 *j_inv = inv;
@@ -230,6 +234,7 @@ pub fn solve_pose(
         }
         pose = next;
         r = r_next;
+        r_max = next_max;
     }
     (pose, steps)
 }
