@@ -600,10 +600,11 @@ impl Hil {
             self.reset_board(now_us + dt_us);
         }
         let inputs = harness_to_inputs(&self.harness.borrow(), el);
-        self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
+        // Faults first: they do not depend on the inputs, and the plant then takes inputs and
+        // step in one call (which saves the realistic plant a statics solve).
         self.apply_due_faults();
         self.plant
-            .step(dt_us as f64 * 1e-6)
+            .step_with_inputs(inputs, dt_us as f64 * 1e-6)
             .map_err(HilError::Plant)?;
         let sample = self.plant.sample_sensors();
         sample_to_harness(&sample, &mut self.harness.borrow_mut());

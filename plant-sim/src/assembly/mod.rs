@@ -437,15 +437,37 @@ impl Assembly {
     /// Sets the inputs for the following steps. Non-finite commands or an elevation outside
     /// 0..=90 deg are refused (nothing changes).
     pub fn set_inputs(&mut self, inputs: AssemblyInputs) -> Result<(), AssemblyError> {
+        Self::check_inputs(&inputs)?;
+        self.inputs = inputs;
+        self.update_loads();
+        Ok(())
+    }
+
+    fn check_inputs(inputs: &AssemblyInputs) -> Result<(), AssemblyError> {
         if inputs.command_v.iter().any(|v| !v.is_finite()) {
             return Err(AssemblyError::BadInput("command_v"));
         }
         if !(inputs.elevation_deg.is_finite() && (0.0..=90.0).contains(&inputs.elevation_deg)) {
             return Err(AssemblyError::BadInput("elevation_deg"));
         }
-        self.inputs = inputs;
-        self.update_loads();
         Ok(())
+    }
+
+    /// [`Assembly::set_inputs`] then [`Assembly::step`], with the same result bit for bit, but
+    /// faster for the realistic plant: its step solves the loads again under the new gust, so
+    /// the loads are not first solved at the old one (a statics solve per scan saved).
+    pub fn step_with_inputs(
+        &mut self,
+        inputs: AssemblyInputs,
+        dt_s: f64,
+    ) -> Result<(), AssemblyError> {
+        if self.mount.is_some() {
+            Self::check_inputs(&inputs)?;
+            self.inputs = inputs;
+        } else {
+            self.set_inputs(inputs)?;
+        }
+        self.step(dt_s)
     }
 
     /// The inputs in force.
