@@ -76,8 +76,9 @@ pub struct Link {
     rng: Pcg64Mcg,
     /// Link down: every frame in both directions is lost.
     pub down: bool,
-    /// Bytes towards the board with their arrival times [ns].
-    to_board: VecDeque<(u64, u8)>,
+    /// Frames on their way to the board (as bursts: a frame's bytes follow each other on
+    /// the wire, so a read copies the arrived part of a slice instead of popping bytes).
+    to_board: VecDeque<Burst>,
     /// Bursts of bytes from the board on their way to the peer.
     from_board: VecDeque<Burst>,
     /// Bytes the board wrote at `pending_at_us`, not yet on the wire.
@@ -88,6 +89,8 @@ pub struct Link {
     to_board_free_ns: u64,
     /// The wire from the board is busy until this time [ns].
     from_board_free_ns: u64,
+    /// Byte buffers of delivered bursts, for the next ones (no allocation per frame).
+    spare: Vec<Vec<u8>>,
     stats: LinkStats,
 }
 
@@ -105,6 +108,7 @@ impl Link {
             pending_at_us: 0,
             to_board_free_ns: 0,
             from_board_free_ns: 0,
+            spare: Vec::new(),
             stats: LinkStats::default(),
         }
     }
@@ -145,15 +149,6 @@ impl Link {
         }
     }
 
-    #[inline]
-    fn corrupt(&mut self, b: u8) -> u8 {
-        if self.config.bit_error_rate > 0.0 {
-            self.flip_bits(b)
-        } else {
-            b
-        }
-    }
-
     #[cold]
     fn flip_bits(&mut self, mut b: u8) -> u8 {
         let ber = self.config.bit_error_rate;
@@ -179,13 +174,24 @@ impl Link {
         // division is needed per byte.
         let byte_ns = self.byte_time_ns();
         let latency_ns = self.config.latency_us * 1000;
-        let mut t_ns = self.to_board_free_ns.max(now_us * 1000);
-        for &b in frame {
-            let b = self.corrupt(b);
-            t_ns += byte_ns;
-            self.to_board.push_back((t_ns + latency_ns, b));
+        let start_ns = self.to_board_free_ns.max(now_us * 1000);
+        self.to_board_free_ns = start_ns + byte_ns * frame.len() as u64;
+        if frame.is_empty() {
+            return;
         }
-        self.to_board_free_ns = t_ns;
+        let mut bytes = self.spare.pop().unwrap_or_default();
+        if self.config.bit_error_rate > 0.0 {
+            bytes.extend(frame.iter().map(|&b| self.flip_bits(b)));
+        } else {
+            bytes.extend_from_slice(frame);
+        }
+        // byte i arrives when its 10 bits are through, plus the latency
+        self.to_board.push_back(Burst {
+            first_arrival_ns: start_ns + byte_ns + latency_ns,
+            byte_ns,
+            bytes,
+            taken: 0,
+        });
     }
 
     /// Bytes from the board that have reached the peer by `now_us`, appended to `out`.
@@ -193,55 +199,60 @@ impl Link {
         if !self.pending.is_empty() {
             self.flush_pending();
         }
-        let now_ns = now_us * 1000;
-        while let Some(burst) = self.from_board.front_mut() {
-            if burst.first_arrival_ns > now_ns {
-                break;
-            }
-            let arrived = match (now_ns - burst.first_arrival_ns).checked_div(burst.byte_ns) {
-                Some(n) => usize::try_from(n).unwrap_or(usize::MAX).saturating_add(1),
-                None => usize::MAX,
-            }
-            .min(burst.bytes.len());
-            if let Some(new) = burst.bytes.get(burst.taken..arrived) {
-                out.extend_from_slice(new);
-            }
-            burst.taken = burst.taken.max(arrived);
-            if burst.taken < burst.bytes.len() {
-                break;
-            }
-            self.from_board.pop_front();
-        }
+        take_arrived(&mut self.from_board, now_us * 1000, out, &mut self.spare);
     }
 
+    /// Moves every byte that has reached the board by `now_us` into `out`, in order.
+    pub(crate) fn board_read_arrived(&mut self, now_us: u64, out: &mut Vec<u8>) {
+        let before = out.len();
+        take_arrived(&mut self.to_board, now_us * 1000, out, &mut self.spare);
+        self.stats.bytes_to_board += (out.len() - before) as u64;
+    }
+
+    /// The next byte that has reached the board by `now_us`, if any.
+    #[cfg(test)]
     pub(crate) fn board_read(&mut self, now_us: u64) -> Option<u8> {
-        match self.to_board.front() {
-            Some(&(t, b)) if t <= now_us * 1000 => {
-                self.to_board.pop_front();
-                self.stats.bytes_to_board += 1;
-                Some(b)
-            }
-            _ => None,
+        let burst = self.to_board.front_mut()?;
+        let next = burst.bytes.get(burst.taken).copied()?;
+        let at_ns = burst.first_arrival_ns + burst.taken as u64 * burst.byte_ns;
+        if at_ns > now_us * 1000 {
+            return None;
         }
+        burst.taken += 1;
+        if burst.taken >= burst.bytes.len() {
+            self.to_board.pop_front();
+        }
+        self.stats.bytes_to_board += 1;
+        Some(next)
     }
 
+    #[cfg(test)]
     pub(crate) fn board_write(&mut self, now_us: u64, b: u8) {
+        self.board_write_all(now_us, &[b]);
+    }
+
+    /// The board wrote `bytes` at `now_us`, one after the other (as many `board_write`s).
+    pub(crate) fn board_write_all(&mut self, now_us: u64, bytes: &[u8]) {
+        if bytes.is_empty() {
+            return;
+        }
         if !self.pending.is_empty() && now_us != self.pending_at_us {
             self.flush_pending();
         }
-        self.stats.bytes_from_board += 1;
+        self.stats.bytes_from_board += bytes.len() as u64;
         if self.down {
             return;
         }
         self.pending_at_us = now_us;
-        self.pending.push(b);
+        self.pending.extend_from_slice(bytes);
     }
 
     /// Put the bytes the board wrote at `pending_at_us` on the wire: one after the other from
     /// then (or when the wire is free), corrupted as configured. Done in a batch, not per
     /// `write` call, because a scan writes a whole status frame at one instant.
     fn flush_pending(&mut self) {
-        let mut bytes = std::mem::take(&mut self.pending);
+        let spare = self.spare.pop().unwrap_or_default();
+        let mut bytes = std::mem::replace(&mut self.pending, spare);
         if self.config.bit_error_rate > 0.0 {
             for b in bytes.iter_mut() {
                 *b = self.flip_bits(*b);
@@ -256,12 +267,42 @@ impl Link {
             bytes,
             taken: 0,
         });
-        self.pending = Vec::with_capacity(256);
     }
 }
 
-/// Bytes the board wrote at one instant, as they travel to the peer: byte `i` arrives at
-/// `first_arrival_ns + i·byte_ns`.
+/// Moves the bytes of `queue`'s bursts that have arrived by `now_ns` to `out`, in order
+/// (a burst is passed only when all of it has arrived); spent buffers go to `spare`.
+fn take_arrived(
+    queue: &mut VecDeque<Burst>,
+    now_ns: u64,
+    out: &mut Vec<u8>,
+    spare: &mut Vec<Vec<u8>>,
+) {
+    while let Some(burst) = queue.front_mut() {
+        if burst.first_arrival_ns > now_ns {
+            break;
+        }
+        let arrived = match (now_ns - burst.first_arrival_ns).checked_div(burst.byte_ns) {
+            Some(n) => usize::try_from(n).unwrap_or(usize::MAX).saturating_add(1),
+            None => usize::MAX,
+        }
+        .min(burst.bytes.len());
+        if let Some(new) = burst.bytes.get(burst.taken..arrived) {
+            out.extend_from_slice(new);
+        }
+        burst.taken = burst.taken.max(arrived);
+        if burst.taken < burst.bytes.len() {
+            break;
+        }
+        if let Some(mut done) = queue.pop_front().map(|b| b.bytes) {
+            done.clear();
+            spare.push(done);
+        }
+    }
+}
+
+/// Bytes sent at one instant (a frame, or what the board wrote in a scan), as they travel:
+/// byte `i` arrives at `first_arrival_ns + i·byte_ns`.
 #[derive(Debug)]
 struct Burst {
     first_arrival_ns: u64,
@@ -272,15 +313,49 @@ struct Burst {
 }
 
 /// The board's UART on one link (implements `embedded_hal_nb::serial::Read` and `Write`).
+///
+/// The port has a FIFO each way, so that the firmware's byte-by-byte calls cost no `RefCell`
+/// borrow and no link call per byte; the bytes and their times are those of a port without
+/// them:
+/// - receive: a read that finds the FIFO empty moves every byte that has arrived by then from
+///   the link into it (bytes arrive in order, so later reads see the same bytes in the same
+///   order; the link counts them as delivered when they move);
+/// - transmit: written bytes wait until `flush` (`embedded_hal_nb`'s `flush` is what
+///   guarantees nothing is still buffered), then go to the link in one slice, stamped with
+///   the time of the first write since the last flush. A scan writes its bytes and flushes
+///   at one instant, so that is the time every byte was written.
 pub struct SerialPort {
     link: SharedLink,
     harness: SharedHarness,
+    /// Received, not yet read: `rx[rx_read..]`.
+    rx: Vec<u8>,
+    rx_read: usize,
+    /// Written, not yet flushed.
+    tx: Vec<u8>,
+    /// When the first byte in `tx` was written [µs].
+    tx_at_us: u64,
 }
 
 impl SerialPort {
     /// The board side of `link`, timed by `harness`.
     pub fn new(link: SharedLink, harness: SharedHarness) -> Self {
-        Self { link, harness }
+        Self {
+            link,
+            harness,
+            rx: Vec::with_capacity(512),
+            rx_read: 0,
+            tx: Vec::with_capacity(512),
+            tx_at_us: 0,
+        }
+    }
+
+    fn flush_tx(&mut self) {
+        if !self.tx.is_empty() {
+            self.link
+                .borrow_mut()
+                .board_write_all(self.tx_at_us, &self.tx);
+            self.tx.clear();
+        }
     }
 }
 
@@ -290,22 +365,31 @@ impl ErrorType for SerialPort {
 
 impl Read<u8> for SerialPort {
     fn read(&mut self) -> nb::Result<u8, Infallible> {
-        let now = self.harness.borrow().time_us;
-        self.link
-            .borrow_mut()
-            .board_read(now)
-            .ok_or(nb::Error::WouldBlock)
+        if self.rx_read >= self.rx.len() {
+            self.rx.clear();
+            self.rx_read = 0;
+            let now = self.harness.borrow().time_us;
+            self.link.borrow_mut().board_read_arrived(now, &mut self.rx);
+        }
+        let b = self.rx.get(self.rx_read).copied();
+        if b.is_some() {
+            self.rx_read += 1;
+        }
+        b.ok_or(nb::Error::WouldBlock)
     }
 }
 
 impl Write<u8> for SerialPort {
     fn write(&mut self, word: u8) -> nb::Result<(), Infallible> {
-        let now = self.harness.borrow().time_us;
-        self.link.borrow_mut().board_write(now, word);
+        if self.tx.is_empty() {
+            self.tx_at_us = self.harness.borrow().time_us;
+        }
+        self.tx.push(word);
         Ok(())
     }
 
     fn flush(&mut self) -> nb::Result<(), Infallible> {
+        self.flush_tx();
         Ok(())
     }
 }
@@ -358,6 +442,9 @@ mod tests {
         port.write(9).unwrap();
         port.write(8).unwrap();
         let mut out = Vec::new();
+        link.borrow_mut().receive_from_board(0, &mut out);
+        assert!(out.is_empty(), "buffered in the port until flushed");
+        port.flush().unwrap();
         link.borrow_mut().receive_from_board(0, &mut out);
         assert_eq!(out, vec![9, 8]);
     }

@@ -381,8 +381,13 @@ impl SrcSim {
         }
         // The decoder's sequence guard uses a wrapping µs clock.
         let now32 = now_us as u32;
-        for &b in rx.get(from..).unwrap_or(&[]) {
-            match self.decoder.push(b, now32) {
+        // A run of bytes per call (the decoder's fast path), one frame at a time: the same
+        // results as pushing them one by one.
+        let mut rest = rx.get(from..).unwrap_or(&[]);
+        while !rest.is_empty() {
+            let (used, got) = self.decoder.push_bytes(rest, now32);
+            rest = rest.get(used.max(1)..).unwrap_or(&[]);
+            match got {
                 Some(Ok(r)) => match r.message {
                     SrdcMessage::Status(s) => {
                         self.stats.status_received += 1;
