@@ -205,15 +205,28 @@ impl Recorder {
     pub fn record(&mut self, hil: &Hil, in_window: bool) {
         let t_s = hil.time_s();
         let plant = &hil.plant;
-        let (ey, ez) = plant.focus_error_vs_table_m();
-        let (true_y, true_z) = plant.focus_error_m();
-        let kin = plant.kinematics_error_m();
+        // Pose, best focus and survey error once per scan: the same figures as
+        // `Assembly::focus_error_m`, `focus_error_vs_table_m` and `gain_loss_db`, which would
+        // each compute them again.
+        let pose = plant.pose();
+        let el = plant.inputs().elevation_deg;
+        let (by, bz) = plant.best_focus_m();
+        let (true_y, true_z) = (pose.y_m - by, pose.z_m - bz);
+        let (sy, sz) = plant.survey_error_m(el);
+        let (ey, ez) = (true_y - sy, true_z - sz);
+        let row_due = hil.scans().is_multiple_of(self.decimate);
+        let kin = if in_window || row_due {
+            plant.kinematics_error_m()
+        } else {
+            (0.0, 0.0, 0.0)
+        };
         if in_window {
             self.focus_true_y.add(true_y);
             self.focus_true_z.add(true_z);
-            self.focus_true_x.add(plant.pose().x_m);
+            self.focus_true_x.add(pose.x_m);
+            let gain = plant.defocus_gain();
             for (worst, f) in self.gain_loss_db.iter_mut().zip([X_BAND_HZ, KA_BAND_HZ]) {
-                *worst = worst.max(plant.gain_loss_db(f));
+                *worst = worst.max(gain.loss_db(f, true_z, pose.x_m.hypot(true_y)));
             }
             for (worst, e) in self
                 .kinematics_error_m
@@ -271,22 +284,13 @@ impl Recorder {
         if active != self.last_active || latched != self.last_latched {
             self.interlock_events(t_s, active, latched);
         }
-        if hil.scans().is_multiple_of(self.decimate) {
-            let (by, bz) = plant.best_focus_m();
-            let pose = plant.pose();
+        if row_due {
             let j = plant.jack_positions_m();
-            let i = plant.motor_currents_a();
+            let i = currents;
             let mode = f64::from(hil.mode() as u8);
-            let mut row = vec![
-                t_s,
-                plant.inputs().elevation_deg,
-                by,
-                bz,
-                pose.y_m,
-                pose.z_m,
-                ey,
-                ez,
-            ];
+            // one allocation per row, not one per extend
+            let mut row = Vec::with_capacity(COLUMNS.len());
+            row.extend_from_slice(&[t_s, el, by, bz, pose.y_m, pose.z_m, ey, ez]);
             row.extend_from_slice(&j[..JACKS]);
             row.push(pose.rotation_deg);
             row.extend_from_slice(&[i[0], i[1], i[3], i[6], i[7], mode, f64::from(active.bits())]);
