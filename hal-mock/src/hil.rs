@@ -27,7 +27,7 @@ use firmware::interlocks::Interlocks;
 use firmware::protocol::{Mode, PositionCommand, RotationCommand, Status};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::{table_crc, TablePoint};
-use plant_sim::assembly::{Assembly, AssemblyInputs, SensorSample};
+use plant_sim::assembly::{Assembly, AssemblyError, AssemblyInputs, SensorSample};
 
 use crate::adc::MockAdc;
 use crate::asc_sim::AscSim;
@@ -67,6 +67,12 @@ pub const NOMINAL_EXEC_US: u32 = 200;
 /// A per-scan hook: it sees every scan's input and output image (for recording replay vectors,
 /// or for checks that look inside a scan).
 pub type Observer = Box<dyn FnMut(&InputImage, &OutputImage)>;
+
+/// A replacement for the plant step of a scan: it gets the plant with the cabinet's inputs set
+/// and the step's length [s], and must advance the plant by exactly that much (a frequency
+/// analyser does it in sub-steps, its own signal on one amplifier line; see
+/// [`crate::campaign::sweep`]).
+pub type PlantStepper = Box<dyn FnMut(&mut Assembly, f64) -> Result<(), AssemblyError>>;
 
 /// A processor that runs the firmware's scan instead of this host's controller (PIL).
 pub trait Target {
@@ -243,6 +249,7 @@ pub struct Hil {
     pub asc_link: SharedLink,
     elevation: Box<dyn Fn(f64) -> f64>,
     observer: Option<Observer>,
+    stepper: Option<PlantStepper>,
     schedule: FaultSchedule,
     cabinet_faults: CabinetFaults,
     src_link_config: LinkConfig,
@@ -316,6 +323,7 @@ impl Hil {
             asc_link,
             elevation,
             observer: None,
+            stepper: None,
             schedule: FaultSchedule::new(),
             cabinet_faults: CabinetFaults::default(),
             src_link_config: config.src_link,
@@ -398,6 +406,11 @@ impl Hil {
     /// Install a per-scan observer.
     pub fn set_observer(&mut self, observer: Observer) {
         self.observer = Some(observer);
+    }
+
+    /// Step the plant with `stepper` instead of one plain step per scan.
+    pub fn set_plant_stepper(&mut self, stepper: PlantStepper) {
+        self.stepper = Some(stepper);
     }
 
     /// Replaces the fault schedule (events before the current time apply at the next scan).
@@ -602,9 +615,12 @@ impl Hil {
         let inputs = harness_to_inputs(&self.harness.borrow(), el);
         self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
         self.apply_due_faults();
-        self.plant
-            .step(dt_us as f64 * 1e-6)
-            .map_err(HilError::Plant)?;
+        let dt_s = dt_us as f64 * 1e-6;
+        match self.stepper.as_mut() {
+            Some(stepper) => stepper(&mut self.plant, dt_s),
+            None => self.plant.step(dt_s),
+        }
+        .map_err(HilError::Plant)?;
         let sample = self.plant.sample_sensors();
         sample_to_harness(&sample, &mut self.harness.borrow_mut());
         Ok(())

@@ -1,0 +1,31 @@
+//! The campaign layer: measurements and robustness runs over the HIL, the tools a servo
+//! engineer reaches for first once the loop closes.
+//!
+//! - [`analyser`] and [`sweep`]: a virtual frequency analyser (stepped sine by correlation,
+//!   periodic chirp by FFT, with coherence) on a DAC → amplifier line or the SRC's position
+//!   command, as the article measured Fig. 8;
+//!
+//! Each returns [`crate::scenario::Outcome`]s, so the front end writes, plots and prints them
+//! as it does every scenario.
+
+pub mod analyser;
+pub mod sweep;
+
+/// `x` as a short decimal for names and labels: `45`, `0.5`, `28.3` (three significant
+/// digits at most, trailing zeros dropped).
+pub fn short_number(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == x.round() && x.abs() < 1e9 {
+        return format!("{x:.0}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    let decimals = (2 - mag).clamp(0, 6) as usize;
+    let t = format!("{x:.decimals$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
