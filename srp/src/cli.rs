@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::commands::{completions, hil, paper, pil, report, step};
+use crate::commands::{completions, hil, paper, pil, report, step, sweep};
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
 
@@ -38,6 +38,8 @@ pub enum Command {
     Faults(hil::ScenarioArgs),
     /// Run every HIL scenario and print a pass/fail table.
     Scenarios(hil::AllArgs),
+    /// HIL: a virtual frequency analyser on a DAC line or the position command (Fig. 8, 10).
+    Sweep(sweep::Args),
     /// One self-contained HTML page (plots, checks, provenance) for a run folder.
     Report(report::Args),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
@@ -73,6 +75,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::FeedChange(a) => hil::run_named("feed-change", a),
         Command::Faults(a) => hil::run_named("faults", a),
         Command::Scenarios(a) => hil::run_all(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Report(a) => report::run(a),
         Command::Completions(a) => completions::run(a),
     }

@@ -176,3 +176,59 @@ fn bad_options_and_files_name_the_key_and_exit_2() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_json_has_the_issue_keys_and_exit_codes_follow_the_verdict() {
+    let out = temp_dir("sweep");
+    let short = [
+        "sweep",
+        "--json",
+        "--no-plots",
+        "--elevation",
+        "45",
+        "--f-min",
+        "1",
+        "--f-max",
+        "50",
+        "--points-per-decade",
+        "5",
+    ];
+    // The linear plant matches the model: exit 0, the issue's keys in every run's summary.
+    let r = srp()
+        .args(short)
+        .args(["--friction", "off", "--out"])
+        .arg(&out)
+        .output()
+        .expect("srp runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&r.stdout).expect("JSON on stdout");
+    let run = &doc["runs"][0];
+    for key in [
+        "bandwidth_hz",
+        "model_bandwidth_hz",
+        "resonance_hz",
+        "max_gain_diff_db",
+        "max_phase_diff_deg",
+        "min_coherence",
+    ] {
+        assert!(run[key].is_number(), "{key}: {}", run[key]);
+    }
+    assert!(out.join("response.csv").exists());
+    // Table 2's friction on (the ideal plant's default): 0.6 dB off the model, exit 1.
+    let r = srp()
+        .args(short)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("srp runs");
+    assert_eq!(r.status.code(), Some(1));
+    // A band upside down is bad input, named.
+    let r = srp()
+        .args(["sweep", "--f-min", "5", "--f-max", "2", "--out"])
+        .arg(&out)
+        .output()
+        .expect("srp runs");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--f-max"));
+    let _ = std::fs::remove_dir_all(&out);
+}

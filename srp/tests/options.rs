@@ -16,6 +16,8 @@ fn valid_classes(option: &str) -> &'static [&'static str] {
         "size" => &["negative"],
         // The feed change may come at the start.
         "feed-change-at" => &["zero"],
+        // An antenna may be measured at the horizon.
+        "elevation" => &["zero"],
         _ => &[],
     }
 }
@@ -117,6 +119,11 @@ fn every_numeric_option_refuses_bad_values_naming_itself() {
         "track --feed-change-at",
         "track --feed-target",
         "scenarios --duration",
+        "sweep --amplitude-vpp",
+        "sweep --elevation",
+        "sweep --f-max",
+        "sweep --min-coherence",
+        "sweep --friction",
     ] {
         assert!(tested.contains_key(must), "{must} not tested: {tested:?}");
     }

@@ -1,4 +1,4 @@
-//! The terminal output of `srp track` and `srp scenarios` as a person sees it (no colour when
+//! The terminal output of `srp track`, `srp sweep` and `srp scenarios` as a person sees it (no colour when
 //! not a terminal; at most 100 columns), against the recorded snapshots in
 //! `srp/tests/snapshots/`. Timing figures vary from run to run and are masked.
 //!
@@ -62,6 +62,12 @@ fn check(name: &str, args: &[&str]) {
 #[test]
 fn track_output_at_100_columns() {
     check("track", &["track"]);
+}
+
+#[test]
+fn sweep_output_at_100_columns() {
+    // The linear plant (Table 2's friction off): the run that matches the model and passes.
+    check("sweep", &["sweep", "--friction", "off"]);
 }
 
 #[test]

@@ -33,7 +33,6 @@ use plant_sim::lti::C64;
 use plant_sim::position_loop::{PositionLoop, PositionLoopOptions};
 use plant_sim::rate_loop::{input, output, rate_loop, RateLoopOptions};
 use plant_sim::Axis;
-use serde_json::json;
 
 use super::analyser::{
     correlate, fall_through, fft_estimate, peak, phase_near_deg, Block, Estimate, Excitation,
@@ -252,7 +251,8 @@ impl SweepConfig {
         )
     }
 
-    fn check(&self) -> Result<(), ScenarioError> {
+    /// Refuse a set-up that cannot be measured (naming the option), before anything runs.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
         let bad = |k: &'static str, why: String| Err(ScenarioError::BadOption(k, why));
         if self.loop_kind == LoopKind::Position && self.target == Target::Rotation {
             return bad(
@@ -514,7 +514,7 @@ pub fn sweep(
     cfg: &SweepConfig,
     progress: Progress<'_>,
 ) -> Result<Outcome, ScenarioError> {
-    cfg.check()?;
+    cfg.validate()?;
     let wall = Instant::now();
     let mut opts = opts.clone();
     let replaced = cfg.loop_kind == LoopKind::Rate && cfg.injection == Injection::Replace;
@@ -799,6 +799,15 @@ fn outcome(
         LoopKind::Position => (1.0, 25.0),
     };
     let res = peak(&coherent, res_lo, res_hi);
+    // The model's peak found the same way on the same frequencies: a peak interpolated from
+    // 10 points a decade is about 1 Hz low near 25 Hz, and the difference should be the
+    // plant's, not the grid's.
+    let model_on_grid: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.estimate.coherence >= cfg.min_coherence && p.model_gain_db.is_finite())
+        .map(|p| (p.estimate.f_hz, p.model_gain_db))
+        .collect();
+    let model_res_grid = peak(&model_on_grid, res_lo, res_hi).map(|r| r.0);
     let diff = |a: Option<f64>, b: Option<f64>| a.zip(b).map(|(a, b)| a - b);
     let band = format!(
         "{}-{} Hz",
@@ -871,12 +880,12 @@ fn outcome(
         LoopKind::Rate => ("amplitude_vpp", cfg.amplitude_pp),
         LoopKind::Position => ("amplitude_pp_m", cfg.amplitude_pp),
     };
+    // The article's stated figures, for the reader to hold the measurement against.
     let article = match cfg.loop_kind {
-        LoopKind::Rate => json!({"figure": "Fig. 8 (measured, 45 deg elevation)",
-            "gain_db": FIG8_GAIN_DB, "bandwidth_hz": FIG8_BANDWIDTH_HZ,
-            "phase_deg": FIG8_PHASE_DEG}),
-        LoopKind::Position => json!({"figure": "Fig. 10 (simulated)", "gain_db": 0.0,
-            "bandwidth_hz": FIG10_BANDWIDTH_HZ}),
+        LoopKind::Rate => format!(
+            "Fig. 8 (measured, 45°): {FIG8_GAIN_DB} dB, {FIG8_BANDWIDTH_HZ} Hz, {FIG8_PHASE_DEG}°"
+        ),
+        LoopKind::Position => format!("Fig. 10 (simulated): 0 dB, {FIG10_BANDWIDTH_HZ} Hz"),
     };
     let mut o = Outcome::new(cfg.name(), checks)
         .timed(t_end, wall_s)
@@ -902,7 +911,8 @@ fn outcome(
         .figure("resonance_hz", res.map(|r| r.0))
         .figure("resonance_gain_db", res.map(|r| r.1))
         .figure("model_resonance_hz", model_res)
-        .figure("resonance_diff_hz", diff(res.map(|r| r.0), model_res))
+        .figure("model_resonance_on_grid_hz", model_res_grid)
+        .figure("resonance_diff_hz", diff(res.map(|r| r.0), model_res_grid))
         .figure("band_hz", vec![cfg.band_hz.0, cfg.band_hz.1])
         .figure("points_compared", cmp.compared as u64)
         .figure("max_gain_diff_db", cmp.max_gain_diff_db)
@@ -960,13 +970,13 @@ fn bode_plot(
     };
     let what = match cfg.loop_kind {
         LoopKind::Rate => format!(
-            "Rate loop of {} at {}° elevation: {} V p-p on its DAC line → resolver",
+            "Rate loop of {} at {}° elevation: {} V p-p on its DAC line to its resolver",
             cfg.target.name(),
             super::short_number(cfg.elevation_deg),
             super::short_number(cfg.amplitude_pp)
         ),
         LoopKind::Position => format!(
-            "Position loop of the {} axis at {}° elevation: {} mm p-p of SRC command → transducers",
+            "Position loop of the {} axis at {}° elevation: {} mm p-p of SRC command to the transducers",
             cfg.target.axis().map_or("?", Axis::name),
             super::short_number(cfg.elevation_deg),
             super::short_number(cfg.amplitude_pp * 1e3)

@@ -160,7 +160,7 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<(Params, Input), CliError> 
 }
 
 /// Scenario options and provenance from the command line (files read and validated here).
-fn options(
+pub(crate) fn options(
     command: &str,
     common: &CommonArgs,
     duration: Option<f64>,
@@ -218,7 +218,7 @@ fn options(
     Ok((opts, provenance))
 }
 
-fn scenario_error(e: ScenarioError) -> CliError {
+pub(crate) fn scenario_error(e: ScenarioError) -> CliError {
     match e {
         ScenarioError::BadOption(key, why) => CliError::usage(format!("--{key}: {why}")),
         other => CliError::failure(format!("the run could not complete: {other}")),
@@ -226,7 +226,7 @@ fn scenario_error(e: ScenarioError) -> CliError {
 }
 
 /// A progress bar that appears only once a run has lasted a second.
-struct Bar {
+pub(crate) struct Bar {
     bar: Option<ProgressBar>,
     start: Instant,
     label: String,
@@ -234,7 +234,7 @@ struct Bar {
 }
 
 impl Bar {
-    fn new(label: &str, quiet: bool) -> Self {
+    pub(crate) fn new(label: &str, quiet: bool) -> Self {
         Self {
             bar: None,
             start: Instant::now(),
@@ -243,7 +243,7 @@ impl Bar {
         }
     }
 
-    fn update(&mut self, fraction: f64) {
+    pub(crate) fn update(&mut self, fraction: f64) {
         if self.quiet {
             return;
         }
@@ -262,7 +262,7 @@ impl Bar {
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
@@ -324,7 +324,7 @@ fn write_run(
 }
 
 /// Write every output, print the results, and give the exit code.
-fn finish(
+pub(crate) fn finish(
     command: &str,
     common: &CommonArgs,
     out_dir: OutDir,
@@ -404,7 +404,7 @@ fn group_prefix(command: &str, scenario: &str) -> String {
     }
 }
 
-fn out_dir(common: &CommonArgs, default: &str) -> Result<OutDir, CliError> {
+pub(crate) fn out_dir(common: &CommonArgs, default: &str) -> Result<OutDir, CliError> {
     let path = common.out.clone().unwrap_or_else(|| PathBuf::from(default));
     OutDir::prepare(&path, "--out")
 }

@@ -6,3 +6,4 @@ pub mod paper;
 pub mod pil;
 pub mod report;
 pub mod step;
+pub mod sweep;
