@@ -69,7 +69,7 @@ pub const NOMINAL_EXEC_US: u32 = 200;
 pub type Observer = Box<dyn FnMut(&InputImage, &OutputImage)>;
 
 /// A replacement for the plant step of a scan: it gets the plant with the cabinet's inputs set
-/// and the step's length [s], and must advance the plant by exactly that much (a frequency
+/// and the step's length \[s\], and must advance the plant by exactly that much (a frequency
 /// analyser does it in sub-steps, its own signal on one amplifier line; see
 /// [`crate::campaign::sweep`]).
 pub type PlantStepper = Box<dyn FnMut(&mut Assembly, f64) -> Result<(), AssemblyError>>;
@@ -260,7 +260,7 @@ pub struct Hil {
     scans: u64,
     watchdog_trips: u64,
     settings: Settings,
-    /// Booting after a watchdog reset until this time [µs].
+    /// Booting after a watchdog reset until this time \[µs\].
     boot_until_us: Option<u64>,
     reboots: u64,
     /// A reboot happened; the SRC downloads the table again once the status shows it gone.

@@ -29,18 +29,18 @@ use rustfft::FftPlanner;
 pub enum Excitation {
     /// A sine of `amplitude` at `f_hz`.
     Sine {
-        /// Frequency [Hz].
+        /// Frequency \[Hz\].
         f_hz: f64,
         /// Amplitude (half the peak-to-peak) in the line's unit.
         amplitude: f64,
     },
     /// A logarithmic chirp from `f0_hz` to `f1_hz` over `period_s`, repeated.
     Chirp {
-        /// Start frequency [Hz].
+        /// Start frequency \[Hz\].
         f0_hz: f64,
-        /// End frequency [Hz].
+        /// End frequency \[Hz\].
         f1_hz: f64,
-        /// Period [s].
+        /// Period \[s\].
         period_s: f64,
         /// Amplitude in the line's unit.
         amplitude: f64,
@@ -82,7 +82,7 @@ pub fn zoh_factor(f_hz: f64, h_s: f64) -> C64 {
 /// One estimated point of a frequency response.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
-    /// Frequency [Hz].
+    /// Frequency \[Hz\].
     pub f_hz: f64,
     /// The response (output per input).
     pub h: C64,
@@ -93,17 +93,17 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// Gain [dB].
+    /// Gain \[dB\].
     pub fn gain_db(&self) -> f64 {
         20.0 * self.h.norm().log10()
     }
 }
 
-/// One block of samples at one frequency: input `x[k]` held over `[t_k, t_k + h)`, output
-/// `y[k]` sampled at `t_k + h`, `t_k = t0 + k·h`.
+/// One block of samples at one frequency: input `x\[k\]` held over `[t_k, t_k + h)`, output
+/// `y\[k\]` sampled at `t_k + h`, `t_k = t0 + k·h`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Block {
-    /// Time of the first sub-step [s].
+    /// Time of the first sub-step \[s\].
     pub t0_s: f64,
     /// Input samples.
     pub x: Vec<f64>,
@@ -134,8 +134,8 @@ pub enum Sampling {
     /// The input held over each sub-step (a staircase on an analog line), the output sampled
     /// at the sub-step's end: the estimate is the continuous response.
     Held,
-    /// Input and output are sequences of one sampled loop, `y[k]` at the same instant as
-    /// `x[k]`: the estimate is the discrete response (e.g. a 50 Hz position loop).
+    /// Input and output are sequences of one sampled loop, `y\[k\]` at the same instant as
+    /// `x\[k\]`: the estimate is the discrete response (e.g. a 50 Hz position loop).
     Discrete,
 }
 
@@ -303,7 +303,7 @@ pub fn peak(points: &[(f64, f64)], f_lo: f64, f_hi: f64) -> Option<(f64, f64)> {
     best
 }
 
-/// Phase [deg] of `h` on the branch nearest `reference_deg`.
+/// Phase \[deg\] of `h` on the branch nearest `reference_deg`.
 pub fn phase_near_deg(h: C64, reference_deg: f64) -> f64 {
     let p = h.arg().to_degrees();
     p + 360.0 * ((reference_deg - p) / 360.0).round()

@@ -9,7 +9,7 @@
 //!   feedback. The plant is stepped in sub-steps (0.1 ms above 5 Hz, 1 ms below) with the
 //!   analyser's signal held over each ([`crate::hil::PlantStepper`]); the SRDC keeps scanning
 //!   every 20 ms, its enables and brakes still in force, its command on that line unheard.
-//!   Volts over volts: with the resolver scale equal to the DAC scale (article.toml `[hil]`)
+//!   Volts over volts: with the resolver scale equal to the DAC scale (article.toml `\[hil\]`)
 //!   this is the article's rate loop ωm/u exactly.
 //! - **position loop**: the SRC's position command of the target's axis is the input, at
 //!   50 Hz, and the mean of that axis' transducer readings the output: the closed loop of
@@ -47,14 +47,14 @@ use crate::scenario::{Options, Outcome, Progress, ScenarioError};
 /// The article's Fig. 8 as its text states it (§V.B): "the gain of the rate loop is about
 /// −7 dB with a bandwidth of 28 Hz and phase of about 57 deg" (45° elevation).
 pub const FIG8_GAIN_DB: f64 = -7.0;
-/// Fig. 8's bandwidth [Hz].
+/// Fig. 8's bandwidth \[Hz\].
 pub const FIG8_BANDWIDTH_HZ: f64 = 28.0;
-/// Fig. 8's phase [deg] as printed (no sign given).
+/// Fig. 8's phase \[deg\] as printed (no sign given).
 pub const FIG8_PHASE_DEG: f64 = 57.0;
-/// Fig. 10's stated position-loop bandwidth [Hz] (§V.C: "approximately 0.5 Hz").
+/// Fig. 10's stated position-loop bandwidth \[Hz\] (§V.C: "approximately 0.5 Hz").
 pub const FIG10_BANDWIDTH_HZ: f64 = 0.5;
 
-/// Scan period [s].
+/// Scan period \[s\].
 const SCAN_S: f64 = SCAN_PERIOD_US as f64 * 1e-6;
 
 /// Which loop is measured.
@@ -183,25 +183,25 @@ pub struct SweepConfig {
     pub injection: Injection,
     /// Excitation peak-to-peak: volts on the DAC line (rate) or metres of command (position).
     pub amplitude_pp: f64,
-    /// Lowest frequency [Hz].
+    /// Lowest frequency \[Hz\].
     pub f_min_hz: f64,
-    /// Highest frequency [Hz].
+    /// Highest frequency \[Hz\].
     pub f_max_hz: f64,
     /// Stepped-sine frequencies per decade.
     pub points_per_decade: u32,
-    /// Antenna elevation held during the measurement [deg].
+    /// Antenna elevation held during the measurement \[deg\].
     pub elevation_deg: f64,
     /// Averages: blocks per frequency (stepped sine) or chirp periods (FFT), at least 2.
     pub averages: u32,
-    /// Chirp period [s].
+    /// Chirp period \[s\].
     pub chirp_period_s: f64,
-    /// The band where the measurement is compared with the model [Hz].
+    /// The band where the measurement is compared with the model \[Hz\].
     pub band_hz: (f64, f64),
     /// Points below this coherence are not compared.
     pub min_coherence: f64,
-    /// Largest gain difference from the model accepted [dB].
+    /// Largest gain difference from the model accepted \[dB\].
     pub tolerance_db: f64,
-    /// Largest phase difference from the model accepted [deg].
+    /// Largest phase difference from the model accepted \[deg\].
     pub tolerance_deg: f64,
 }
 
@@ -300,13 +300,13 @@ impl SweepConfig {
 pub struct Point {
     /// The estimate.
     pub estimate: Estimate,
-    /// Gain [dB].
+    /// Gain \[dB\].
     pub gain_db: f64,
-    /// Phase [deg] (on the model's branch when there is a model).
+    /// Phase \[deg\] (on the model's branch when there is a model).
     pub phase_deg: f64,
-    /// The model's gain there [dB] (`NAN`: no model).
+    /// The model's gain there \[dB\] (`NAN`: no model).
     pub model_gain_db: f64,
-    /// The model's phase there [deg].
+    /// The model's phase there \[deg\].
     pub model_phase_deg: f64,
 }
 
@@ -457,7 +457,7 @@ fn model_response(opts: &Options, cfg: &SweepConfig) -> Option<Box<dyn Fn(f64) -
     }
 }
 
-/// The model's bandwidth and resonance for the set-up [Hz].
+/// The model's bandwidth and resonance for the set-up \[Hz\].
 fn model_figures(opts: &Options, cfg: &SweepConfig) -> (Option<f64>, Option<f64>) {
     let Some(axis) = cfg.target.axis() else {
         return (None, None);
@@ -745,9 +745,9 @@ pub struct Comparison {
     pub compared: usize,
     /// Points in the band.
     pub in_band: usize,
-    /// Largest |measured − model| gain [dB].
+    /// Largest |measured − model| gain \[dB\].
     pub max_gain_diff_db: Option<f64>,
-    /// Largest |measured − model| phase [deg].
+    /// Largest |measured − model| phase \[deg\].
     pub max_phase_diff_deg: Option<f64>,
     /// Smallest coherence in the band.
     pub min_coherence: Option<f64>,

@@ -79,23 +79,23 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub injection: InjectionArg,
-    /// Rate-loop excitation, peak to peak on the DAC line [V] (0.01..10).
+    /// Rate-loop excitation, peak to peak on the DAC line in V (0.01..10).
     #[arg(long, value_name = "V", default_value_t = 0.5, allow_hyphen_values = true,
           value_parser = Real::new(0.01, 10.0).unit("V"))]
     pub amplitude_vpp: f64,
-    /// Position-loop excitation, peak to peak of position command [mm] (0.001..10).
+    /// Position-loop excitation, peak to peak of position command in mm (0.001..10).
     #[arg(long, value_name = "MM", default_value_t = 0.2, allow_hyphen_values = true,
           value_parser = Real::new(0.001, 10.0).unit("mm"))]
     pub amplitude_mm: f64,
-    /// Antenna elevation held during a measurement [deg] (0..90); repeat for several.
+    /// Antenna elevation held during a measurement in deg (0..90); repeat for several.
     #[arg(long, value_name = "DEG", default_values_t = [45.0, 88.0], allow_hyphen_values = true,
           value_parser = Real::new(0.0, 90.0).unit("deg"))]
     pub elevation: Vec<f64>,
-    /// Lowest frequency [Hz] (above 0, at most 10).
+    /// Lowest frequency in Hz (above 0, at most 10).
     #[arg(long, value_name = "HZ", default_value_t = 0.1, allow_hyphen_values = true,
           value_parser = Real::above(0.0, 10.0).unit("Hz"))]
     pub f_min: f64,
-    /// Highest frequency [Hz] (default: 100 for the rate loop, 10 for the position loop;
+    /// Highest frequency in Hz (default: 100 for the rate loop, 10 for the position loop;
     /// below 500 and 25 Hz, the loops' sampling).
     #[arg(long, value_name = "HZ", allow_hyphen_values = true,
           value_parser = Real::above(0.0, 499.0).unit("Hz"))]
@@ -108,7 +108,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 4, allow_hyphen_values = true,
           value_parser = Whole::new(2, 64))]
     pub averages: u64,
-    /// Chirp period [s] (1..600); it must hold 2 periods of the lowest frequency.
+    /// Chirp period in s (1..600); it must hold 2 periods of the lowest frequency.
     #[arg(long, value_name = "S", default_value_t = 40.0, allow_hyphen_values = true,
           value_parser = Real::new(1.0, 600.0).unit("s"))]
     pub chirp_period: f64,
@@ -116,7 +116,7 @@ pub struct Args {
     #[arg(long, value_name = "G", default_value_t = 0.95, allow_hyphen_values = true,
           value_parser = Real::above(0.0, 1.0))]
     pub min_coherence: f64,
-    /// Largest gain difference from the model accepted [dB] (above 0, at most 40).
+    /// Largest gain difference from the model accepted in dB (above 0, at most 40).
     #[arg(long, value_name = "DB", default_value_t = 0.5, allow_hyphen_values = true,
           value_parser = Real::above(0.0, 40.0).unit("dB"))]
     pub tolerance_db: f64,
@@ -125,7 +125,7 @@ pub struct Args {
     #[arg(long, value_name = "ON_OFF", allow_hyphen_values = true,
           value_parser = ["on", "off"])]
     pub friction: Option<String>,
-    /// Largest phase difference from the model accepted [deg] (above 0, at most 180).
+    /// Largest phase difference from the model accepted in deg (above 0, at most 180).
     #[arg(long, value_name = "DEG", default_value_t = 3.0, allow_hyphen_values = true,
           value_parser = Real::above(0.0, 180.0).unit("deg"))]
     pub tolerance_deg: f64,
