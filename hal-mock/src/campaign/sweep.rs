@@ -1176,4 +1176,34 @@ mod tests {
         let s = &o.series[0].1;
         assert!(s.rows.iter().any(|r| r[4] < 0.995));
     }
+
+    /// The closed position loop through the firmware (SRC command in, transducers out) has the
+    /// model's bandwidth within 1 %; at 0.2 mm p-p the firmware's 20 µm deadband costs about
+    /// 0.3 dB at 0.1 Hz (the slow reversal spends long inside it), 5× the amplitude almost none.
+    #[test]
+    fn ideal_position_loop_has_the_model_bandwidth_and_a_deadband_loss() {
+        let mut opts = Options::default();
+        opts.assembly.load.motor_friction = false;
+        let cfg = SweepConfig {
+            f_min_hz: 0.1,
+            f_max_hz: 5.0,
+            points_per_decade: 10,
+            averages: 2,
+            ..SweepConfig::article_position(45.0)
+        };
+        let o = sweep(&opts, &cfg, &mut |_| {}).unwrap();
+        let f = |k: &str| o.figures[k].as_f64().unwrap();
+        let (bw, model) = (f("bandwidth_hz"), f("model_bandwidth_hz"));
+        assert!((bw / model - 1.0).abs() < 0.01, "{bw} vs {model}");
+        let small = f("low_frequency_gain_db");
+        assert!((-0.5..-0.1).contains(&small), "{small}");
+        let big = SweepConfig {
+            amplitude_pp: 1e-3,
+            f_max_hz: 0.3,
+            ..cfg
+        };
+        let o = sweep(&opts, &big, &mut |_| {}).unwrap();
+        let g = o.figures["low_frequency_gain_db"].as_f64().unwrap();
+        assert!(g > -0.05 && g > small + 0.1, "{g} vs {small}");
+    }
 }
