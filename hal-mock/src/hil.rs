@@ -27,7 +27,7 @@ use firmware::interlocks::Interlocks;
 use firmware::protocol::{Mode, PositionCommand, RotationCommand, Status};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::{table_crc, TablePoint};
-use plant_sim::assembly::{Assembly, AssemblyInputs, SensorSample};
+use plant_sim::assembly::{Assembly, AssemblyError, AssemblyInputs, SensorSample};
 
 use crate::adc::MockAdc;
 use crate::asc_sim::AscSim;
@@ -67,6 +67,12 @@ pub const NOMINAL_EXEC_US: u32 = 200;
 /// A per-scan hook: it sees every scan's input and output image (for recording replay vectors,
 /// or for checks that look inside a scan).
 pub type Observer = Box<dyn FnMut(&InputImage, &OutputImage)>;
+
+/// A replacement for the plant step of a scan: it gets the plant with the cabinet's inputs set
+/// and the step's length \[s\], and must advance the plant by exactly that much (a frequency
+/// analyser does it in sub-steps, its own signal on one amplifier line; see
+/// [`crate::campaign::sweep`]).
+pub type PlantStepper = Box<dyn FnMut(&mut Assembly, f64) -> Result<(), AssemblyError>>;
 
 /// A processor that runs the firmware's scan instead of this host's controller (PIL).
 pub trait Target {
@@ -243,6 +249,7 @@ pub struct Hil {
     pub asc_link: SharedLink,
     elevation: Box<dyn Fn(f64) -> f64>,
     observer: Option<Observer>,
+    stepper: Option<PlantStepper>,
     schedule: FaultSchedule,
     cabinet_faults: CabinetFaults,
     src_link_config: LinkConfig,
@@ -253,7 +260,7 @@ pub struct Hil {
     scans: u64,
     watchdog_trips: u64,
     settings: Settings,
-    /// Booting after a watchdog reset until this time [µs].
+    /// Booting after a watchdog reset until this time \[µs\].
     boot_until_us: Option<u64>,
     reboots: u64,
     /// A reboot happened; the SRC downloads the settings and the table again once the status
@@ -322,6 +329,7 @@ impl Hil {
             asc_link,
             elevation,
             observer: None,
+            stepper: None,
             schedule: FaultSchedule::new(),
             cabinet_faults: CabinetFaults::default(),
             src_link_config: config.src_link,
@@ -404,6 +412,11 @@ impl Hil {
     /// Install a per-scan observer.
     pub fn set_observer(&mut self, observer: Observer) {
         self.observer = Some(observer);
+    }
+
+    /// Step the plant with `stepper` instead of one plain step per scan.
+    pub fn set_plant_stepper(&mut self, stepper: PlantStepper) {
+        self.stepper = Some(stepper);
     }
 
     /// Replaces the fault schedule (events before the current time apply at the next scan).
@@ -613,9 +626,15 @@ impl Hil {
         // Faults first: they do not depend on the inputs, and the plant then takes inputs and
         // step in one call (which saves the realistic plant a statics solve).
         self.apply_due_faults();
-        self.plant
-            .step_with_inputs(inputs, dt_us as f64 * 1e-6)
-            .map_err(HilError::Plant)?;
+        let dt_s = dt_us as f64 * 1e-6;
+        match self.stepper.as_mut() {
+            Some(stepper) => {
+                self.plant.set_inputs(inputs).map_err(HilError::Plant)?;
+                stepper(&mut self.plant, dt_s)
+            }
+            None => self.plant.step_with_inputs(inputs, dt_s),
+        }
+        .map_err(HilError::Plant)?;
         let sample = self.plant.sample_sensors();
         sample_to_harness(&sample, &mut self.harness.borrow_mut());
         Ok(())

@@ -7,3 +7,4 @@ pub mod pil;
 pub mod report;
 pub mod settings;
 pub mod step;
+pub mod sweep;
