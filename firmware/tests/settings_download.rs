@@ -232,3 +232,22 @@ fn the_messages_of_a_download_cover_every_word_once() {
     }
     assert_eq!(words, to_words(&custom()).to_vec());
 }
+
+#[test]
+fn a_changed_elevation_config_restarts_the_tracker_and_an_unchanged_one_keeps_it() {
+    // An unchanged tracker config keeps the estimate across the commit (no new sample comes
+    // during the download's nine scans, well inside the 250 ms stale time)...
+    let mut b = Bench::new(Settings::default());
+    b.track(5, 45.0, 0.0, 0.0, 0.0, 1);
+    assert!(b.st().flags.contains(StatusFlags::ELEVATION_VALID));
+    b.download_settings(&custom());
+    assert!(b.st().flags.contains(StatusFlags::ELEVATION_VALID));
+    // ...a changed one starts a new tracker: no estimate until the next samples.
+    let mut b = Bench::new(Settings::default());
+    b.track(5, 45.0, 0.0, 0.0, 0.0, 1);
+    let mut s = custom();
+    s.elevation.stale_after_us = 300_000;
+    b.download_settings(&s);
+    assert!(!b.st().flags.contains(StatusFlags::ELEVATION_VALID));
+    assert_eq!(b.settings(), s);
+}
