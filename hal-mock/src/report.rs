@@ -489,6 +489,23 @@ impl CsvTable {
     }
 }
 
+/// A finite `x` with three significant digits (whole numbers in full), trailing zeros dropped,
+/// never in e-notation: `25.2`, `0.886`, `34950`. The one rounding rule of every figure shown
+/// to a person (srp's terminal adds thousands grouping on top).
+pub fn three_significant(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        return format!("{x:.0}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    let decimals = (2 - mag).clamp(0, 6) as usize;
+    let t = format!("{x:.decimals$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -97,18 +97,7 @@ pub fn number(x: f64) -> String {
     if x == 0.0 {
         return "0".into();
     }
-    let text = if x.fract() == 0.0 && x.abs() < 1e15 {
-        format!("{x:.0}")
-    } else {
-        let mag = x.abs().log10().floor() as i32;
-        let decimals = (2 - mag).clamp(0, 6) as usize;
-        let t = format!("{x:.decimals$}");
-        if t.contains('.') {
-            t.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            t
-        }
-    };
+    let text = hal_mock::report::three_significant(x);
     match text.split_once('.') {
         Some((i, f)) => format!("{}.{f}", group_thousands(i)),
         None => group_thousands(&text),

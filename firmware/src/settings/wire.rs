@@ -12,7 +12,6 @@ use crate::units::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
     MetresPerSecondSquared, PerSecond, Ratio,
 };
-use crc::{Crc, CRC_32_ISO_HDLC};
 
 /// Words in a settings download.
 pub const SETTINGS_WORDS: usize = 50;
@@ -20,12 +19,10 @@ pub const SETTINGS_WORDS: usize = 50;
 /// layout it carries; any other is refused).
 pub const SETTINGS_LAYOUT: u16 = 1;
 
-/// CRC-32/ISO-HDLC, the table's CRC, over the words' little-endian bytes.
-static SETTINGS_CRC: Crc<u32> = Crc::<u32>::new(&CRC_32_ISO_HDLC);
-
-/// The CRC of a download, over the words' little-endian bytes in index order.
+/// The CRC of a download: the table's CRC-32/ISO-HDLC over the words' little-endian bytes in
+/// index order.
 pub fn settings_crc(words: &[i32; SETTINGS_WORDS]) -> u32 {
-    let mut digest = SETTINGS_CRC.digest();
+    let mut digest = crate::table::TABLE_CRC.digest();
     for w in words {
         digest.update(&w.to_le_bytes());
     }

@@ -17,15 +17,5 @@ pub fn short_number(x: f64) -> String {
     if !x.is_finite() {
         return format!("{x}");
     }
-    if x == x.round() && x.abs() < 1e9 {
-        return format!("{x:.0}");
-    }
-    let mag = x.abs().log10().floor() as i32;
-    let decimals = (2 - mag).clamp(0, 6) as usize;
-    let t = format!("{x:.decimals$}");
-    if t.contains('.') {
-        t.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        t
-    }
+    crate::report::three_significant(x)
 }
