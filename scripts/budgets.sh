@@ -35,13 +35,17 @@ cd "$root"
 update=0
 [[ "${1:-}" == "--update" ]] && update=1
 
-# Targets (issue 5) and the tolerance against the checked-in figures.
+# Targets (issue 5) and the tolerance against the checked-in figures. Revised once (issue 14):
+# the PIL image's flash from 48 to 52 KiB for the struts' lean and the table feed-forward
+# (+2.5 KB; the STM32F4 image still fits 48 KiB), and the step maximum from 4,000 to 8,192 since
+# the self-test's vectors hold the settings download the HIL now makes at start-up: its commit
+# scan costs ~7,500. Issue 14 item 8 (<= 4,000 with the commit split over scans) stays open.
 declare -A target=(
-    [flash_bytes]=49152
+    [flash_bytes]=53248
     [static_ram_bytes]=8192
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=4000
+    [instructions_per_scan_max]=8192
     [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=8192
 )

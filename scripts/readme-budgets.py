@@ -35,7 +35,7 @@ def t(key, note=""):
 
 
 rows = [
-    ("flash (`srdc`, PIL board)", b("flash_bytes"), t("flash_bytes", " (48 KiB)")),
+    ("flash (`srdc`, PIL board)", b("flash_bytes"), t("flash_bytes", " (52 KiB)")),
     (f"static RAM (`srdc`, PIL board: {n(pil_sec)} B sections + {n(pil_frame)} B state in "
      "`main`'s frame)", b("static_ram_bytes"), t("static_ram_bytes", " (8 KiB)")),
     ("flash (`srdc`, STM32F4 board)", b("stm32f4_flash_bytes"), t("stm32f4_flash_bytes")),

@@ -7,6 +7,11 @@
 //! jack starts when `|error| > start`, a moving one stops when `|error| < stop`. The named
 //! settings are [`DeadbandSettings::ARTICLE`] (1.27 mm, literal) and
 //! [`DeadbandSettings::DEFAULT`] (20 µm / 5 µm), which meets the accuracy.
+//!
+//! The deadband holds a jack whose target stands still. While the target moves (the
+//! feed-forward asks more than its tracking speed, [`crate::settings::FeedForwardSettings`])
+//! the jack is driven whatever its error: stopping it would only restart it a little later,
+//! once per `start/v` seconds, and leave up to `start` of error standing.
 
 use crate::settings::DeadbandSettings;
 use crate::units::Metres;
@@ -18,10 +23,13 @@ pub struct Deadband {
 }
 
 impl Deadband {
-    /// Feed this scan's error; returns true when the loop may drive the jack.
-    pub fn update(&mut self, s: &DeadbandSettings, error_m: Metres) -> bool {
+    /// Feed this scan's error and whether the target is moving (`tracking`); returns true
+    /// when the loop may drive the jack.
+    pub fn update(&mut self, s: &DeadbandSettings, error_m: Metres, tracking: bool) -> bool {
         let e = error_m.abs();
-        self.moving = if self.moving {
+        self.moving = if tracking {
+            true
+        } else if self.moving {
             // The literal article setting (start = stop) stops as soon as |e| ≤ 1.27 mm.
             e >= s.stop_m && !(s.stop_m == s.start_m && e <= s.start_m)
         } else {
@@ -53,19 +61,48 @@ mod tests {
     fn test_stop_inside_deadband() {
         let s = DeadbandSettings::DEFAULT;
         let mut d = Deadband::default();
-        assert!(!d.update(&s, um(19)), "19 µm is inside the 20 µm start");
-        assert!(d.update(&s, um(-21)), "21 µm starts, either sign");
-        assert!(d.update(&s, um(10)), "keeps moving above the 5 µm stop");
-        assert!(d.update(&s, um(6)));
-        assert!(!d.update(&s, um(4)), "stops inside 5 µm");
-        assert!(!d.update(&s, um(15)), "does not restart below 20 µm");
+        assert!(
+            !d.update(&s, um(19), false),
+            "19 µm is inside the 20 µm start"
+        );
+        assert!(d.update(&s, um(-21), false), "21 µm starts, either sign");
+        assert!(
+            d.update(&s, um(10), false),
+            "keeps moving above the 5 µm stop"
+        );
+        assert!(d.update(&s, um(6), false));
+        assert!(!d.update(&s, um(4), false), "stops inside 5 µm");
+        assert!(!d.update(&s, um(15), false), "does not restart below 20 µm");
     }
 
     #[test]
     fn test_default_moves_smallest_article_step() {
         // §V.C: 0.0000254 m steps settle in < 2 s; the default starts on them.
         let mut d = Deadband::default();
-        assert!(d.update(&DeadbandSettings::DEFAULT, Metres::from_f64(0.0000254)));
+        assert!(d.update(
+            &DeadbandSettings::DEFAULT,
+            Metres::from_f64(0.0000254),
+            false
+        ));
+    }
+
+    #[test]
+    fn test_a_moving_target_is_followed_inside_the_deadband() {
+        let s = DeadbandSettings::DEFAULT;
+        let mut d = Deadband::default();
+        assert!(
+            d.update(&s, um(1), true),
+            "a tracking jack starts at any error"
+        );
+        assert!(
+            d.update(&s, um(0), true),
+            "and does not stop inside the stop threshold"
+        );
+        assert!(
+            !d.update(&s, um(4), false),
+            "the target stopped: the deadband holds it"
+        );
+        assert!(!d.update(&s, um(19), false));
     }
 
     #[test]
@@ -74,13 +111,13 @@ mod tests {
         let mut d = Deadband::default();
         for step_m in [0.0000254, 0.000254, 0.001] {
             assert!(
-                !d.update(&s, Metres::from_f64(step_m)),
+                !d.update(&s, Metres::from_f64(step_m), false),
                 "{step_m} m never moves"
             );
         }
         // The 2.54 mm step moves, and stops as soon as the error is back within 1.27 mm.
-        assert!(d.update(&s, Metres::from_f64(0.00254)));
-        assert!(d.update(&s, Metres::from_f64(0.0013)));
-        assert!(!d.update(&s, Metres::from_f64(0.00127)));
+        assert!(d.update(&s, Metres::from_f64(0.00254), false));
+        assert!(d.update(&s, Metres::from_f64(0.0013), false));
+        assert!(!d.update(&s, Metres::from_f64(0.00127), false));
     }
 }

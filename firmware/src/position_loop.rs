@@ -1,6 +1,7 @@
 //! The proportional position loop of one jack, in fixed point.
 //!
-//! Per scan: `v = Kp·e` (`I8F24` × `I8F24`, saturating, truncated to 2⁻²⁴ m/s), clamped to the
+//! Per scan: `v = Kp·e + v_ff` (`I8F24` × `I8F24`, saturating, truncated to 2⁻²⁴ m/s; `v_ff`
+//! the table's feed-forward, [`crate::settings::FeedForwardSettings`]), clamped to the
 //! speed limit, its change slew-limited to `accel·T` (Table 1: 0.025 m/s² × 0.02 s = 0.5 mm/s
 //! per scan), then converted to a DAC word with the exact integer gain of
 //! [`DacScaling::counts_per_m_per_s`] (18 643 681 counts per m/s; one count = 0.0536 µm/s;
@@ -72,11 +73,12 @@ impl PositionLoop {
         &mut self,
         g: &LoopGains,
         error_m: Metres,
+        feed_forward_m_per_s: MetresPerSecond,
         drive: bool,
         inhibit: Inhibit,
     ) -> MetresPerSecond {
         let wanted = if drive {
-            (error_m * g.kp_per_s)
+            (error_m * g.kp_per_s + feed_forward_m_per_s)
                 .max(-g.speed_limit_m_per_s)
                 .min(g.speed_limit_m_per_s)
         } else {
@@ -152,7 +154,7 @@ mod tests {
             let mut lp = PositionLoop::default();
             let mut rf = Reference { v: 0.0 };
             for _ in 0..6 {
-                let v = lp.step(&g, e, true, Inhibit::default());
+                let v = lp.step(&g, e, MetresPerSecond::ZERO, true, Inhibit::default());
                 let vr = rf.step(e_q);
                 let d = (f64::from(g.dac_word(v)) - exact_counts(vr)).abs();
                 worst = worst.max(d);
@@ -180,14 +182,14 @@ mod tests {
         let g = gains();
         let mut lp = PositionLoop::default();
         let e = Metres::from_f64(0.05);
-        let v1 = lp.step(&g, e, true, Inhibit::default());
-        let v2 = lp.step(&g, e, true, Inhibit::default());
-        let v3 = lp.step(&g, e, true, Inhibit::default());
+        let v1 = lp.step(&g, e, MetresPerSecond::ZERO, true, Inhibit::default());
+        let v2 = lp.step(&g, e, MetresPerSecond::ZERO, true, Inhibit::default());
+        let v3 = lp.step(&g, e, MetresPerSecond::ZERO, true, Inhibit::default());
         assert!((v1.to_f64() - 0.0005).abs() < 1e-7);
         assert!((v2.to_f64() - 0.001).abs() < 1e-7);
         assert_eq!(v3, g.speed_limit_m_per_s);
         // Stopping (deadband) also ramps.
-        let v4 = lp.step(&g, e, false, Inhibit::default());
+        let v4 = lp.step(&g, e, MetresPerSecond::ZERO, false, Inhibit::default());
         assert!((v4.to_f64() - 0.00077).abs() < 1e-7);
     }
 
@@ -200,13 +202,50 @@ mod tests {
             negative: false,
         };
         for _ in 0..5 {
-            lp.step(&g, Metres::from_f64(0.01), true, Inhibit::default());
+            lp.step(
+                &g,
+                Metres::from_f64(0.01),
+                MetresPerSecond::ZERO,
+                true,
+                Inhibit::default(),
+            );
         }
         assert_eq!(
-            lp.step(&g, Metres::from_f64(0.01), true, up),
+            lp.step(&g, Metres::from_f64(0.01), MetresPerSecond::ZERO, true, up),
             MetresPerSecond::ZERO
         );
-        assert!(lp.step(&g, Metres::from_f64(-0.01), true, up) < MetresPerSecond::ZERO);
+        assert!(
+            lp.step(&g, Metres::from_f64(-0.01), MetresPerSecond::ZERO, true, up)
+                < MetresPerSecond::ZERO
+        );
+    }
+
+    #[test]
+    fn test_feed_forward_adds_to_the_demand_inside_the_limits() {
+        let g = gains();
+        let mut lp = PositionLoop::default();
+        let ff = MetresPerSecond::from_f64(0.0001);
+        let e = Metres::from_f64(0.00001);
+        let v = lp.step(&g, e, ff, true, Inhibit::default());
+        let want = 10.0 * e.to_f64() + ff.to_f64();
+        assert!(
+            (v.to_f64() - want).abs() < 2e-7 * 1e-3,
+            "Kp·e + v_ff: {v} vs {want}"
+        );
+        let big = MetresPerSecond::from_f64(0.01);
+        for _ in 0..5 {
+            lp.step(&g, Metres::ZERO, big, true, Inhibit::default());
+        }
+        assert_eq!(
+            lp.speed_m_per_s(),
+            g.speed_limit_m_per_s,
+            "clamped to the speed limit"
+        );
+        let held = lp.step(&g, Metres::ZERO, big, false, Inhibit::default());
+        assert!(
+            held < g.speed_limit_m_per_s,
+            "no drive: the feed-forward is not applied"
+        );
     }
 
     #[test]
@@ -215,7 +254,7 @@ mod tests {
         let mut lp = PositionLoop::default();
         for e in [Metres::MAX, Metres::MIN] {
             for _ in 0..5 {
-                let v = lp.step(&g, e, true, Inhibit::default());
+                let v = lp.step(&g, e, MetresPerSecond::ZERO, true, Inhibit::default());
                 assert!(v.abs() <= g.speed_limit_m_per_s);
             }
         }

@@ -133,8 +133,10 @@ fn each_download_error_has_its_code_and_changes_nothing() {
         let r = k * 8;
         assert_eq!(send(&mut b, chunk(r as u16, &words[r..r + 8])), Ok(()));
     }
+    // one word past the last (8 words: a full chunk)
+    let past = [1i32; SETTINGS_WORDS - 48 + 1];
     assert_eq!(
-        send(&mut b, chunk(48, &[1, 2, 3])),
+        send(&mut b, chunk(48, &past)),
         Err(ErrorCode::SettingsChunkBeyondCount)
     );
     assert_eq!(send(&mut b, chunk(48, &words[48..])), Ok(()));

@@ -17,10 +17,7 @@ use hal_mock::scenario::Options;
 use plant_sim::assembly::{AssemblyInputs, PlantProfile};
 
 fn tracking_hil(plant: PlantProfile) -> Hil {
-    let opts = Options {
-        plant,
-        ..Options::default()
-    };
+    let opts = Options::on_plant(plant);
     let profile = PassProfile::TRACK;
     let mut plant = opts.plant().expect("plant");
     plant
@@ -36,7 +33,7 @@ fn tracking_hil(plant: PlantProfile) -> Hil {
         src_link: opts.src_link,
         asc_link: opts.asc_link,
         seed: 1,
-        table: Some(table_from_plant(&plant)),
+        table: Some(table_from_plant(&plant, &opts.settings)),
         command: PositionCommand {
             x_nm: 0,
             y_nm: 0,

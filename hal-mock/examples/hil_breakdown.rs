@@ -77,10 +77,7 @@ fn main() {
         Some("ideal") => PlantProfile::Ideal,
         _ => PlantProfile::Realistic,
     };
-    let opts = Options {
-        plant: profile,
-        ..Options::default()
-    };
+    let opts = Options::on_plant(profile);
     let plan = PassPlan::default_pass(None).expect("plan");
     let mut plant = opts.plant().expect("plant");
     plant
@@ -93,7 +90,11 @@ fn main() {
     plant.place_rotation_deg(opts.settings.rotation.feeds_deg[0].to_f64());
     let config = HilConfig {
         seed: opts.seed,
-        ..HilConfig::tracking(opts.settings, Some(table_from_plant(&plant)), 1)
+        ..HilConfig::tracking(
+            opts.settings,
+            Some(table_from_plant(&plant, &opts.settings)),
+            1,
+        )
     };
     let elevation = plan.elevation.clone();
     let mut hil =

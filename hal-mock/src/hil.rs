@@ -164,8 +164,8 @@ impl std::error::Error for HilError {}
 
 /// The offset table the SRC downloads for `plant` (1° steps, 0..90°), in wire units: the
 /// focus survey of [`crate::survey`] (for the ideal plant the deformation model sampled).
-pub fn table_from_plant(plant: &Assembly) -> Vec<TablePoint> {
-    crate::survey::table(plant)
+pub fn table_from_plant(plant: &Assembly, settings: &Settings) -> Vec<TablePoint> {
+    crate::survey::table(plant, settings)
 }
 
 /// Copy a sensor sample onto the harness inputs.

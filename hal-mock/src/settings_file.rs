@@ -11,6 +11,9 @@
 
 use firmware::settings::wire::{decode, to_words, SETTINGS_WORDS};
 use firmware::settings::{Settings, SettingsError};
+use firmware::units::Metres;
+use plant_sim::assembly::geometry::Struts;
+use plant_sim::assembly::{AssemblyParams, PlantProfile};
 use std::fmt::Write as _;
 
 /// How a key's value becomes its word.
@@ -154,7 +157,24 @@ pub const KEYS: [Key; SETTINGS_WORDS] = [
         "shortest sample span a rate is measured over"),
     key("elevation.rate_baseline_max_us", Int, "µs", E::Elevation,
         "longest sample span a rate is measured over; >= rate_baseline_min_us"),
+    key("geometry.strut_length_x_m", Q24, "m", E::StrutLength, STRUT_DOC),
+    key("geometry.strut_length_y_m", Q24, "m", E::StrutLength, STRUT_DOC),
+    key("geometry.strut_length_z_m", Q24, "m", E::StrutLength, STRUT_DOC),
+    key("feed_forward.gain", Q24, "", E::FeedForward,
+        "velocity feed-forward from the table's slope x the elevation rate (0: the article's pure P loop); 0..=1.5"),
+    key("feed_forward.tracking_speed_m_per_s", Q24, "m/s", E::FeedForward,
+        "while the feed-forward asks more, a jack follows its moving target inside the deadband; below the speed limit"),
 ];
+
+const STRUT_DOC: &str = "pin-to-pin strut length of the axis at zero travel, for the lean \
+    correction; 0: the article's small-angle map; left out (as printed): the plant's struts \
+    (the HIL's `[realistic.geometry]`, none for the ideal plant); 0.3..=20 or 0";
+
+/// The keys that describe the machine rather than tune the controller: a file that leaves
+/// them out gets the plant's ([`for_plant`]), so `srp settings` prints them commented out.
+fn is_machine_key(name: &str) -> bool {
+    name.starts_with("geometry.strut_length_")
+}
 
 /// Why a settings file was refused; the message names the key.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -176,10 +196,31 @@ pub fn keys_of(e: SettingsError) -> Vec<&'static str> {
         .collect()
 }
 
-/// The settings of a file (keys left out keep their default), validated as the firmware
-/// validates a download.
+/// The firmware's built-in settings with the strut lengths of the plant the HIL drives, as
+/// commissioning enters them from the drawings: the realistic profile's struts (one length
+/// per axis, the mean of its jacks'), none (0: the small-angle map) for the ideal one.
+pub fn for_plant(assembly: &AssemblyParams, profile: PlantProfile) -> Settings {
+    let mut s = Settings::default();
+    if profile == PlantProfile::Realistic {
+        let l = Struts::new(&assembly.realistic.geometry).nominal_lengths_m();
+        let mean = |r: core::ops::Range<usize>| {
+            let n = r.len() as f64;
+            l.get(r).map_or(0.0, |v| v.iter().sum::<f64>() / n)
+        };
+        s.geometry.strut_lengths_m = [mean(0..1), mean(1..3), mean(3..6)].map(Metres::from_f64);
+    }
+    s
+}
+
+/// The settings of a file over the firmware's built-in ones (see [`from_toml_str_over`]).
 pub fn from_toml_str(text: &str) -> Result<Settings, SettingsFileError> {
-    let words = words_of(text)?;
+    from_toml_str_over(&Settings::default(), text)
+}
+
+/// The settings of a file (keys left out keep their value in `base`), validated as the
+/// firmware validates a download.
+pub fn from_toml_str_over(base: &Settings, text: &str) -> Result<Settings, SettingsFileError> {
+    let words = words_of(base, text)?;
     let name = |e: SettingsError| {
         SettingsFileError(format!(
             "`{}`: refused by the firmware's check {e:?} (`srp settings` gives the range)",
@@ -191,13 +232,13 @@ pub fn from_toml_str(text: &str) -> Result<Settings, SettingsFileError> {
     Ok(s)
 }
 
-/// The download words of a file: the defaults', with each key given replaced.
-fn words_of(text: &str) -> Result<[i32; SETTINGS_WORDS], SettingsFileError> {
+/// The download words of a file: `base`'s, with each key given replaced.
+fn words_of(base: &Settings, text: &str) -> Result<[i32; SETTINGS_WORDS], SettingsFileError> {
     let err = |m: String| SettingsFileError(m);
     let table: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| err(format!("not TOML: {}", e.message())))?;
-    let mut words = to_words(&Settings::default());
+    let mut words = to_words(base);
     for (section, body) in &table {
         let toml::Value::Table(body) = body else {
             return Err(err(format!("`{section}` is not a [section]")));
@@ -267,7 +308,8 @@ fn value_text(k: &Key, w: i32) -> String {
     format!("{x:?}")
 }
 
-/// `s` as a settings file: every key with its unit and meaning, in download order.
+/// `s` as a settings file: every key with its unit and meaning, by section in download order
+/// (a machine key at its default 0 commented out, so that the file leaves it to the plant).
 pub fn to_toml(s: &Settings) -> String {
     let words = to_words(s);
     let mut out = String::from(
@@ -276,22 +318,36 @@ pub fn to_toml(s: &Settings) -> String {
          # gives them to every HIL command; the SRC downloads them to the firmware through the\n\
          # protocol (PROTOCOL.md §10) before the table. Keys left out keep these defaults.\n",
     );
-    let mut section = "";
-    for (k, w) in KEYS.iter().zip(words) {
-        let (sec, name) = k.name.split_once('.').unwrap_or(("", k.name));
-        if sec != section {
-            section = sec;
-            let _ = write!(out, "\n[{sec}]\n");
+    let section_of = |k: &Key| k.name.split_once('.').map_or("", |(sec, _)| sec);
+    let mut sections: Vec<&str> = Vec::new();
+    for k in &KEYS {
+        if !sections.contains(&section_of(k)) {
+            sections.push(section_of(k));
         }
-        let unit = if k.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" [{}]", k.unit)
-        };
-        let _ = writeln!(out, "# {}{unit}", k.doc);
-        let _ = writeln!(out, "{name} = {}", value_text(k, w));
+    }
+    for sec in sections {
+        let _ = write!(out, "\n[{sec}]\n");
+        for (k, w) in KEYS.iter().zip(words).filter(|(k, _)| section_of(k) == sec) {
+            write_key(&mut out, k, w);
+        }
     }
     out
+}
+
+fn write_key(out: &mut String, k: &Key, w: i32) {
+    let name = k.name.split_once('.').map_or(k.name, |(_, n)| n);
+    let unit = if k.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" [{}]", k.unit)
+    };
+    let _ = writeln!(out, "# {}{unit}", k.doc);
+    let comment = if is_machine_key(k.name) && w == 0 {
+        "# "
+    } else {
+        ""
+    };
+    let _ = writeln!(out, "{comment}{name} = {}", value_text(k, w));
 }
 
 /// The file of the firmware's built-in settings.
@@ -328,7 +384,12 @@ mod tests {
             let mut want = base;
             want[i] = w;
             let text = format!("[{sec}]\n{name} = {value}\n");
-            assert_eq!(words_of(&text), Ok(want), "{}", k.name);
+            assert_eq!(
+                words_of(&Settings::default(), &text),
+                Ok(want),
+                "{}",
+                k.name
+            );
         }
     }
 

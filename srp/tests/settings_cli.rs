@@ -58,10 +58,16 @@ fn the_printed_file_checks_back_unchanged() {
 #[test]
 fn an_edited_gain_reaches_the_firmware_and_changes_the_pass() {
     let dir = temp_dir("gain");
-    let f = dir.join("settings.toml");
-    std::fs::write(&f, "[position_loop]\nposition_gain_per_s = 3.4\n").expect("write");
-    let default = track(&dir, &[]);
-    let edited = track(&dir, &["--settings", f.to_str().expect("utf-8 path")]);
+    // the pure P loop (feed-forward off), so that the lag is v/Kp
+    let (p10, p34) = (dir.join("kp10.toml"), dir.join("kp34.toml"));
+    std::fs::write(&p10, "[feed_forward]\ngain = 0.0\n").expect("write");
+    std::fs::write(
+        &p34,
+        "[feed_forward]\ngain = 0.0\n[position_loop]\nposition_gain_per_s = 3.4\n",
+    )
+    .expect("write");
+    let default = track(&dir, &["--settings", p10.to_str().expect("utf-8 path")]);
+    let edited = track(&dir, &["--settings", p34.to_str().expect("utf-8 path")]);
     let servo = |d: &serde_json::Value| d["runs"][0]["servo_error_max_m"].as_f64().unwrap_or(0.0);
     assert!(
         servo(&edited) > 1.5 * servo(&default),

@@ -62,7 +62,7 @@ fn hil(schedule: Option<FaultSchedule>) -> Result<(Hil, Recording), String> {
     plant.place_at_best_focus();
     let settings = Settings::default();
     plant.place_rotation_deg(settings.rotation.feeds_deg[1].to_f64());
-    let table = table_from_plant(&plant);
+    let table = table_from_plant(&plant, &settings);
     let config = HilConfig {
         seed: 7,
         ..HilConfig::tracking(settings, Some(table), 2)

@@ -79,7 +79,7 @@ fn run(target: Option<Box<dyn Target>>) -> (Vec<ScanRecord>, Hil) {
         .expect("inputs");
     plant.place_at_best_focus();
     plant.place_rotation_deg(opts.settings.rotation.feeds_deg[0].to_f64());
-    let table = table_from_plant(&plant);
+    let table = table_from_plant(&plant, &opts.settings);
     let config = HilConfig::tracking(opts.settings, Some(table), FEED_START);
     let mut hil =
         Hil::new(plant, config, Box::new(move |t| profile.elevation_deg(t))).expect("hil");

@@ -14,9 +14,8 @@ type Images = Rc<RefCell<Vec<(InputImage, OutputImage)>>>;
 
 fn realistic(seed: u64) -> Options {
     Options {
-        plant: PlantProfile::Realistic,
         seed,
-        ..Options::default()
+        ..Options::on_plant(PlantProfile::Realistic)
     }
 }
 
@@ -31,7 +30,7 @@ fn hil(opts: &Options, mode: Mode) -> (Hil, Images) {
         })
         .expect("inputs");
     plant.place_at_best_focus();
-    let table = table_from_plant(&plant);
+    let table = table_from_plant(&plant, &opts.settings);
     let config = HilConfig {
         seed: opts.seed,
         mode,
@@ -130,13 +129,19 @@ fn the_realistic_pass_reports_true_focus_servo_and_rf_figures() {
         x > 0.0 && ka > 10.0 * x,
         "loss grows with frequency squared: {x} {ka}"
     );
-    // the firmware's small-angle kinematics against the exact struts: the x strut leans
-    // under the pass's 38 mm of lateral travel and takes x off by ~y²/2L = 0.5 mm, which the
-    // lateral-x check reports (the table has no x column to absorb it)
+    // the small-angle map against the exact struts: the x strut leans under the pass's 38 mm
+    // of lateral travel, ~y²/2L = 0.5 mm; the firmware, told the strut lengths
+    // (`Options::on_plant`), corrects the lean, so lateral x holds Table 1 (it was 532 µm
+    // without the correction; the table has no x column to absorb it)
     let kin = f["kinematics_error_max_m"][0].as_f64().unwrap_or(0.0);
     assert!(kin > 3e-4, "{kin}");
-    assert!(o
-        .failures()
-        .iter()
-        .any(|c| c.name.starts_with("lateral x error")));
+    assert!(
+        !o.failures()
+            .iter()
+            .any(|c| c.name.starts_with("lateral x error")),
+        "{:?}",
+        o.failures()
+    );
+    let x = f["focus_error_true_x_max_m"].as_f64().unwrap_or(1.0);
+    assert!(x < 50e-6, "lateral x {x}");
 }

@@ -9,12 +9,15 @@ fn track_pass_holds_focus_within_table_1() {
     assert_passed(&o);
 }
 
-/// The checks bite: with the article's literal 1.27 mm deadband the same pass cannot hold
-/// Table 1's 0.05 mm, and the scenario must say so.
+/// The checks bite: the article's controller taken literally (a pure P loop, no
+/// feed-forward, behind a 1.27 mm deadband) cannot hold Table 1's 0.05 mm on the same pass,
+/// and the scenario must say so.
 #[test]
 fn track_with_the_article_deadband_fails_the_focus_check() {
+    let mut settings = firmware::settings::Settings::article_deadband();
+    settings.feed_forward.gain = firmware::units::Ratio::ZERO;
     let opts = Options {
-        settings: firmware::settings::Settings::article_deadband(),
+        settings,
         ..Options::default()
     };
     let o = track(&opts, &mut |_| {}).expect("track runs");

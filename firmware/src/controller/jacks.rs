@@ -1,5 +1,5 @@
-//! Scan step 6: the six jacks, each a deadband and a P loop ([`JackState`]) writing its DAC
-//! word.
+//! Scan step 6: the six jacks, each a deadband and a P loop with the table's feed-forward
+//! ([`JackState`]) writing its DAC word.
 
 use super::Controller;
 use crate::deadband::Deadband;
@@ -23,6 +23,8 @@ pub struct JackState {
     pub inhibit: Inhibit,
     /// Jog speed (manual mode) [m/s].
     pub jog_m_per_s: MetresPerSecond,
+    /// The table's feed-forward this scan [m/s] (zero unless auto follows a command).
+    pub feed_forward_m_per_s: MetresPerSecond,
     /// DAC word written this scan.
     pub dac: i16,
     pub(super) deadband: Deadband,
@@ -66,14 +68,16 @@ impl Controller {
     /// inhibit) → DAC word; all stopped while the drives are disabled.
     pub(super) fn run_jacks(&mut self, enabled: bool) {
         let db = self.settings.deadband;
+        let tracking_speed = self.settings.feed_forward.tracking_speed_m_per_s;
         for j in self.jacks.iter_mut() {
             if !enabled {
                 j.stop();
                 continue;
             }
             let e = j.error_m();
-            let drive = j.deadband.update(&db, e);
-            let v = j.pos_loop.step(&self.gains, e, drive, j.inhibit);
+            let ff = j.feed_forward_m_per_s;
+            let drive = j.deadband.update(&db, e, ff.abs() > tracking_speed);
+            let v = j.pos_loop.step(&self.gains, e, ff, drive, j.inhibit);
             j.dac = self.gains.dac_word(v);
         }
     }

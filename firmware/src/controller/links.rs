@@ -3,17 +3,18 @@
 //! refused (a refused frame changes nothing) and answered; then the SRC timeout.
 
 use super::{Controller, Derived};
-use crate::elevation::ElevationTracker;
+use crate::elevation::{ElevationEstimate, ElevationTracker};
 use crate::image::InputImage;
 use crate::interlocks::{Axes, Interlocks};
 use crate::kinematics::Pose;
 use crate::mode::{self, Mode, Readiness};
 use crate::protocol::{
     Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
-    SrcMessage, TYPE_POSITION,
+    SrcMessage, ELEVATION_MAX_UDEG, TYPE_POSITION,
 };
 use crate::settings::{Settings, SettingsError};
-use crate::units::Metres;
+use crate::table::Offsets;
+use crate::units::{Degrees, Metres};
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
 /// (121 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). An accepted position
@@ -55,8 +56,26 @@ impl Controller {
             } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
                 self.offsets = o;
                 self.elevation_udeg = est.elevation_udeg;
+                self.offsets_ahead = self.table_ahead(est).unwrap_or(o);
+                return;
             }
         }
+        // No fresh estimate: the offsets stand still.
+        self.offsets_ahead = self.offsets;
+    }
+
+    /// The table one second ahead along the pass at the measured rate (clamped to the
+    /// table's 0-90°, ends held): the feed-forward's secant over `rate × 1 s` ≤ 0.5°, so that
+    /// the change over that second is a speed without a division.
+    fn table_ahead(&self, est: &ElevationEstimate) -> Option<Offsets> {
+        let ahead_udeg = est
+            .elevation_udeg
+            .saturating_add(est.rate_udeg_per_s)
+            .clamp(0, ELEVATION_MAX_UDEG);
+        self.table
+            .active()
+            .offsets_at(Degrees::from_udeg(ahead_udeg))
+            .ok()
     }
 
     /// Every SRC frame of the scan, in order: applied or refused, and acknowledged (an
@@ -243,7 +262,7 @@ impl Controller {
             // the previous command's pose, the rotation (`pending`, above) when it differs from
             // the previous rotation; jogs move the targets in between, and the SRC repeating
             // a part does not undo them.
-            self.set_pose_targets(self.command_pose);
+            self.set_pose_targets(self.command_pose, None);
         }
         Ok(())
     }

@@ -86,6 +86,9 @@ pub struct Controller {
     /// When the last valid position command or jog arrived (`None`: neither yet).
     last_command_us: Option<u32>,
     offsets: Offsets,
+    /// The table one second ahead along the pass (the offsets themselves while the elevation
+    /// is stale or unknown): the feed-forward's input.
+    offsets_ahead: Offsets,
     elevation_udeg: i32,
     pose: Pose,
     src_rx_errors: u16,
@@ -133,6 +136,10 @@ impl Controller {
             command_pose: Pose::default(),
             last_command_us: None,
             offsets: Offsets {
+                y: Metres::ZERO,
+                z: Metres::ZERO,
+            },
+            offsets_ahead: Offsets {
                 y: Metres::ZERO,
                 z: Metres::ZERO,
             },

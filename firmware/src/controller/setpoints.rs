@@ -52,16 +52,31 @@ impl Controller {
         self.mode = next;
     }
 
-    /// The jack targets of a pose, each clamped to its travel (`TARGET_CLAMPED` if one was).
-    pub(super) fn set_pose_targets(&mut self, p: Pose) {
+    /// The jack targets of a pose, each clamped to its travel (`TARGET_CLAMPED` if one was),
+    /// and their feed-forward towards `ahead`, where the pose will be in one second: the
+    /// jacks' own speeds, the struts' lean included (none for a clamped target).
+    pub(super) fn set_pose_targets(&mut self, p: Pose, ahead: Option<Pose>) {
         let targets = self.kin.jacks_from_pose(&p);
+        let later = ahead.map_or(targets, |a| self.kin.jacks_from_pose(&a));
+        let gain = self.settings.feed_forward.gain;
         let travel = self.settings.travel;
         let mut clamped = false;
-        for ((j, t), jack) in self.jacks.iter_mut().zip(targets.iter()).zip(Jack::ALL) {
+        for (((j, t), a), jack) in self
+            .jacks
+            .iter_mut()
+            .zip(targets.iter())
+            .zip(later.iter())
+            .zip(Jack::ALL)
+        {
             let l = travel.for_jack(jack);
             let c = (*t).max(l.min_m).min(l.max_m);
             clamped |= c != *t;
             j.target_m = c;
+            j.feed_forward_m_per_s = if c == *t {
+                (*a - *t).per_second() * gain
+            } else {
+                MetresPerSecond::ZERO
+            };
         }
         if clamped {
             self.interlocks
@@ -69,8 +84,11 @@ impl Controller {
         }
     }
 
-    /// Step 5: this scan's targets by mode, then the measured pose.
+    /// Step 5: this scan's targets by mode and their feed-forward, then the measured pose.
     pub(super) fn update_setpoints(&mut self, timed_out: bool) {
+        for j in self.jacks.iter_mut() {
+            j.feed_forward_m_per_s = MetresPerSecond::ZERO;
+        }
         match self.mode {
             Mode::Off | Mode::Fault => {
                 for j in self.jacks.iter_mut() {
@@ -90,11 +108,13 @@ impl Controller {
             Mode::Auto => {
                 if self.command.is_some() && !timed_out {
                     let c = self.command_pose;
-                    self.set_pose_targets(Pose {
-                        y_m: c.y_m + self.offsets.y,
-                        z_m: c.z_m + self.offsets.z,
+                    let (o, a) = (self.offsets, self.offsets_ahead);
+                    let at = |y: Metres, z: Metres| Pose {
+                        y_m: c.y_m + y,
+                        z_m: c.z_m + z,
                         ..c
-                    });
+                    };
+                    self.set_pose_targets(at(o.y, o.z), Some(at(a.y, a.z)));
                 }
                 // Timed out: targets held where they are.
             }

@@ -11,7 +11,7 @@ const SETTING_CODES: u8 = 64;
 /// Codes 1-7 (and 15, the elevation message's range) are found by the codec, one frame on its
 /// own; 8-14 and 17 by the table download, which needs the download's state; 16 on the encoder
 /// side only; 18-22 by the settings download; 32-34 by the controller's own checks (travel,
-/// mode, interlocks), which need its settings and state; 65-94 name the setting a committed
+/// mode, interlocks), which need its settings and state; 65-96 name the setting a committed
 /// settings download got wrong (64 + its [`SettingsError`] code). A refused frame changes
 /// nothing in the controller (PROTOCOL.md §6, §7 and §10).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -108,6 +108,12 @@ pub struct Geometry {
     /// Half the distance between the two y jacks, which act along y at x = ±this \[m].
     /// *Illustrative* (the article gives no figure): the torus radius.
     pub y_jack_half_baseline_m: Metres,
+    /// Pin-to-pin length of the x, y and z struts at zero travel \[m], for the lean
+    /// correction of [`crate::kinematics`]: a strut moved across its axis leans and must be
+    /// longer by about `d⊥²/2L`. Zero: struts taken as infinitely long, the article's plain
+    /// small-angle map (the default: the article gives no lengths; the HIL downloads the
+    /// plant's).
+    pub strut_lengths_m: [Metres; 3],
 }
 
 /// Proportional position loop, per jack.
@@ -129,6 +135,21 @@ impl LoopSettings {
     pub fn scan_period(&self) -> Option<ScanPeriod> {
         ScanPeriod::from_us(self.scan_period_us)
     }
+}
+
+/// Velocity feed-forward from the offset table (issue 14): the table's slope at the current
+/// elevation times the elevation rate of the ASC samples, added to each y and z jack's P
+/// demand, inside the speed and acceleration limits ([`crate::position_loop`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FeedForwardSettings {
+    /// Gain on the table's rate, 0 to 1.5 (0: the article's pure P loop; 1, the default:
+    /// the target's own speed, so the P loop only corrects, and does not lag by `v/Kp`).
+    pub gain: Ratio,
+    /// While the feed-forward asks more than this \[m/s], a moving jack keeps moving inside
+    /// its deadband: its target is moving, so stopping would only start it again a little
+    /// later. Default 0.1 µm/s (≈ 2 DAC counts, 0.26 motor r/min): the sidereal-rate tracking
+    /// of a table slope of 20 µm/deg and up.
+    pub tracking_speed_m_per_s: MetresPerSecond,
 }
 
 /// Hysteresis deadband on the position error of each jack: a stopped jack starts when
@@ -315,6 +336,8 @@ pub struct Settings {
     /// Bounds of the elevation tracker: extrapolation rate and horizon, staleness
     /// ([`crate::elevation`]; default [`ElevationConfig::DEFAULT`]: stale after 250 ms).
     pub elevation: ElevationConfig,
+    /// Velocity feed-forward from the offset table.
+    pub feed_forward: FeedForwardSettings,
 }
 
 impl Default for Settings {
@@ -323,6 +346,7 @@ impl Default for Settings {
             geometry: Geometry {
                 torus_radius_m: TORUS_RADIUS_M,
                 y_jack_half_baseline_m: TORUS_RADIUS_M,
+                strut_lengths_m: [Metres::ZERO; 3],
             },
             travel: TravelLimits {
                 x: AxisLimits::new(X_TRAVEL_M),
@@ -378,6 +402,10 @@ impl Default for Settings {
                 home_window_deg: const { Degrees::lit("1") },
             },
             elevation: ElevationConfig::DEFAULT,
+            feed_forward: FeedForwardSettings {
+                gain: Ratio::ONE,
+                tracking_speed_m_per_s: const { MetresPerSecond::lit("0.0000001") },
+            },
         }
     }
 }
@@ -451,11 +479,15 @@ pub enum SettingsError {
     /// `elevation`: negative rate bound, horizon zero or beyond the stale time, stale time
     /// shorter than a scan, or rate baselines inverted.
     Elevation = 30,
+    /// `geometry.strut_lengths_m`: a length neither 0 nor in (0.3 m, 20 m].
+    StrutLength = 31,
+    /// `feed_forward`: gain not in [0, 1.5], or the tracking speed not in [0, speed limit).
+    FeedForward = 32,
 }
 
 impl SettingsError {
     /// Every code, in order (for tests and the wire's code table).
-    pub const ALL: [SettingsError; 30] = [
+    pub const ALL: [SettingsError; 32] = [
         Self::TorusRadius,
         Self::YJackBaseline,
         Self::TravelX,
@@ -486,9 +518,11 @@ impl SettingsError {
         Self::RotationTolerance,
         Self::RotationHome,
         Self::Elevation,
+        Self::StrutLength,
+        Self::FeedForward,
     ];
 
-    /// The code (1..=30).
+    /// The code (1..=32).
     pub const fn code(self) -> u8 {
         self as u8
     }
@@ -529,6 +563,14 @@ impl Settings {
         check(
             in_range(g.y_jack_half_baseline_m, lo_m, hi_m),
             E::YJackBaseline,
+        )?;
+        let strut_ok = |l: Metres| {
+            l == Metres::ZERO
+                || in_range(l, const { Metres::lit("0.3") }, const { Metres::lit("20") })
+        };
+        check(
+            g.strut_lengths_m.iter().all(|&l| strut_ok(l)),
+            E::StrutLength,
         )?;
         check(travel_ok(&self.travel.x), E::TravelX)?;
         check(travel_ok(&self.travel.y), E::TravelY)?;
@@ -680,6 +722,14 @@ impl Settings {
                 && e.stale_after_us >= p.scan_period_us
                 && e.rate_baseline_min_us <= e.rate_baseline_max_us,
             E::Elevation,
+        )?;
+        let f = &self.feed_forward;
+        check(
+            f.gain >= Ratio::ZERO
+                && f.gain <= const { Ratio::lit("1.5") }
+                && f.tracking_speed_m_per_s >= MetresPerSecond::ZERO
+                && f.tracking_speed_m_per_s < p.speed_limit_m_per_s,
+            E::FeedForward,
         )?;
         Ok(())
     }

@@ -14,10 +14,11 @@ use crate::units::{
 };
 
 /// Words in a settings download.
-pub const SETTINGS_WORDS: usize = 50;
+pub const SETTINGS_WORDS: usize = 55;
 /// The layout of [`SETTINGS_WORDS`] this firmware reads (the settings begin message names the
-/// layout it carries; any other is refused).
-pub const SETTINGS_LAYOUT: u16 = 1;
+/// layout it carries; any other is refused). Layout 2 appended the strut lengths and the
+/// feed-forward (words 50-54) to layout 1's 50 words.
+pub const SETTINGS_LAYOUT: u16 = 2;
 
 /// The CRC of a download: the table's CRC-32/ISO-HDLC over the words' little-endian bytes in
 /// index order.
@@ -39,6 +40,7 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         &s.dac,
     );
     let (tol, o, r, e) = (&s.tolerances, &s.timeouts, &s.rotation, &s.elevation);
+    let ([sx, sy, sz], ff) = (g.strut_lengths_m, &s.feed_forward);
     let [f1, f2, f3] = r.feeds_deg;
     let u = |v: u32| i32::try_from(v).unwrap_or(i32::MAX);
     [
@@ -92,6 +94,11 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         u(e.stale_after_us),
         u(e.rate_baseline_min_us),
         u(e.rate_baseline_max_us),
+        sx.to_bits(),
+        sy.to_bits(),
+        sz.to_bits(),
+        ff.gain.to_bits(),
+        ff.tracking_speed_m_per_s.to_bits(),
     ]
 }
 
@@ -104,7 +111,7 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     let m = Metres::from_bits;
     let deg = Degrees::from_bits;
     let dps = DegreesPerSecond::from_bits;
-    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max] =
+    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv] =
         *w;
     let mut s = Settings::default();
     s.geometry.torus_radius_m = m(g0);
@@ -161,6 +168,9 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     e.stale_after_us = u32_(el_stale, E::Elevation)?;
     e.rate_baseline_min_us = u32_(el_min, E::Elevation)?;
     e.rate_baseline_max_us = u32_(el_max, E::Elevation)?;
+    s.geometry.strut_lengths_m = [m(sx), m(sy), m(sz)];
+    s.feed_forward.gain = Ratio::from_bits(ffg);
+    s.feed_forward.tracking_speed_m_per_s = MetresPerSecond::from_bits(ffv);
     Ok(s)
 }
 

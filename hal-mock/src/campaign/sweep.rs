@@ -486,7 +486,7 @@ fn prepared_hil(opts: &Options, elevation_deg: f64) -> Result<(Hil, Option<f64>)
         .map_err(ScenarioError::Plant)?;
     plant.place_at_best_focus();
     plant.place_rotation_deg(opts.settings.rotation.feeds_deg[0].to_f64());
-    let table = table_from_plant(&plant);
+    let table = table_from_plant(&plant, &opts.settings);
     let config = HilConfig {
         src_link: opts.src_link,
         asc_link: opts.asc_link,

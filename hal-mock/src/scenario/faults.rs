@@ -534,7 +534,7 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
     plant.place_at_best_focus();
     let feed2 = opts.settings.rotation.feeds_deg[1].to_f64();
     plant.place_rotation_deg(feed2);
-    let table = table_from_plant(&plant);
+    let table = table_from_plant(&plant, &opts.settings);
     let config = HilConfig {
         src_link: opts.src_link,
         asc_link: opts.asc_link,

@@ -67,6 +67,17 @@ impl Default for Options {
 }
 
 impl Options {
+    /// The defaults on `plant`, with the controller settings that plant needs
+    /// ([`crate::settings_file::for_plant`]: its strut lengths).
+    pub fn on_plant(plant: PlantProfile) -> Self {
+        let d = Self::default();
+        Self {
+            settings: crate::settings_file::for_plant(&d.assembly, plant),
+            plant,
+            ..d
+        }
+    }
+
     /// A plant of profile [`Options::plant`] built from these options (seeded from
     /// [`Options::seed`]).
     pub fn plant(&self) -> Result<Assembly, ScenarioError> {

@@ -91,7 +91,7 @@ pub fn track_pass(
     let top_angle = feed_angle_deg(opts, final_feed);
     plant.place_rotation_deg(start_angle);
     let user_table = table.is_some();
-    let table = table.unwrap_or_else(|| table_from_plant(&plant));
+    let table = table.unwrap_or_else(|| table_from_plant(&plant, &opts.settings));
     let config = HilConfig {
         src_link: opts.src_link,
         asc_link: opts.asc_link,

@@ -11,13 +11,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use firmware::settings::Settings;
 use hal_mock::profile::{FeedChange, PassPlan, PassProfile, SampledProfile, MAX_PASS_S};
 use hal_mock::scenario::{self, Options, Outcome, ScenarioError};
 use hal_mock::serial::LinkConfig;
-use hal_mock::settings_file::{self, default_file};
+use hal_mock::settings_file;
 use indicatif::{ProgressBar, ProgressStyle};
-use plant_sim::assembly::{AssemblyParams, ASSEMBLY_TOML};
+use plant_sim::assembly::{AssemblyParams, PlantProfile, ASSEMBLY_TOML};
 use plant_sim::params::ARTICLE_TOML;
 use plant_sim::Params;
 use serde_json::json;
@@ -190,18 +189,23 @@ pub(crate) fn options(
     };
     params_use::refuse_controller_owned(&article)
         .map_err(|why| CliError::usage(format!("--params: {why}")))?;
+    let plant: PlantProfile = common
+        .plant
+        .parse()
+        .map_err(|e: String| CliError::usage(format!("--plant: {e}")))?;
+    let base = settings_file::for_plant(&assembly, plant);
     let (settings, settings_input) = match &common.settings {
         None => (
-            Settings::default(),
+            base,
             Input::builtin(
                 "--settings",
-                "the firmware's built-in settings",
-                &default_file(),
+                "the firmware's built-in settings with the plant's strut lengths",
+                &settings_file::to_toml(&base),
             ),
         ),
         Some(p) => {
             let text = read_input("--settings", p)?;
-            let s = settings_file::from_toml_str(&text)
+            let s = settings_file::from_toml_str_over(&base, &text)
                 .map_err(|e| CliError::usage(format!("--settings {}: {e}", p.display())))?;
             (s, Input::file("--settings", p, text.as_bytes()))
         }
@@ -229,10 +233,7 @@ pub(crate) fn options(
     let opts = Options {
         article,
         assembly,
-        plant: common
-            .plant
-            .parse()
-            .map_err(|e: String| CliError::usage(format!("--plant: {e}")))?,
+        plant,
         seed: common.seed,
         duration_s: duration,
         src_link: link,
