@@ -249,8 +249,9 @@ impl Resolution {
             "active_interlocks" | "active" | "latched" => return Resolution::Interlocks,
             "enables" | "brakes_released" => return Resolution::Drives,
             "jack" => return Resolution::Jack,
-            "anti_backlash" | "limited" => return Resolution::Bool,
-            "from" | "to" | "feed" => return Resolution::Integer,
+            "anti_backlash" | "limited" | "passed" => return Resolution::Bool,
+            "from" | "to" | "feed" | "run" | "seed" | "interlock_events" | "watchdog_trips"
+            | "checks_failed" => return Resolution::Integer,
             _ => {}
         }
         let suffix = |s: &str| name.ends_with(s);

@@ -4,11 +4,14 @@
 //! - [`analyser`] and [`sweep`]: a virtual frequency analyser (stepped sine by correlation,
 //!   periodic chirp by FFT, with coherence) on a DAC → amplifier line or the SRC's position
 //!   command, as the article measured Fig. 8;
+//! - [`montecarlo`]: the default track pass many times over the realistic plant's seeded
+//!   tolerances, in parallel (rayon), with percentiles, a verdict, and shards that merge;
 //!
 //! Each returns [`crate::scenario::Outcome`]s, so the front end writes, plots and prints them
 //! as it does every scenario.
 
 pub mod analyser;
+pub mod montecarlo;
 pub mod sweep;
 
 /// `x` as a short decimal for names and labels: `45`, `0.5`, `28.3` (three significant
