@@ -6,8 +6,8 @@
 //! so a run is fully named by its seed. **Seed rule:** run `i` (0-based, `0..runs`) uses seed
 //! `seed + i`, where `seed` is the campaign's base seed; a run is therefore reproduced bit for
 //! bit by `srp track --plant realistic --seed <seed + i>`, alone or inside any campaign or
-//! shard. The ideal plant has no tolerances: its runs differ only by the seeded transducer
-//! noise.
+//! shard. The ideal plant has no tolerances and no noise: on clean links its runs are all the
+//! same pass (only link impairments, when given, draw from the seed).
 //!
 //! The runs go to all cores ([`rayon`]); each is independent and deterministic, so the order
 //! in which they finish changes nothing. Per run a [`RunRecord`] keeps the figures the
@@ -684,8 +684,8 @@ pub fn summarize(records: &[RunRecord], cfg: &SummaryConfig) -> Outcome {
         .collect();
     let sim: f64 = records.iter().map(|r| r.sim_s).sum();
     let note = if cfg.plant == "ideal" {
-        "the ideal plant has no tolerances: the runs differ only by the seeded transducer \
-         noise; use --plant realistic for the spread between the jacks, wind and survey error"
+        "the ideal plant has no tolerances and no noise: on clean links every run is the same \
+         pass; use --plant realistic for the spread between the jacks, wind and survey error"
     } else {
         "each run draws its own jack spread, gusts, survey error and transducer noise"
     };
