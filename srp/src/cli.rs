@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::commands::{completions, hil, paper, pil, report, settings, step, sweep};
+use crate::commands::{campaign, completions, hil, paper, pil, report, settings, step, sweep};
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
 
@@ -40,6 +40,8 @@ pub enum Command {
     Scenarios(hil::AllArgs),
     /// HIL: a virtual frequency analyser on a DAC line or the position command (Fig. 8, 10).
     Sweep(sweep::Args),
+    /// HIL: Monte Carlo over the plant's tolerances, the track pass on N seeds on all cores.
+    Campaign(campaign::Args),
     /// One self-contained HTML page (plots, checks, provenance) for a run folder.
     Report(report::Args),
     /// Print the controller settings file (every key, unit and meaning) or check one.
@@ -78,6 +80,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Faults(a) => hil::run_named("faults", a),
         Command::Scenarios(a) => hil::run_all(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Campaign(a) => campaign::run(a),
         Command::Report(a) => report::run(a),
         Command::Settings(a) => settings::run(a),
         Command::Completions(a) => completions::run(a),

@@ -16,19 +16,20 @@
 //! A run is an [`Outcome`](hal_mock::scenario::Outcome)'s summary, or for the analysis
 //! commands (`paper`, `step`) the same frame around their figures with no checks.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 use sha2::{Digest, Sha256};
 
 /// One input of a run: a file the user gave, or the built-in one used in its place.
-#[derive(Clone, Debug, Serialize)]
+/// (Read back from a campaign part file, so that a merge keeps the shards' provenance.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Input {
     /// The option (`--params`, `--assembly`, `--profile`, `--table`).
-    pub option: &'static str,
+    pub option: String,
     /// The file given (`None`: the built-in one).
     pub path: Option<String>,
     /// The built-in file used instead (`None` when a file was given).
-    pub builtin: Option<&'static str>,
+    pub builtin: Option<String>,
     /// SHA-256 of the bytes read, hex.
     pub sha256: String,
 }
@@ -37,7 +38,7 @@ impl Input {
     /// An input read from `path` with content `bytes`.
     pub fn file(option: &'static str, path: &std::path::Path, bytes: &[u8]) -> Self {
         Self {
-            option,
+            option: option.to_string(),
             path: Some(path.display().to_string()),
             builtin: None,
             sha256: sha256_hex(bytes),
@@ -47,9 +48,9 @@ impl Input {
     /// The built-in `name` with content `text`, used for `option`.
     pub fn builtin(option: &'static str, name: &'static str, text: &str) -> Self {
         Self {
-            option,
+            option: option.to_string(),
             path: None,
-            builtin: Some(name),
+            builtin: Some(name.to_string()),
             sha256: sha256_hex(text.as_bytes()),
         }
     }

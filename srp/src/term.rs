@@ -277,6 +277,7 @@ fn figure_value(v: &Value, unit: Option<Unit>, extra: &str, reference: Option<f6
                 .collect::<Vec<_>>()
                 .join(" · ")
         }
+        Value::Array(a) if a.is_empty() => "none".into(),
         Value::Array(a) => a
             .iter()
             .map(|x| figure_value(x, unit, extra, reference))
@@ -369,7 +370,35 @@ pub fn table(rows: &[Value]) -> Vec<String> {
     out
 }
 
-/// The figures of a run: short ones two to a line, lists and tables on their own.
+/// A map of maps (`{"focus_error_m": {"p50": …, "max": …}, "peak_current_a": {…}}`) as table
+/// rows: one row per inner key (first column, headed `key`), one column per outer key (whose
+/// unit its name gives); `None` for any other value.
+fn map_of_maps_rows(key: &str, v: &Value) -> Option<Vec<Value>> {
+    let Value::Object(outer) = v else {
+        return None;
+    };
+    let Some(Value::Object(first)) = outer.values().next() else {
+        return None;
+    };
+    if !outer.values().all(Value::is_object) {
+        return None;
+    }
+    let rows = first
+        .keys()
+        .map(|inner| {
+            let mut row = serde_json::Map::new();
+            row.insert(key.to_string(), Value::String(inner.clone()));
+            for (name, m) in outer {
+                row.insert(name.clone(), m[inner.as_str()].clone());
+            }
+            Value::Object(row)
+        })
+        .collect();
+    Some(rows)
+}
+
+/// The figures of a run: short ones two to a line, lists and tables on their own (a map of
+/// maps, such as a campaign's percentiles, as a table with a column per entry).
 pub fn figure_lines(figures: &serde_json::Map<String, Value>) -> Vec<String> {
     let mut out = Vec::new();
     let mut pending: Option<String> = None;
@@ -384,6 +413,14 @@ pub fn figure_lines(figures: &serde_json::Map<String, Value>) -> Vec<String> {
                 out.extend(table(a));
                 continue;
             }
+        }
+        if let Some(rows) = map_of_maps_rows(k, v) {
+            if let Some(p) = pending.take() {
+                out.push(p);
+            }
+            out.push(format!("  {}:", k.replace('_', " ")));
+            out.extend(table(&rows));
+            continue;
         }
         let (label, unit, extra) = key_unit(k);
         let text = format!("{label}: {}", figure_value(v, unit, extra, None));

@@ -124,6 +124,9 @@ fn every_numeric_option_refuses_bad_values_naming_itself() {
         "sweep --f-max",
         "sweep --min-coherence",
         "sweep --friction",
+        "campaign --runs",
+        "campaign --shard",
+        "campaign --duration",
     ] {
         assert!(tested.contains_key(must), "{must} not tested: {tested:?}");
     }

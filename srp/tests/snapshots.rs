@@ -1,6 +1,6 @@
-//! The terminal output of `srp track`, `srp sweep` and `srp scenarios` as a person sees it (no colour when
-//! not a terminal; at most 100 columns), against the recorded snapshots in
-//! `srp/tests/snapshots/`. Timing figures vary from run to run and are masked.
+//! The terminal output of `srp track`, `srp sweep`, `srp campaign` and `srp scenarios` as a
+//! person sees it (no colour when not a terminal; at most 100 columns), against the recorded
+//! snapshots in `srp/tests/snapshots/`. Timing figures vary from run to run and are masked.
 //!
 //! When the physics or the presentation changes on purpose, re-record and review the diff:
 //!
@@ -68,6 +68,12 @@ fn track_output_at_100_columns() {
 fn sweep_output_at_100_columns() {
     // The linear plant (Table 2's friction off): the run that matches the model and passes.
     check("sweep", &["sweep", "--friction", "off"]);
+}
+
+#[test]
+fn campaign_output_at_100_columns() {
+    // The ideal plant (no tolerances), which passes; two runs keep it short.
+    check("campaign", &["campaign", "--plant", "ideal", "--runs", "2"]);
 }
 
 #[test]

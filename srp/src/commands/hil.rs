@@ -91,7 +91,8 @@ pub struct CommonArgs {
     pub frame_loss: f64,
 }
 
-fn duration_range() -> Real {
+/// The range of `--duration`: the default pass at its own speed .. one day.
+pub(crate) fn duration_range() -> Real {
     Real::new(PassProfile::TRACK.duration_s(), MAX_PASS_S).unit("s")
 }
 

@@ -1,5 +1,6 @@
 //! One module per subcommand: its clap arguments and its `run` function.
 
+pub mod campaign;
 pub mod completions;
 pub mod hil;
 pub mod paper;
