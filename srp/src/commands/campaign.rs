@@ -29,6 +29,9 @@ use crate::commands::hil::{
 use crate::document::{Input, Provenance};
 use crate::{printer, CliError};
 
+/// The output folder when `--out` is not given.
+pub const DEFAULT_OUT: &str = "out/campaign";
+
 /// Largest seed a campaign's run may have: every seed stays exact in `runs.csv` (2^53).
 pub const MAX_RUN_SEED: u64 = 1 << 53;
 
@@ -146,18 +149,19 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let runs = shard.runs(args.runs);
-    // Bad output folder before hours of runs, not after.
-    let out = match args.shard {
-        Some(_) => None,
-        None => Some(out_dir(common, "out/campaign")?),
+    // The output is made ready before the runs (a bad folder is refused before hours of
+    // runs, not after them): a shard's part file, or the campaign's folder.
+    let dest = match args.shard {
+        Some(s) => {
+            let dir = common
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(DEFAULT_OUT));
+            prepare_part_dir(&dir)?;
+            Dest::Part(s, dir.join(part_name(s)))
+        }
+        None => Dest::Folder(out_dir(common, DEFAULT_OUT)?),
     };
-    let part_dir = common
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out/campaign"));
-    if args.shard.is_some() {
-        prepare_part_dir(&part_dir)?;
-    }
 
     let quiet = common.json || common.quiet;
     let label = match args.shard {
@@ -180,8 +184,8 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
         b.finish();
     }
 
-    match (args.shard, out) {
-        (Some(s), _) => {
+    match dest {
+        Dest::Part(s, path) => {
             let part = Part {
                 format: PART_FORMAT.into(),
                 seed: common.seed,
@@ -193,7 +197,6 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
                 records: batch.records,
             };
             let text = serde_json::to_string_pretty(&part).unwrap_or_default() + "\n";
-            let path = part_dir.join(part_name(s));
             std::fs::write(&path, &text).map_err(|e| {
                 CliError::io(format!("--out {}: cannot write: {e}", path.display()))
             })?;
@@ -211,7 +214,7 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        (None, Some(out)) => {
+        Dest::Folder(out) => {
             let cfg = SummaryConfig {
                 plant: opts.plant.name().to_string(),
                 seed: common.seed,
@@ -220,9 +223,32 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
                 cpu_s: batch.cpu_s,
             };
             let outcome = montecarlo::summarize(&batch.records, &cfg);
-            finish("campaign", common, out, vec![outcome], prov, false)
+            finish(
+                "campaign",
+                &every_run(common),
+                out,
+                vec![outcome],
+                prov,
+                false,
+            )
         }
-        (None, None) => Err(CliError::failure("no output folder")),
+    }
+}
+
+/// Where a campaign's result goes.
+enum Dest {
+    /// A shard's part file.
+    Part(Shard, PathBuf),
+    /// The whole campaign's folder.
+    Folder(crate::outdir::OutDir),
+}
+
+/// The options with `runs.csv` holding every run (no automatic decimation of long CSVs; an
+/// explicit `--decimate` still applies).
+fn every_run(common: &CommonArgs) -> CommonArgs {
+    CommonArgs {
+        decimate: Some(common.decimate.unwrap_or(1)),
+        ..common.clone()
     }
 }
 
@@ -295,12 +321,12 @@ fn run_merge(args: MergeArgs) -> Result<ExitCode, CliError> {
         json: args.json,
         quiet: args.quiet,
         no_plots: args.no_plots,
-        decimate: None,
+        decimate: Some(1),
         bit_error_rate: 0.0,
         latency_ms: 0.0,
         frame_loss: 0.0,
     };
-    let out = out_dir(&common, "out/campaign")?;
+    let out = out_dir(&common, DEFAULT_OUT)?;
     let cpu_s = parts.iter().map(|(_, p)| p.cpu_s).sum::<Option<f64>>();
     let cfg = SummaryConfig {
         plant,
