@@ -31,7 +31,8 @@ use serde_json::{json, Value};
 use super::short_number;
 use crate::report::{Check, TimeSeries};
 use crate::scenario::outcome::{Line, LineStyle, Marker, Panel, PlotSpec};
-use crate::scenario::{track, Options, Outcome, ScenarioError};
+use crate::scenario::track::{self, WATCHDOG_CHECK};
+use crate::scenario::{Options, Outcome, ScenarioError};
 
 /// Runs of a campaign when none is given.
 pub const DEFAULT_RUNS: u64 = 200;
@@ -138,9 +139,6 @@ impl RunRecord {
         }
     }
 }
-
-/// The name of the track pass's watchdog check, whose value is the run's watchdog trips.
-pub const WATCHDOG_CHECK: &str = "watchdog trips";
 
 /// The seed of run `run` of a campaign of base seed `seed` (`None` past `u64::MAX`).
 pub fn run_seed(seed: u64, run: u64) -> Option<u64> {

@@ -31,6 +31,10 @@ pub const LINEAR_ACCURACY_M: f64 = 0.00005;
 /// Table 1 rotation accuracy \[deg\] (the article's value; see [`LINEAR_ACCURACY_M`]).
 pub const ROTATION_ACCURACY_DEG: f64 = 0.0022;
 
+/// The name of the pass's watchdog check, whose value is the run's watchdog trips (the
+/// campaign reads it by this name).
+pub const WATCHDOG_CHECK: &str = "watchdog trips";
+
 /// Feed cone selected at the start of the default pass.
 pub const FEED_START: u8 = 1;
 /// Feed cone selected at the top of the default pass.
@@ -285,7 +289,7 @@ pub fn track_pass(
         );
     }
     checks.push(Check::at_most(
-        "watchdog trips",
+        WATCHDOG_CHECK,
         hil.watchdog_trips() as f64,
         0.0,
     ));
