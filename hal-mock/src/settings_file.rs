@@ -166,9 +166,9 @@ pub const KEYS: [Key; SETTINGS_WORDS] = [
         "while the feed-forward asks more, a jack follows its moving target inside the deadband; below the speed limit"),
 ];
 
-const STRUT_DOC: &str = "pin-to-pin strut length of the axis at zero travel, for the lean \
-    correction; 0: the article's small-angle map; left out (as printed): the plant's struts \
-    (the HIL's `[realistic.geometry]`, none for the ideal plant); 0.3..=20 or 0";
+const STRUT_DOC: &str = "strut length pin to pin at zero travel, for the lean correction; \
+    0: the article's small-angle map; left out: the plant's (realistic: [realistic.geometry], \
+    ideal: 0); 0 or 0.3..=20";
 
 /// The keys that describe the machine rather than tune the controller: a file that leaves
 /// them out gets the plant's ([`for_plant`]), so `srp settings` prints them commented out.
@@ -316,7 +316,8 @@ pub fn to_toml(s: &Settings) -> String {
         "# SRDC controller settings (`srp settings`): every key the firmware takes, in SI units\n\
          # or the unit its name says, with its meaning and allowed range. `--settings FILE`\n\
          # gives them to every HIL command; the SRC downloads them to the firmware through the\n\
-         # protocol (PROTOCOL.md §10) before the table. Keys left out keep these defaults.\n",
+         # protocol (PROTOCOL.md §10) before the table. Keys left out keep these defaults;\n\
+         # the strut lengths, commented out, are the plant's.\n",
     );
     let section_of = |k: &Key| k.name.split_once('.').map_or("", |(sec, _)| sec);
     let mut sections: Vec<&str> = Vec::new();
