@@ -26,10 +26,8 @@ fn sloped_table() -> Vec<TablePoint> {
 const RATE_DEG_PER_S: f64 = 0.25;
 const EL0_DEG: f64 = 30.0;
 
-/// Auto on the sloped table, the elevation ramping at 0.25 deg/s (20 Hz samples, the position
-/// command at 50 Hz); returns the largest |target − measured| of every jack over the last
-/// `measure_s` of `run_s`, and how many times each jack started in that time.
-fn ramp(settings: Settings, run_s: f64, measure_s: f64) -> ([f64; JACKS], [u32; JACKS]) {
+/// A controller with `settings` in auto on the sloped table at 30°.
+fn auto_on_sloped_table(settings: Settings) -> Bench {
     let mut b = Bench::new(settings);
     b.scans(2);
     b.download(&sloped_table());
@@ -37,26 +35,35 @@ fn ramp(settings: Settings, run_s: f64, measure_s: f64) -> ([f64; JACKS], [u32; 
     b.scan();
     b.go_auto();
     assert_eq!(b.st().mode, Mode::Auto);
+    b
+}
+
+/// Scan `k` of the ramp: the elevation at 0.25 deg/s (20 Hz samples), the position command
+/// at 50 Hz.
+fn ramp_scan(b: &mut Bench, k: usize) {
+    if k.is_multiple_of(5) || k % 5 == 2 {
+        b.elevation(EL0_DEG + RATE_DEG_PER_S * k as f64 * 0.02);
+    }
+    b.position(0.0, 0.0, 0.0, 2);
+    b.scan();
+}
+
+/// The ramp for `run_s`; the largest |target − measured| of every jack over the last
+/// `measure_s`, and how many times each jack started in that time.
+fn ramp(settings: Settings, run_s: f64, measure_s: f64) -> ([f64; JACKS], [u32; JACKS]) {
+    let mut b = auto_on_sloped_table(settings);
     let scans = (run_s / 0.02).round() as usize;
     let from = scans - (measure_s / 0.02).round() as usize;
     let (mut worst, mut starts) = ([0.0f64; JACKS], [0u32; JACKS]);
     let mut was_moving = [false; JACKS];
     for k in 0..scans {
-        if k % 5 == 0 || k % 5 == 2 {
-            b.elevation(EL0_DEG + RATE_DEG_PER_S * k as f64 * 0.02);
-        }
-        b.position(0.0, 0.0, 0.0, 2);
-        b.scan();
-        if k >= from {
-            for (i, j) in b.c.jacks().iter().enumerate() {
+        ramp_scan(&mut b, k);
+        for (i, j) in b.c.jacks().iter().enumerate() {
+            if k >= from {
                 worst[i] = worst[i].max(j.error_m().to_f64().abs());
                 starts[i] += u32::from(j.moving() && !was_moving[i]);
-                was_moving[i] = j.moving();
             }
-        } else {
-            for (i, j) in b.c.jacks().iter().enumerate() {
-                was_moving[i] = j.moving();
-            }
+            was_moving[i] = j.moving();
         }
     }
     (worst, starts)
@@ -64,18 +71,9 @@ fn ramp(settings: Settings, run_s: f64, measure_s: f64) -> ([f64; JACKS], [u32; 
 
 #[test]
 fn feed_forward_drives_each_jack_at_its_targets_speed() {
-    let mut b = Bench::new(Settings::default());
-    b.scans(2);
-    b.download(&sloped_table());
-    b.elevation(EL0_DEG);
-    b.scan();
-    b.go_auto();
+    let mut b = auto_on_sloped_table(Settings::default());
     for k in 0..250 {
-        if k % 5 == 0 || k % 5 == 2 {
-            b.elevation(EL0_DEG + RATE_DEG_PER_S * k as f64 * 0.02);
-        }
-        b.position(0.0, 0.0, 0.0, 2);
-        b.scan();
+        ramp_scan(&mut b, k);
     }
     // 100 µm/deg × 0.25 deg/s = 25 µm/s on y, −12.5 µm/s on z, none on x
     let ff: Vec<f64> =

@@ -36,11 +36,6 @@ product!(
     Radians * Metres = Metres,
     "A small angle times its lever arm: the arc length."
 );
-product!(Ratio * Ratio = Ratio, "The product of two pure numbers.");
-product!(
-    PerMetre * Ratio = PerMetre,
-    "A reciprocal length scaled by a pure number."
-);
 product!(
     MetresPerSecond * Ratio = MetresPerSecond,
     "A speed scaled by a pure number (a feed-forward gain)."
@@ -78,13 +73,6 @@ impl Metres {
     /// `1 / self` [1/m], or `None` for zero or a length too short for the format.
     pub fn checked_recip(self) -> Option<PerMetre> {
         I8F24::ONE.checked_div(self.0).map(PerMetre)
-    }
-}
-
-impl Radians {
-    /// The angle as the pure number it is (a length over a length).
-    pub fn as_ratio(self) -> Ratio {
-        Ratio(self.0)
     }
 }
 
