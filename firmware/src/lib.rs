@@ -29,6 +29,7 @@
     )
 )]
 
+pub mod brake;
 pub mod cabinet;
 pub mod controller;
 pub mod deadband;

@@ -8,7 +8,8 @@
 
 mod common;
 
-use common::{is_safe, jack_word, rot_word, Bench, T_US};
+use common::{immediate_start, is_safe, jack_word, raw_deadband, rot_word, Bench, T_US};
+use firmware::brake::BrakePhase;
 use firmware::image::{
     Drives, Jack, LimitSwitches, ADC_CHANNELS, ADC_FAULT_CODE, ADC_ROTATION, DAC_ROTATION_A,
     DAC_ROTATION_B, JACKS, LIMIT_ROTATION,
@@ -22,7 +23,7 @@ use firmware::protocol::{
 };
 use firmware::settings::{AxisLimits, Settings};
 use firmware::table::TablePoint;
-use firmware::units::{Degrees, Metres, PerSecond};
+use firmware::units::{Degrees, Metres, MetresPerSecond, PerSecond};
 
 /// The axis bit of each ADC channel, spelled out (not through `Axes::jack`, which is under
 /// test too).
@@ -424,7 +425,7 @@ fn final_limit_of_the_rotation_latches_on_its_edge() {
 
 #[test]
 fn following_error_trips_when_a_jack_makes_less_than_min_progress_in_a_window() {
-    let s = Settings::default();
+    let s = immediate_start(Settings::default());
     let min = s.tolerances.following_min_progress.to_f64();
     let window = usize::from(s.tolerances.following_window_scans);
     for dir in [1.0, -1.0] {
@@ -463,7 +464,7 @@ fn following_error_holds_when_a_jack_makes_more_than_min_progress() {
 
 #[test]
 fn following_error_trips_when_a_jack_moves_the_wrong_way() {
-    let s = Settings::default();
+    let s = immediate_start(Settings::default());
     let window = usize::from(s.tolerances.following_window_scans);
     for dir in [1.0, -1.0] {
         let mut b = Bench::new(s);
@@ -1006,7 +1007,7 @@ fn target_clamped_flags_command_plus_offset_beyond_travel_and_clamps_to_it() {
 
 #[test]
 fn rate_clamp_ramps_the_jack_demand_at_the_accel_limit_up_to_the_speed_limit() {
-    let s = Settings::default();
+    let s = immediate_start(Settings::default());
     let period = s.position_loop.scan_period().unwrap();
     let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
     let mut b = Bench::new(s);
@@ -1278,7 +1279,7 @@ fn deadband_run(s: Settings, e0: i32, es: &[i32]) -> Vec<bool> {
 
 #[test]
 fn deadband_starts_a_jack_beyond_start_only_and_stops_it_inside_stop() {
-    let mut s = Settings::default();
+    let mut s = raw_deadband(Settings::default());
     let (start, start_m) = jack_word(s.deadband.start_m);
     let (stop, stop_m) = jack_word(s.deadband.stop_m);
     s.deadband.start_m = start_m;
@@ -1297,8 +1298,120 @@ fn deadband_starts_a_jack_beyond_start_only_and_stops_it_inside_stop() {
 }
 
 #[test]
+fn deadband_start_must_persist_through_the_controller() {
+    // Judged raw (no filter), three scans beyond start in a row start the jack; two, broken
+    // by one scan inside, do not.
+    let mut s = Settings::default();
+    s.deadband.filter_shift = 0;
+    let (start, start_m) = jack_word(s.deadband.start_m);
+    s.deadband.start_m = start_m;
+    let e = start + 1;
+    assert_eq!(
+        deadband_run(s, 0, &[e, e, 0, e, e, e]),
+        [false, false, false, false, false, true]
+    );
+}
+
+#[test]
+fn deadband_filter_ignores_a_one_scan_spike_of_three_times_the_start() {
+    let s = Settings::default();
+    let (start, _) = jack_word(s.deadband.start_m);
+    let run = deadband_run(s, 0, &[3 * start, 0, 0, 0, 0, 0]);
+    assert!(run.iter().all(|m| !m), "{run:?}");
+    // held there, the same error starts the jack once the filter and persistence agree
+    let run = deadband_run(s, 0, &[3 * start; 6]);
+    assert_eq!(run, [false, false, false, true, true, true]);
+}
+
+// ---- Brakes ---------------------------------------------------------------------------------
+
+#[test]
+fn a_jack_is_driven_only_after_its_brake_is_released_for_the_release_delay() {
+    let s = Settings::default();
+    let release = s.brakes.release_delay_us / s.position_loop.scan_period_us;
+    let mut b = Bench::new(s);
+    b.go_manual();
+    let out = b.scan();
+    assert!(
+        out.brakes_released.contains(Drives::ROTATION)
+            && !out.brakes_released.intersects(Drives::JACKS),
+        "manual at rest: rotation pair released, jacks held: {:?}",
+        out.brakes_released
+    );
+    b.position(0.001, 0.0, 0.0, 2);
+    // the deadband's filter and persistence first, then the coil
+    let asked = (0..10).find(|_| {
+        let out = b.scan();
+        assert_eq!(out.dac_words[0], 0, "not before the move is asked for");
+        out.brakes_released.contains(Drives::X)
+    });
+    assert!(asked.is_some(), "the move releases the brake");
+    assert_eq!(b.c.jacks()[0].brake(), BrakePhase::Releasing(1));
+    for k in 1..release {
+        let out = b.scan();
+        assert!(out.brakes_released.contains(Drives::X), "scan {k}: coil on");
+        assert_eq!(out.dac_words[0], 0, "scan {k}: not against the brake");
+        assert_eq!(b.c.jacks()[0].brake(), BrakePhase::Releasing(k as u16 + 1));
+    }
+    let out = b.scan();
+    assert_ne!(out.dac_words[0], 0, "free after {release} scans: driven");
+    assert!(
+        !out.brakes_released.intersects(Drives::JACKS - Drives::X),
+        "the others held"
+    );
+    assert!(b.st().flags.contains(StatusFlags::BRAKES_RELEASED));
+}
+
+#[test]
+fn a_jack_at_rest_has_its_brake_set_after_the_settle_time_and_not_before() {
+    let s = Settings::default();
+    let settle = (s.brakes.settle_us / s.position_loop.scan_period_us) as usize;
+    let mut b = Bench::new(s);
+    b.go_manual();
+    b.keep_sending(0.00003, 0.0, 0.0, 2);
+    // 30 µm at the loop's pace, then the deadband stops it and the demand ramps to 0
+    let rested = (0..500).find(|_| {
+        b.scan();
+        let j = &b.c.jacks()[0];
+        !j.moving() && j.speed_m_per_s() == MetresPerSecond::ZERO && j.brake() != BrakePhase::Set
+    });
+    assert!(rested.is_some(), "the move ends");
+    for k in 1..settle {
+        let out = b.scan();
+        assert!(
+            out.brakes_released.contains(Drives::X),
+            "scan {k} of the settle time"
+        );
+    }
+    let out = b.scan();
+    assert!(
+        !out.brakes_released.contains(Drives::X),
+        "set after {settle} scans at rest"
+    );
+    assert_eq!(b.c.jacks()[0].brake(), BrakePhase::Set);
+}
+
+#[test]
+fn the_safe_state_sets_every_brake_in_its_scan() {
+    let s = Settings::default();
+    let mut b = Bench::new(s);
+    b.go_manual();
+    b.keep_sending(0.02, 0.0, 0.0, 2);
+    let out = b.scans(20);
+    assert!(out.brakes_released.contains(Drives::X) && out.dac_words[0] != 0);
+    b.img.estop_ok = false;
+    let out = b.scan();
+    assert!(
+        out.brakes_released.is_empty(),
+        "every brake set: {:?}",
+        out.brakes_released
+    );
+    assert_eq!(b.c.jacks()[0].brake(), BrakePhase::Set);
+}
+
+#[test]
 fn deadband_of_the_article_stops_at_its_threshold() {
-    let mut s = Settings::article_deadband();
+    let mut s = raw_deadband(Settings::article_deadband());
     let (db, db_m) = jack_word(s.deadband.start_m);
     s.deadband.start_m = db_m;
     s.deadband.stop_m = db_m;
@@ -1431,7 +1544,7 @@ fn safe_state_in_off_without_any_interlock() {
 
 #[test]
 fn safe_state_resets_the_jack_loops_so_that_a_restart_ramps_from_zero() {
-    let s = Settings::default();
+    let s = immediate_start(Settings::default());
     let period = s.position_loop.scan_period().unwrap();
     let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
     let mut b = Bench::new(s);

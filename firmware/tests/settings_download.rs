@@ -129,17 +129,17 @@ fn each_download_error_has_its_code_and_changes_nothing() {
         send(&mut b, SettingsMessage::Commit),
         Err(ErrorCode::SettingsIncomplete)
     );
-    for k in 1..6 {
-        let r = k * 8;
+    let last = SETTINGS_WORDS / 8 * 8;
+    for r in (8..last).step_by(8) {
         assert_eq!(send(&mut b, chunk(r as u16, &words[r..r + 8])), Ok(()));
     }
-    // one word past the last (8 words: a full chunk)
-    let past = [1i32; SETTINGS_WORDS - 48 + 1];
+    // one word past the last
+    let past = [1i32; SETTINGS_WORDS % 8 + 1];
     assert_eq!(
-        send(&mut b, chunk(48, &past)),
+        send(&mut b, chunk(last as u16, &past)),
         Err(ErrorCode::SettingsChunkBeyondCount)
     );
-    assert_eq!(send(&mut b, chunk(48, &words[48..])), Ok(()));
+    assert_eq!(send(&mut b, chunk(last as u16, &words[last..])), Ok(()));
     assert_eq!(b.settings(), Settings::default(), "nothing applied yet");
     assert_eq!(send(&mut b, SettingsMessage::Commit), Ok(()));
     assert_eq!(b.settings(), custom());

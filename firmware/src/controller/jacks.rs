@@ -1,7 +1,8 @@
-//! Scan step 6: the six jacks, each a deadband and a P loop with the table's feed-forward
-//! ([`JackState`]) writing its DAC word.
+//! Scan step 6: the six jacks, each a deadband, a holding brake and a P loop with the table's
+//! feed-forward ([`JackState`]) writing its DAC word.
 
 use super::Controller;
+use crate::brake::{Brake, BrakePhase};
 use crate::deadband::Deadband;
 use crate::image::LimitSwitches;
 use crate::interlocks::{ProgressMonitor, StuckDetector};
@@ -28,6 +29,7 @@ pub struct JackState {
     /// DAC word written this scan.
     pub dac: i16,
     pub(super) deadband: Deadband,
+    pub(super) brake: Brake,
     pub(super) pos_loop: PositionLoop,
     pub(super) stuck: StuckDetector,
     pub(super) progress: ProgressMonitor,
@@ -50,25 +52,31 @@ impl JackState {
         self.deadband.is_moving()
     }
 
+    /// The brake's phase (set, releasing, released).
+    pub fn brake(&self) -> BrakePhase {
+        self.brake.phase()
+    }
+
     /// Speed demand of this scan [m/s].
     pub fn speed_m_per_s(&self) -> MetresPerSecond {
         self.pos_loop.speed_m_per_s()
     }
 
-    /// Drives off or safe state: demand and deadband reset, DAC word 0.
+    /// Drives off or safe state: demand and deadband reset, brake set, DAC word 0.
     pub(super) fn stop(&mut self) {
         self.pos_loop.reset();
         self.deadband.reset();
+        self.brake.set_now();
         self.dac = 0;
     }
 }
 
 impl Controller {
-    /// Step 6, each jack: deadband → P loop (speed and acceleration limits, directional
-    /// inhibit) → DAC word; all stopped while the drives are disabled.
+    /// Step 6, each jack: deadband → brake (released before the loop may drive, set once
+    /// the jack has rested) → P loop (speed and acceleration limits, directional inhibit) →
+    /// DAC word; all stopped, brakes set, while the drives are disabled.
     pub(super) fn run_jacks(&mut self, enabled: bool) {
-        let db = self.settings.deadband;
-        let tracking_speed = self.settings.feed_forward.tracking_speed_m_per_s;
+        let (db, ff_settings) = (self.settings.deadband, self.settings.feed_forward);
         for j in self.jacks.iter_mut() {
             if !enabled {
                 j.stop();
@@ -76,9 +84,13 @@ impl Controller {
             }
             let e = j.error_m();
             let ff = j.feed_forward_m_per_s;
-            let drive = j.deadband.update(&db, e, ff.abs() > tracking_speed);
-            let v = j.pos_loop.step(&self.gains, e, ff, drive, j.inhibit);
-            j.dac = self.gains.dac_word(v);
+            let wanted = j.deadband.update(&db, &ff_settings, e, ff);
+            let still = j.pos_loop.speed_m_per_s() == MetresPerSecond::ZERO;
+            let free = j.brake.update(&self.brake_timing, wanted || !still);
+            let v = j
+                .pos_loop
+                .step(&self.gains, e, ff, wanted && free, j.inhibit);
+            j.dac = if free { self.gains.dac_word(v) } else { 0 };
         }
     }
 }

@@ -199,6 +199,7 @@ impl Controller {
             self.elevation = None;
         }
         self.gains = d.gains;
+        self.brake_timing = d.brake_timing;
         self.kin = d.kin;
         self.offset_limits = d.offset_limits;
         self.period = d.period;

@@ -15,7 +15,7 @@
 //! 4. mode (here): any latched safety interlock forces `Fault` now;
 //! 5. `setpoints` by mode (auto: command + offset table(elevation) → kinematics → jack
 //!    targets; manual: jogs);
-//! 6. `jacks`: per jack, deadband → P loop (speed and acceleration limits, directional
+//! 6. `jacks`: per jack, deadband → brake → P loop (speed and acceleration limits, directional
 //!    inhibits) → DAC;
 //! 7. `rotation`: profile, loop, anti-backlash pair;
 //! 8. `outputs`: safe state if required, enables and brakes, the watchdog feed (withheld
@@ -33,6 +33,7 @@ mod status;
 pub use jacks::JackState;
 pub use links::MAX_ACKS_PER_SCAN;
 
+use crate::brake::BrakeTiming;
 use crate::elevation::{ElevationEstimate, ElevationTracker};
 use crate::image::{InputImage, OutputImage, JACKS};
 use crate::interlocks::InterlockState;
@@ -55,6 +56,7 @@ use rotation::RotationAxis;
 pub struct Controller {
     settings: Settings,
     gains: LoopGains,
+    brake_timing: BrakeTiming,
     kin: Kinematics,
     offset_limits: OffsetLimits,
     period: ScanPeriod,
@@ -104,6 +106,7 @@ impl Controller {
     pub fn new(settings: Settings) -> Result<Self, SettingsError> {
         let Derived {
             gains,
+            brake_timing,
             rot_gains,
             kin,
             offset_limits,
@@ -111,6 +114,7 @@ impl Controller {
         } = Derived::new(&settings)?;
         Ok(Self {
             gains,
+            brake_timing,
             kin,
             offset_limits,
             period,
@@ -195,6 +199,7 @@ impl Controller {
 /// The constants a controller derives from its settings once, when they are given.
 struct Derived {
     gains: LoopGains,
+    brake_timing: BrakeTiming,
     rot_gains: RotationGains,
     kin: Kinematics,
     offset_limits: OffsetLimits,
@@ -216,6 +221,7 @@ impl Derived {
         let t = &settings.travel;
         Ok(Self {
             gains,
+            brake_timing: BrakeTiming::new(&settings.brakes, period),
             rot_gains,
             kin,
             offset_limits: OffsetLimits {

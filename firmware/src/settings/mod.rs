@@ -150,33 +150,92 @@ pub struct FeedForwardSettings {
     /// later. Default 0.1 µm/s (≈ 2 DAC counts, 0.26 motor r/min): the sidereal-rate tracking
     /// of a table slope of 20 µm/deg and up.
     pub tracking_speed_m_per_s: MetresPerSecond,
+    /// The tracking decision judges the feed-forward low-passed by `2^-shift` per scan
+    /// (0..=10; default 6: ~1.3 s), and with hysteresis (it starts tracking above the tracking
+    /// speed and stops below half of it). The feed-forward is a 1 s secant of Q8.24 offsets,
+    /// so it moves in steps of 0.06 µm/s: unfiltered, a target creeping near the tracking
+    /// speed would flip the decision scan by scan.
+    pub tracking_filter_shift: u8,
 }
 
-/// Hysteresis deadband on the position error of each jack: a stopped jack starts when
-/// `|error| > start_m`; a moving jack stops when `|error| < stop_m`.
+/// Hysteresis deadband on the position error of each jack: a stopped jack starts when its
+/// filtered `|error|` has exceeded `start_m` for `start_scans` scans in a row; a moving jack
+/// stops when the filtered `|error| < stop_m` ([`crate::deadband`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DeadbandSettings {
     /// Start threshold \[m].
     pub start_m: Metres,
-    /// Stop threshold \[m] (≤ `start_m`).
+    /// Stop threshold \[m] (≤ `start_m`; at least three filtered noise σ above zero, and that
+    /// far below `start_m`, see `noise_sigma_m`).
     pub stop_m: Metres,
+    /// The error the deadband judges is low-passed: `e_f += (e − e_f)/2^filter_shift`, a
+    /// first-order filter of time constant ≈ `2^filter_shift` scans (0: unfiltered; 0..=8).
+    /// It divides the noise σ by `√(2^(k+1) − 1)` (k = 2: by 2.65), for 60 ms of lag at 50 Hz.
+    pub filter_shift: u8,
+    /// Scans the filtered error must stay beyond `start_m` before the jack starts (1..=50):
+    /// a single noisy reading never starts a motor.
+    pub start_scans: u8,
+    /// The transducer's noise σ \[m] as commissioning measured it (a machine value; 0:
+    /// unknown, not checked). Validation asks `stop_m ≥ 3σ_f` and `start_m − stop_m ≥ 3σ_f`,
+    /// σ_f the filtered σ: a stop inside the noise would never be reached, a narrow
+    /// hysteresis would chatter.
+    pub noise_sigma_m: Metres,
 }
 
 impl DeadbandSettings {
     /// The article taken literally (§II): drive only while the error exceeds 0.00127 m; no
-    /// hysteresis (start = stop = 1.27 mm). It leaves up to 1.27 mm of error standing, 25 times
-    /// the 0.05 mm accuracy of Table 1, and never moves the 0.0000254 m steps of §V.C.
+    /// hysteresis (start = stop = 1.27 mm), no filter, no persistence. It leaves up to
+    /// 1.27 mm of error standing, 25 times the 0.05 mm accuracy of Table 1, and never moves the
+    /// 0.0000254 m steps of §V.C.
     pub const ARTICLE: Self = Self {
         start_m: ARTICLE_DEADBAND_M,
         stop_m: ARTICLE_DEADBAND_M,
+        filter_shift: 0,
+        start_scans: 1,
+        noise_sigma_m: Metres::ZERO,
     };
     /// The product default: start above 20 µm (below the 25.4 µm smallest step of §V.C, so that
     /// step moves), stop inside 5 µm (one tenth of the 0.05 mm accuracy). The 15 µm between the
-    /// two is 150 transducer LSBs, so quantisation and noise cannot make the jack chatter.
+    /// two is 150 transducer LSBs. The error is filtered over ~4 scans and must persist 3
+    /// scans (60 ms, 0.6 % of the 10 s a 25.4 µm step may take): together they allow a noise σ
+    /// up to 4.4 µm at this stop threshold.
     pub const DEFAULT: Self = Self {
         start_m: const { Metres::lit("0.00002") },
         stop_m: const { Metres::lit("0.000005") },
+        filter_shift: 2,
+        start_scans: 3,
+        noise_sigma_m: Metres::ZERO,
     };
+
+    /// True when the thresholds stand clear of the noise: `stop ≥ 3σ_f` and
+    /// `start − stop ≥ 3σ_f`, with `σ_f² = σ²/(2^(k+1) − 1)` the variance of the filtered
+    /// error (first-order filter of gain `2^-k` on white noise). Compared squared, in i128 on
+    /// the Q8.24 bits: no root, no overflow.
+    pub fn clear_of_noise(&self) -> bool {
+        let sigma = i128::from(self.noise_sigma_m.to_bits());
+        let gain = (1i128 << (u32::from(self.filter_shift.min(8)) + 1)) - 1;
+        let clear = |margin: Metres| {
+            let m = i128::from(margin.to_bits());
+            margin >= Metres::ZERO && m * m * gain >= 9 * sigma * sigma
+        };
+        clear(self.stop_m) && clear(self.start_m - self.stop_m)
+    }
+}
+
+/// The holding brakes of the six jacks (spring-applied, electrically released,
+/// [`crate::brake`]). The rotation pair's brakes are released while its drives are enabled:
+/// the anti-backlash preload holds the ring.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BrakeSettings {
+    /// From energising a brake's coil to driving its motor \[µs] (0..=1 s): the brake's
+    /// release (armature pull-in) time plus a margin. *Illustrative* default 100 ms, twice a
+    /// catalogue 50 ms for a brake of the motor's 4.5 N m.
+    pub release_delay_us: u32,
+    /// A jack at rest this long after a move has its brake set \[µs] (0..=60 s). A target that
+    /// moves again sooner finds the brake still released. *Illustrative* default 0.5 s: longer
+    /// than the position loop's 0.1 s time constant, short against the minutes between
+    /// moves of a held jack.
+    pub settle_us: u32,
 }
 
 /// The DAC scaling chain of the jack drives (see the module docs). Integer factors, so the
@@ -338,6 +397,8 @@ pub struct Settings {
     pub elevation: ElevationConfig,
     /// Velocity feed-forward from the offset table.
     pub feed_forward: FeedForwardSettings,
+    /// The jacks' holding brakes.
+    pub brakes: BrakeSettings,
 }
 
 impl Default for Settings {
@@ -405,6 +466,11 @@ impl Default for Settings {
             feed_forward: FeedForwardSettings {
                 gain: Ratio::ONE,
                 tracking_speed_m_per_s: const { MetresPerSecond::lit("0.0000001") },
+                tracking_filter_shift: 6,
+            },
+            brakes: BrakeSettings {
+                release_delay_us: 100_000,
+                settle_us: 500_000,
             },
         }
     }
@@ -481,13 +547,16 @@ pub enum SettingsError {
     Elevation = 30,
     /// `geometry.strut_lengths_m`: a length neither 0 nor in (0.3 m, 20 m].
     StrutLength = 31,
-    /// `feed_forward`: gain not in [0, 1.5], or the tracking speed not in [0, speed limit).
+    /// `feed_forward`: gain not in [0, 1.5], the tracking speed not in [0, speed limit), or
+    /// the tracking filter shift above 10.
     FeedForward = 32,
+    /// `brakes`: release delay above 1 s or settle time above 60 s.
+    Brakes = 33,
 }
 
 impl SettingsError {
     /// Every code, in order (for tests and the wire's code table).
-    pub const ALL: [SettingsError; 32] = [
+    pub const ALL: [SettingsError; 33] = [
         Self::TorusRadius,
         Self::YJackBaseline,
         Self::TravelX,
@@ -520,9 +589,10 @@ impl SettingsError {
         Self::Elevation,
         Self::StrutLength,
         Self::FeedForward,
+        Self::Brakes,
     ];
 
-    /// The code (1..=32).
+    /// The code (1..=33).
     pub const fn code(self) -> u8 {
         self as u8
     }
@@ -603,7 +673,11 @@ impl Settings {
         check(
             d.stop_m >= Metres::ZERO
                 && d.stop_m <= d.start_m
-                && d.start_m <= const { Metres::lit("0.01") },
+                && d.start_m <= const { Metres::lit("0.01") }
+                && d.filter_shift <= 8
+                && (1..=50).contains(&d.start_scans)
+                && d.noise_sigma_m >= Metres::ZERO
+                && d.clear_of_noise(),
             E::Deadband,
         )?;
 
@@ -728,8 +802,14 @@ impl Settings {
             f.gain >= Ratio::ZERO
                 && f.gain <= const { Ratio::lit("1.5") }
                 && f.tracking_speed_m_per_s >= MetresPerSecond::ZERO
-                && f.tracking_speed_m_per_s < p.speed_limit_m_per_s,
+                && f.tracking_speed_m_per_s < p.speed_limit_m_per_s
+                && f.tracking_filter_shift <= 10,
             E::FeedForward,
+        )?;
+        let b = &self.brakes;
+        check(
+            b.release_delay_us <= 1_000_000 && b.settle_us <= 60_000_000,
+            E::Brakes,
         )?;
         Ok(())
     }

@@ -14,11 +14,12 @@ use crate::units::{
 };
 
 /// Words in a settings download.
-pub const SETTINGS_WORDS: usize = 55;
+pub const SETTINGS_WORDS: usize = 61;
 /// The layout of [`SETTINGS_WORDS`] this firmware reads (the settings begin message names the
 /// layout it carries; any other is refused). Layout 2 appended the strut lengths and the
-/// feed-forward (words 50-54) to layout 1's 50 words.
-pub const SETTINGS_LAYOUT: u16 = 2;
+/// feed-forward (words 50-54) to layout 1's 50 words; layout 3 the deadband's filter,
+/// persistence and noise, the tracking filter and the brakes (words 55-60).
+pub const SETTINGS_LAYOUT: u16 = 3;
 
 /// The CRC of a download: the table's CRC-32/ISO-HDLC over the words' little-endian bytes in
 /// index order.
@@ -40,7 +41,7 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         &s.dac,
     );
     let (tol, o, r, e) = (&s.tolerances, &s.timeouts, &s.rotation, &s.elevation);
-    let ([sx, sy, sz], ff) = (g.strut_lengths_m, &s.feed_forward);
+    let ([sx, sy, sz], ff, b) = (g.strut_lengths_m, &s.feed_forward, &s.brakes);
     let [f1, f2, f3] = r.feeds_deg;
     let u = |v: u32| i32::try_from(v).unwrap_or(i32::MAX);
     [
@@ -99,6 +100,12 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         sz.to_bits(),
         ff.gain.to_bits(),
         ff.tracking_speed_m_per_s.to_bits(),
+        i32::from(d.filter_shift),
+        i32::from(d.start_scans),
+        d.noise_sigma_m.to_bits(),
+        i32::from(ff.tracking_filter_shift),
+        u(b.release_delay_us),
+        u(b.settle_us),
     ]
 }
 
@@ -111,7 +118,7 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     let m = Metres::from_bits;
     let deg = Degrees::from_bits;
     let dps = DegreesPerSecond::from_bits;
-    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv] =
+    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv, db_k, db_n, db_sigma, ff_k, br_rel, br_set] =
         *w;
     let mut s = Settings::default();
     s.geometry.torus_radius_m = m(g0);
@@ -171,6 +178,13 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     s.geometry.strut_lengths_m = [m(sx), m(sy), m(sz)];
     s.feed_forward.gain = Ratio::from_bits(ffg);
     s.feed_forward.tracking_speed_m_per_s = MetresPerSecond::from_bits(ffv);
+    let u8_ = |v: i32, e: E| u8::try_from(v).map_err(|_| e);
+    s.deadband.filter_shift = u8_(db_k, E::Deadband)?;
+    s.deadband.start_scans = u8_(db_n, E::Deadband)?;
+    s.deadband.noise_sigma_m = m(db_sigma);
+    s.feed_forward.tracking_filter_shift = u8_(ff_k, E::FeedForward)?;
+    s.brakes.release_delay_us = u32_(br_rel, E::Brakes)?;
+    s.brakes.settle_us = u32_(br_set, E::Brakes)?;
     Ok(s)
 }
 
@@ -222,6 +236,11 @@ mod tests {
             (37, -1, SettingsError::RotationDac),
             (38, 40_000, SettingsError::RotationPreload),
             (46, -1, SettingsError::Elevation),
+            (55, 256, SettingsError::Deadband),
+            (56, -1, SettingsError::Deadband),
+            (58, 300, SettingsError::FeedForward),
+            (59, -1, SettingsError::Brakes),
+            (60, -5, SettingsError::Brakes),
         ];
         for (i, v, e) in cases {
             let mut w = base;

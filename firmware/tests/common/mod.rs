@@ -379,3 +379,19 @@ impl Bench {
         assert_eq!(self.ack(), Ok(()));
     }
 }
+
+/// `s` with no brake release delay and the deadband judged raw: a jack is driven from the
+/// scan its move is asked for, for the tests of detectors that count driven scans (the brake
+/// sequence and the deadband's filter have their own tests).
+pub fn immediate_start(mut s: Settings) -> Settings {
+    s.brakes.release_delay_us = 0;
+    raw_deadband(s)
+}
+
+/// `s` with the deadband judged raw, scan by scan (no filter, no persistence): the tests of
+/// its thresholds' edges (the filter and persistence have their own tests).
+pub fn raw_deadband(mut s: Settings) -> Settings {
+    s.deadband.filter_shift = 0;
+    s.deadband.start_scans = 1;
+    s
+}

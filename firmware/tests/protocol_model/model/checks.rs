@@ -332,12 +332,23 @@ impl Model {
                 }
             }
             _ => {
-                if out.enables != Drives::all() || out.brakes_released != Drives::all() {
+                if out.enables != Drives::all() || !out.brakes_released.contains(Drives::ROTATION) {
                     v.push(format!(
-                        "{:?}: enables {:?}, brakes {:?} (enabled, brakes released)",
+                        "{:?}: enables {:?}, brakes {:?} (enabled, rotation brakes released)",
                         self.mode, out.enables, out.brakes_released
                     ));
                 }
+            }
+        }
+        // A jack is driven only after its brake output has been on for the release delay.
+        for (j, run) in self.brake_run.iter_mut().enumerate() {
+            let on = out.brakes_released.bits() & (1 << j) != 0;
+            *run = if on { run.saturating_add(1) } else { 0 };
+            if out.dac_words[j] != 0 && *run <= BRAKE_RELEASE_SCANS {
+                v.push(format!(
+                    "dac[{j}] {} with its brake on for {} scans (needs > {BRAKE_RELEASE_SCANS})",
+                    out.dac_words[j], *run
+                ));
             }
         }
         let dac = out.dac_words.map(i32::from);

@@ -145,6 +145,8 @@ pub struct Model {
     first_now: Option<u32>,
     overrun_streak: u32,
     overrun_count: u32,
+    /// Scans in a row each jack's brake output has been on.
+    brake_run: [u32; 6],
     /// (min, max) of `last_exec_us` over all images, and over all but the first.
     exec_all: Option<(u32, u32)>,
     exec_later: Option<(u32, u32)>,
@@ -288,6 +290,7 @@ impl Model {
             first_now: None,
             overrun_streak: 0,
             overrun_count: 0,
+            brake_run: [0; 6],
             exec_all: None,
             exec_later: None,
             src_rx_errors: 0,
