@@ -163,7 +163,19 @@ pub const KEYS: [Key; SETTINGS_WORDS] = [
     key("feed_forward.gain", Q24, "", E::FeedForward,
         "velocity feed-forward from the table's slope x the elevation rate (0: the article's pure P loop); 0..=1.5"),
     key("feed_forward.tracking_speed_m_per_s", Q24, "m/s", E::FeedForward,
-        "while the feed-forward asks more, a jack follows its moving target inside the deadband; below the speed limit"),
+        "while the feed-forward (filtered) asks more, a jack follows its moving target inside the deadband, down to half this; below the speed limit"),
+    key("deadband.filter_shift", Int, "", E::Deadband,
+        "the deadband judges the error low-passed by 2^-k per scan (time constant ~2^k scans; 0: raw); 0..=8"),
+    key("deadband.start_scans", Int, "scans", E::Deadband,
+        "the filtered error must stay beyond start_m this many scans in a row to start a jack; 1..=50"),
+    key("deadband.noise_sigma_m", Q24, "m", E::Deadband,
+        "transducer noise sigma as commissioned (0: not checked); stop_m and start_m - stop_m must be >= 3 x the filtered sigma, sigma/sqrt(2^(k+1) - 1); left out: the plant's"),
+    key("feed_forward.tracking_filter_shift", Int, "", E::FeedForward,
+        "the tracking decision low-passes the feed-forward by 2^-k per scan (6: ~1.3 s); 0..=10"),
+    key("brakes.release_delay_us", Int, "µs", E::Brakes,
+        "from energising a jack's brake coil to driving its motor: the brake's release time plus margin; 0..=1e6"),
+    key("brakes.settle_us", Int, "µs", E::Brakes,
+        "a jack at rest this long after a move has its brake set; 0..=6e7"),
 ];
 
 const STRUT_DOC: &str = "strut length pin to pin at zero travel, for the lean correction; \
@@ -173,7 +185,7 @@ const STRUT_DOC: &str = "strut length pin to pin at zero travel, for the lean co
 /// The keys that describe the machine rather than tune the controller: a file that leaves
 /// them out gets the plant's ([`for_plant`]), so `srp settings` prints them commented out.
 fn is_machine_key(name: &str) -> bool {
-    name.starts_with("geometry.strut_length_")
+    name.starts_with("geometry.strut_length_") || name == "deadband.noise_sigma_m"
 }
 
 /// Why a settings file was refused; the message names the key.
@@ -196,11 +208,17 @@ pub fn keys_of(e: SettingsError) -> Vec<&'static str> {
         .collect()
 }
 
-/// The firmware's built-in settings with the strut lengths of the plant the HIL drives, as
-/// commissioning enters them from the drawings: the realistic profile's struts (one length
-/// per axis, the mean of its jacks'), none (0: the small-angle map) for the ideal one.
+/// The firmware's built-in settings with the machine values of the plant the HIL drives, as
+/// commissioning enters them: the strut lengths from the drawings (the realistic profile's
+/// struts, one length per axis, the mean of its jacks'; none, 0: the small-angle map, for
+/// the ideal one) and the transducer noise σ as measured at standstill (the profile's
+/// `noise_sigma` of its jack transducers).
 pub fn for_plant(assembly: &AssemblyParams, profile: PlantProfile) -> Settings {
     let mut s = Settings::default();
+    s.deadband.noise_sigma_m = Metres::from_f64(match profile {
+        PlantProfile::Realistic => assembly.realistic.sensors.jack.noise_sigma,
+        PlantProfile::Ideal => assembly.transducers.jack.noise_sigma,
+    });
     if profile == PlantProfile::Realistic {
         let l = Struts::new(&assembly.realistic.geometry).nominal_lengths_m();
         let mean = |r: core::ops::Range<usize>| {

@@ -8,7 +8,9 @@
 //!   connector removed, the analyser in its place); its input is that drive's resolver
 //!   feedback. The plant is stepped in sub-steps (0.1 ms above 5 Hz, 1 ms below) with the
 //!   analyser's signal held over each ([`crate::hil::PlantStepper`]); the SRDC keeps scanning
-//!   every 20 ms, its enables and brakes still in force, its command on that line unheard.
+//!   every 20 ms, its enables and brakes still in force, its command on that line unheard;
+//!   the swept drive's brake is held released by the cabinet's manual brake release, as for
+//!   any commissioning measurement on a held jack (the SRDC would set it: the jack is at rest).
 //!   Volts over volts: with the resolver scale equal to the DAC scale (article.toml `\[hil\]`)
 //!   this is the article's rate loop ωm/u exactly.
 //! - **position loop**: the SRC's position command of the target's axis is the input, at
@@ -377,6 +379,10 @@ impl LineAnalyser {
             let t = self.k as f64 * self.h_s;
             let signal = self.excitation.map_or(0.0, |e| e.held(t, self.h_s));
             let mut inputs = base;
+            // the manual brake release of the swept drive (module docs)
+            if let Some(bit) = 1u8.checked_shl(self.channel as u32) {
+                inputs.brakes_released |= bit;
+            }
             let mut v = signal;
             if let Some(c) = inputs.command_v.get_mut(self.channel) {
                 if self.injection == Injection::Add {
@@ -1178,12 +1184,18 @@ mod tests {
     }
 
     /// The closed position loop through the firmware (SRC command in, transducers out) has the
-    /// model's bandwidth within 1 %; at 0.2 mm p-p the firmware's 20 µm deadband costs about
-    /// 0.3 dB at 0.1 Hz (the slow reversal spends long inside it), 5× the amplitude almost none.
+    /// model's bandwidth within 1 % with the deadband judged raw; at 0.2 mm p-p the firmware's
+    /// 20 µm deadband costs about 0.3 dB at 0.1 Hz (the slow reversal spends long inside it),
+    /// 5× the amplitude almost none. The default deadband's filter and start persistence
+    /// (issue 14 item 3) restart a jack a few scans later after each reversal: at this
+    /// amplitude they cost 9 % of bandwidth (1.48 against 1.62 Hz when measured).
     #[test]
     fn ideal_position_loop_has_the_model_bandwidth_and_a_deadband_loss() {
         let mut opts = Options::default();
         opts.assembly.load.motor_friction = false;
+        let filtered = opts.settings.deadband;
+        opts.settings.deadband.filter_shift = 0;
+        opts.settings.deadband.start_scans = 1;
         let cfg = SweepConfig {
             f_min_hz: 0.1,
             f_max_hz: 5.0,
@@ -1205,5 +1217,12 @@ mod tests {
         let o = sweep(&opts, &big, &mut |_| {}).unwrap();
         let g = o.figures["low_frequency_gain_db"].as_f64().unwrap();
         assert!(g > -0.05 && g > small + 0.1, "{g} vs {small}");
+        opts.settings.deadband = filtered;
+        let o = sweep(&opts, &cfg, &mut |_| {}).unwrap();
+        let bw_filtered = o.figures["bandwidth_hz"].as_f64().unwrap();
+        assert!(
+            bw_filtered < 0.95 * bw && bw_filtered > 0.85 * bw,
+            "{bw_filtered} vs {bw} raw"
+        );
     }
 }

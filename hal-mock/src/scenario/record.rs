@@ -82,10 +82,11 @@ pub struct Recorder {
     /// z \[m\] (0 for the ideal plant, whose map is the firmware's).
     pub kinematics_error_m: [f64; 3],
     /// Motor starts per drive inside the measurement window: a jack counts one each time the
-    /// controller begins a move ([`firmware::controller::JackState::moving`] rising), a
-    /// rotation drive each time its DAC word leaves zero with the drive powered (under PIL,
-    /// whose controller state the host cannot see, the jacks count the same way). Edges are
-    /// tracked from the first scan, so a move begun before the window is not counted in it.
+    /// controller releases its brake to move it (its brake output rising with the drive
+    /// enabled: the firmware releases a jack's brake only for a move, so this is the start
+    /// as the cabinet sees it, the same under HIL and PIL), a rotation drive each time its
+    /// DAC word leaves zero with the drive powered. Edges are tracked from the first scan,
+    /// so a move begun before the window is not counted in it.
     pub motor_starts: [u64; DRIVES],
     /// Peak |armature current| per drive \[A\].
     pub peak_current_a: [f64; DRIVES],
@@ -95,9 +96,11 @@ pub struct Recorder {
     /// Scans inside the measurement window.
     pub window_scans: u64,
     /// Servo error per jack over the measurement window in auto mode: the controller's
-    /// reference minus the TRUE jack travel (not the transducer reading, so that transducer
-    /// noise is not counted as error) \[m\]; not measured under PIL (the reference is the
-    /// target's own).
+    /// reference minus the transducer's reading without its noise and quantisation
+    /// ([`plant_sim::assembly::Assembly::jack_readings_noise_free_m`]) \[m\]: how well the
+    /// loop makes its sensor follow the command, noise not counted. The transducers'
+    /// calibration errors (realistic spread) are not servo error; they are in the focus
+    /// error against the truth. Not measured under PIL (the reference is the target's own).
     pub servo_error: [Stat; JACKS],
     /// Interlock events, from the controller's interlock state after every scan.
     pub interlocks: Vec<InterlockEvent>,
@@ -106,7 +109,7 @@ pub struct Recorder {
     /// Record every this many scans.
     pub decimate: u64,
     last_dac: [i16; DAC_CHANNELS],
-    last_moving: [bool; JACKS],
+    last_brake_released: [bool; JACKS],
     last_active: Interlocks,
     last_latched: Interlocks,
 }
@@ -162,7 +165,7 @@ impl Recorder {
             series: TimeSeries::new(&COLUMNS),
             decimate: decimate.max(1),
             last_dac: [0; DAC_CHANNELS],
-            last_moving: [false; JACKS],
+            last_brake_released: [false; JACKS],
             last_active: Interlocks::empty(),
             last_latched: Interlocks::empty(),
         }
@@ -241,23 +244,18 @@ impl Recorder {
         }
         let on_target = hil.has_target();
         let jacks = hil.controller.jacks();
-        if !on_target {
-            for ((j, last), starts) in jacks
-                .iter()
-                .zip(self.last_moving.iter_mut())
-                .zip(self.motor_starts.iter_mut())
-            {
-                if in_window && j.moving() && !*last {
-                    *starts += 1;
-                }
-                *last = j.moving();
-            }
-        }
         {
             let h = hil.harness.borrow();
             for (d, (&now, last)) in h.dac_words.iter().zip(self.last_dac.iter_mut()).enumerate() {
-                let counted = on_target || d >= JACKS;
-                if in_window && counted && *last == 0 && now != 0 && h.drive_powered(d) {
+                let start = if let Some(released) = self.last_brake_released.get_mut(d) {
+                    let on = (h.brakes_released >> d) & 1 == 1 && (h.enables >> d) & 1 == 1;
+                    let rising = on && !*released;
+                    *released = on;
+                    rising
+                } else {
+                    *last == 0 && now != 0 && h.drive_powered(d)
+                };
+                if in_window && start {
                     if let Some(c) = self.motor_starts.get_mut(d) {
                         *c += 1;
                     }
@@ -276,8 +274,8 @@ impl Recorder {
             }
             // The reference is the host controller's: under PIL there is none to read.
             if !on_target && hil.mode() == firmware::protocol::Mode::Auto {
-                let truth = plant.jack_positions_m();
-                for ((s, j), x) in self.servo_error.iter_mut().zip(jacks).zip(truth) {
+                let read = plant.jack_readings_noise_free_m();
+                for ((s, j), x) in self.servo_error.iter_mut().zip(jacks).zip(read) {
                     s.add(j.reference_m().to_f64() - x);
                 }
             }

@@ -22,7 +22,7 @@
 
 use std::time::Instant;
 
-use firmware::settings::{DeadbandSettings, Settings};
+use firmware::settings::{BrakeSettings, DeadbandSettings, Settings};
 use firmware::units::Metres;
 use plant_sim::position_loop::{DemandLimits, PositionLoop, PositionLoopOptions};
 
@@ -59,12 +59,20 @@ pub struct Comparison {
     pub max_diff_at_s: f64,
 }
 
-/// Deadband off: the settings of the article's chain.
+/// The settings of the article's chain: deadband off (no thresholds, filter or persistence)
+/// and no brake delay, so the loop is the linear P loop of the model from the first scan.
 pub fn chain_settings(base: &Settings) -> Settings {
     Settings {
         deadband: DeadbandSettings {
             start_m: Metres::ZERO,
             stop_m: Metres::ZERO,
+            filter_shift: 0,
+            start_scans: 1,
+            noise_sigma_m: Metres::ZERO,
+        },
+        brakes: BrakeSettings {
+            release_delay_us: 0,
+            ..base.brakes
         },
         ..*base
     }

@@ -681,6 +681,17 @@ impl Assembly {
         x
     }
 
+    /// What every jack's transducer reads without its noise and quantisation \[m\]: the true
+    /// travel through the transducer's calibration (scale, offset, drift), the position the
+    /// controller servos on.
+    pub fn jack_readings_noise_free_m(&self) -> [f64; JACKS] {
+        let mut r = self.jack_positions_m();
+        for (r, t) in r.iter_mut().zip(&self.transducers) {
+            *r = t.noise_free(*r);
+        }
+        r
+    }
+
     /// True travel speed of every jack [m/s].
     pub fn jack_speeds_m_per_s(&self) -> [f64; JACKS] {
         let mut v = [0.0; JACKS];

@@ -137,6 +137,12 @@ impl Transducer {
         (reading - self.offset - self.drift) / (1.0 + self.scale)
     }
 
+    /// The reading of `true_value` without noise and quantisation: `offset + (1 + scale)·x +
+    /// drift`.
+    pub fn noise_free(&self, true_value: f64) -> f64 {
+        self.offset + (1.0 + self.scale) * true_value + self.drift
+    }
+
     /// Advances the drift by `dt_s` (draws one deviate from `rng` when drift is on).
     pub fn advance_drift(&mut self, dt_s: f64, rng: &mut Pcg64Mcg) {
         if self.drift_sigma_per_sqrt_s > 0.0 {
@@ -170,7 +176,7 @@ impl Transducer {
         } else {
             0.0
         };
-        let measured = self.offset + (1.0 + self.scale) * true_value + self.drift;
+        let measured = self.noise_free(true_value);
         let healthy = ((measured + noise) / self.spec.resolution).round() * self.spec.resolution;
         if !faults.stuck {
             self.frozen = None;
