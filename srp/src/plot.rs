@@ -12,9 +12,10 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use hal_mock::scenario::outcome::{Line, LineStyle, Marker, Panel, PlotSpec};
+use hal_mock::scenario::outcome::{Bars, Line, LineStyle, Marker, Panel, PlotSpec};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// Width of every plot \[px\].
 pub const WIDTH_PX: u32 = 1200;
@@ -103,6 +104,16 @@ fn x_range(spec: &PlotSpec) -> Range<f64> {
                 lo = lo.min(*a);
                 hi = hi.max(*b);
             }
+        }
+        if let Some(bars) = &p.bars {
+            // Bars start at zero; a margin either side keeps the longest off the frame.
+            let ends = bars.rows.iter().flat_map(|r| [r.low, r.high]);
+            let (a, b) = ends
+                .filter(|v| v.is_finite())
+                .fold((0.0_f64, 0.0_f64), |(a, b), v| (a.min(v), b.max(v)));
+            let pad = 0.08 * (b - a).max(1e-12);
+            lo = lo.min(a - pad);
+            hi = hi.max(b + pad);
         }
     }
     if !lo.is_finite() {
@@ -227,6 +238,9 @@ fn draw_panel<DB: DrawingBackend>(
     let e = |e: &dyn std::fmt::Debug| format!("{e:?}");
     if !panel.lanes.is_empty() {
         return draw_lanes(area, spec, panel, x, last).map_err(|m| e(&m));
+    }
+    if let Some(bars) = &panel.bars {
+        return draw_bars(area, spec, bars, x, last).map_err(|m| e(&m));
     }
     let y = y_range(panel, &x);
     let mut builder = ChartBuilder::on(area);
@@ -482,6 +496,85 @@ fn draw_lanes<DB: DrawingBackend>(
             ))
             .map_err(|m| e(&m))?;
     }
+    Ok(())
+}
+
+/// Horizontal bars (a tornado chart): per row the low side's bar in the upper half and the
+/// high side's in the lower half, both from zero, the row's name right-aligned left of the axis.
+fn draw_bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    spec: &PlotSpec,
+    bars: &Bars,
+    x: Range<f64>,
+    last: bool,
+) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Debug| format!("{e:?}");
+    let n = bars.rows.len().max(1) as f64;
+    let longest = bars
+        .rows
+        .iter()
+        .map(|r| r.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let label_px = (longest as u32 * 8 + 24).clamp(90, WIDTH_PX / 2);
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(16)
+        .margin_right(24)
+        .margin_top(8)
+        .x_label_area_size(if last { 48 } else { 22 })
+        .y_label_area_size(label_px)
+        .build_cartesian_2d(x.clone(), -0.5..n - 0.5)
+        .map_err(|m| e(&m))?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_y_mesh()
+        .y_labels(0)
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 18));
+    if last {
+        mesh.x_desc(&spec.x_label);
+    }
+    mesh.draw().map_err(|m| e(&m))?;
+    let row_y = |i: usize| n - 1.0 - i as f64;
+    let (low_c, high_c) = (COLORS[0], COLORS[1]);
+    chart
+        .draw_series(bars.rows.iter().enumerate().map(|(i, r)| {
+            let y = row_y(i);
+            Rectangle::new([(0.0, y + 0.02), (r.low, y + 0.4)], low_c.filled())
+        }))
+        .map_err(|m| e(&m))?
+        .label(glyphs(&bars.low_label))
+        .legend(move |(lx, ly)| Rectangle::new([(lx, ly - 6), (lx + 20, ly + 6)], low_c.filled()));
+    chart
+        .draw_series(bars.rows.iter().enumerate().map(|(i, r)| {
+            let y = row_y(i);
+            Rectangle::new([(0.0, y - 0.4), (r.high, y - 0.02)], high_c.filled())
+        }))
+        .map_err(|m| e(&m))?
+        .label(glyphs(&bars.high_label))
+        .legend(move |(lx, ly)| Rectangle::new([(lx, ly - 6), (lx + 20, ly + 6)], high_c.filled()));
+    chart
+        .draw_series(LineSeries::new(
+            vec![(0.0, -0.5), (0.0, n - 0.5)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|m| e(&m))?;
+    let base = area.get_base_pixel();
+    let style = TextStyle::from((FONT, 15).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Right, VPos::Center));
+    for (i, r) in bars.rows.iter().enumerate() {
+        let p = local(chart.backend_coord(&(x.start, row_y(i))), base);
+        area.draw(&Text::new(glyphs(&r.name), (p.0 - 8, p.1), style.clone()))
+            .map_err(|m| e(&m))?;
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(|m| e(&m))?;
     Ok(())
 }
 

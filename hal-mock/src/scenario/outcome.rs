@@ -79,7 +79,31 @@ pub struct Lane {
     pub spans: Vec<(f64, f64)>,
 }
 
-/// One panel of a plot: lines with bands, or lanes; all panels share the x axis.
+/// One row of a horizontal bar chart (a tornado chart): the change at each of two sides, each
+/// drawn as a bar from zero.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarRow {
+    /// The row's label (drawn left of the axis).
+    pub name: String,
+    /// The change at the low side (drawn in the upper half of the row).
+    pub low: f64,
+    /// The change at the high side (drawn in the lower half of the row).
+    pub high: f64,
+}
+
+/// Horizontal bars, one row per entry, top to bottom, with the legend names of the two sides.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Bars {
+    /// Legend name of the low side (e.g. `-20 %`).
+    pub low_label: String,
+    /// Legend name of the high side (e.g. `+20 %`).
+    pub high_label: String,
+    /// The rows, top first.
+    pub rows: Vec<BarRow>,
+}
+
+/// One panel of a plot: lines with bands, lanes, or horizontal bars; all panels share the x
+/// axis.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Panel {
     /// Y-axis label with unit (lanes: a caption).
@@ -90,6 +114,8 @@ pub struct Panel {
     pub bands: Vec<Band>,
     /// State lanes (a lane panel has no lines).
     pub lanes: Vec<Lane>,
+    /// Horizontal bars (a bar panel has no lines or lanes).
+    pub bars: Option<Bars>,
     /// Fixed y range (`None`: fit the lines and bands).
     pub y_range: Option<(f64, f64)>,
     /// Logarithmic x axis.
