@@ -14,8 +14,9 @@
 //!   the settings key that holds them). The sensitivity is of the plant; the controller stays
 //!   as given, and does not know of the change;
 //! - what is not a property of the plant: the simulation's sub-steps and seed, the article's
-//!   identification sample time, the DAC volt's scale (a convention the firmware and the plant
-//!   share), Table 1's accuracies (the limits the checks compare with), the travel limits,
+//!   identification sample time, the DAC volt's scale (this project's convention; the
+//!   amplifier's gain is varied), Table 1's accuracies (the limits the checks compare with),
+//!   the travel limits,
 //!   switch and end-stop positions, the home switch's window, the value a faulty transducer
 //!   reads;
 //! - what a relative change cannot vary: booleans (switch positions of the model), strings,
@@ -143,7 +144,8 @@ pub const SKIP_ARTICLE: [(&str, &str); 4] = [
     ),
     (
         "hil.dac_rad_per_s_per_v",
-        "the DAC volt's scale, a convention the firmware and the plant share",
+        "this project's convention for what a DAC volt commands (the resolver scale), \
+         not a number of the article; amplifier.gain_v_per_v varies the drive's gain",
     ),
 ];
 
@@ -476,6 +478,14 @@ pub fn rank(rows: &mut [Row], base: &Figures) {
     });
 }
 
+/// Why a case has no figures.
+enum NoFigures {
+    /// The parameter files' validation refused the varied value (a finding: kept).
+    Refused(String),
+    /// The pass could not complete.
+    Failed(ScenarioError),
+}
+
 /// The figures of `opts` (`linear`: the analysis when it is already known).
 fn figures(
     opts: &Options,
@@ -513,18 +523,22 @@ pub fn run(
     let jobs: Vec<Option<(usize, usize)>> = std::iter::once(None)
         .chain((0..params.len()).flat_map(|i| [Some((i, 0)), Some((i, 1))]))
         .collect();
-    let out: Vec<(Result<Figures, String>, Option<f64>)> = jobs
+    // A varied value refused by the files' validation is a finding (kept as its reason); a run
+    // that cannot complete is kept as the error, which ends the study if it is the unvaried.
+    let out: Vec<(Result<Figures, NoFigures>, Option<f64>)> = jobs
         .par_iter()
         .map(|job| {
             let cpu0 = crate::cputime::thread_cpu_s();
             let r = match job {
-                None => figures(opts, seed, Some(&base_linear)).map_err(|e| e.to_string()),
+                None => figures(opts, seed, Some(&base_linear)).map_err(NoFigures::Failed),
                 Some((i, s)) => {
                     let p = &params[*i];
-                    vary(opts, p, p.base * factors[*s]).and_then(|o| {
-                        let known = (p.source == Source::Assembly).then_some(&base_linear);
-                        figures(&o, seed, known).map_err(|e| e.to_string())
-                    })
+                    vary(opts, p, p.base * factors[*s])
+                        .map_err(NoFigures::Refused)
+                        .and_then(|o| {
+                            let known = (p.source == Source::Assembly).then_some(&base_linear);
+                            figures(&o, seed, known).map_err(NoFigures::Failed)
+                        })
                 }
             };
             let cpu = crate::cputime::thread_cpu_s().zip(cpu0).map(|(b, a)| b - a);
@@ -536,12 +550,8 @@ pub fn run(
     let mut results = out.into_iter().map(|(r, _)| r);
     let base = match results.next() {
         Some(Ok(b)) => b,
-        Some(Err(why)) => {
-            return Err(ScenarioError::BadOption(
-                "params",
-                format!("the unvaried pass cannot run: {why}"),
-            ))
-        }
+        Some(Err(NoFigures::Failed(e))) => return Err(e),
+        Some(Err(NoFigures::Refused(why))) => return Err(ScenarioError::BadOption("params", why)),
         None => {
             return Err(ScenarioError::BadOption(
                 "params",
@@ -549,6 +559,12 @@ pub fn run(
             ))
         }
     };
+    let mut results = results.map(|r| {
+        r.map_err(|e| match e {
+            NoFigures::Refused(why) => why,
+            NoFigures::Failed(e) => format!("the pass could not complete: {e}"),
+        })
+    });
     let mut rows = Vec::with_capacity(params.len());
     for p in params {
         let (Some(lo), Some(hi)) = (results.next(), results.next()) else {
