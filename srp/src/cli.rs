@@ -4,7 +4,9 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::commands::{campaign, completions, hil, paper, pil, report, settings, step, sweep};
+use crate::commands::{
+    campaign, completions, hil, paper, pil, report, sensitivity, settings, step, sweep,
+};
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
 
@@ -42,6 +44,8 @@ pub enum Command {
     Sweep(sweep::Args),
     /// HIL: Monte Carlo over the plant's tolerances, the track pass on N seeds on all cores.
     Campaign(campaign::Args),
+    /// HIL: every physical parameter varied by +-20 %, what each changes (loops, focus error).
+    Sensitivity(sensitivity::Args),
     /// One self-contained HTML page (plots, checks, provenance) for a run folder.
     Report(report::Args),
     /// Print the controller settings file (every key, unit and meaning) or check one.
@@ -81,6 +85,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Scenarios(a) => hil::run_all(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Campaign(a) => campaign::run(a),
+        Command::Sensitivity(a) => sensitivity::run(a),
         Command::Report(a) => report::run(a),
         Command::Settings(a) => settings::run(a),
         Command::Completions(a) => completions::run(a),

@@ -1,6 +1,7 @@
-//! The terminal output of `srp track`, `srp sweep`, `srp campaign` and `srp scenarios` as a
-//! person sees it (no colour when not a terminal; at most 100 columns), against the recorded
-//! snapshots in `srp/tests/snapshots/`. Timing figures vary from run to run and are masked.
+//! The terminal output of `srp track`, `srp sweep`, `srp campaign`, `srp sensitivity` and
+//! `srp scenarios` as a person sees it (no colour when not a terminal; at most 100 columns),
+//! against the recorded snapshots in `srp/tests/snapshots/`. Timing figures vary from run to
+//! run and are masked.
 //!
 //! When the physics or the presentation changes on purpose, re-record and review the diff:
 //!
@@ -79,4 +80,20 @@ fn campaign_output_at_100_columns() {
 #[test]
 fn scenarios_output_at_100_columns() {
     check("scenarios", &["scenarios"]);
+}
+
+#[test]
+fn sensitivity_output_at_100_columns() {
+    // The ideal plant, which passes; two parameters (one that moves the rate loop, one that
+    // no equation reads) keep it short.
+    check(
+        "sensitivity",
+        &[
+            "sensitivity",
+            "--plant",
+            "ideal",
+            "--only",
+            "motor.torque_constant_n_m_per_a,motor.continuous_power_kw",
+        ],
+    );
 }

@@ -349,7 +349,8 @@ fn write_run(
     Ok(())
 }
 
-/// Write every output, print the results, and give the exit code.
+/// Write every output, print the results (`table`: one table of the runs, else each run's
+/// block), and give the exit code.
 pub(crate) fn finish(
     command: &str,
     common: &CommonArgs,
@@ -357,6 +358,30 @@ pub(crate) fn finish(
     outcomes: Vec<Outcome>,
     provenance: Provenance,
     table: bool,
+) -> Result<ExitCode, CliError> {
+    let body = |outcomes: &[Outcome], style: Style| {
+        if table {
+            term::runs_table(outcomes, style)
+        } else {
+            outcomes
+                .iter()
+                .map(|o| term::outcome_block(o, style))
+                .collect::<Vec<_>>()
+                .join("\n")
+        }
+    };
+    finish_printed(command, common, out_dir, outcomes, provenance, &body)
+}
+
+/// [`finish`] with the command's own text for the terminal (`body`; `--json` and `--quiet`
+/// print as every command does).
+pub(crate) fn finish_printed(
+    command: &str,
+    common: &CommonArgs,
+    out_dir: OutDir,
+    outcomes: Vec<Outcome>,
+    provenance: Provenance,
+    body: &dyn Fn(&[Outcome], Style) -> String,
 ) -> Result<ExitCode, CliError> {
     let mut out = out_dir;
     let every = csv_every(&outcomes, common.decimate);
@@ -389,16 +414,7 @@ pub(crate) fn finish(
     } else if common.quiet {
         printer::out(&term::failures_only(&outcomes, style));
     } else {
-        let body = if table {
-            term::runs_table(&outcomes, style)
-        } else {
-            outcomes
-                .iter()
-                .map(|o| term::outcome_block(o, style))
-                .collect::<Vec<_>>()
-                .join("\n")
-        };
-        printer::out(&body);
+        printer::out(&body(&outcomes, style));
         let rows = if every > 1 {
             format!(", CSVs every {every}th row")
         } else {

@@ -6,6 +6,7 @@ pub mod hil;
 pub mod paper;
 pub mod pil;
 pub mod report;
+pub mod sensitivity;
 pub mod settings;
 pub mod step;
 pub mod sweep;
