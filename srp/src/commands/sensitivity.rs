@@ -342,7 +342,7 @@ fn normalized(r: &Value, f: &str, v: f64, base: &Value) -> Option<f64> {
 
 /// The parameters that change the linear analysis, with the normalized sensitivity of each
 /// figure, ordered by that of the rate-loop bandwidth (the assembly's parameters do not
-/// enter the analysis and are left out).
+/// enter the analysis and are left out; a name too long for its column on a line of its own).
 fn linear_table(rows: &[Value], v: f64, base: &Value, style: Style) -> String {
     let mut moving: Vec<&Value> = rows
         .iter()
@@ -392,7 +392,14 @@ fn linear_table(rows: &[Value], v: f64, base: &Value, style: Style) -> String {
     let _ = writeln!(s, "{}", head.trim_end());
     let _ = writeln!(s, "{}", unit_line.trim_end());
     for r in moving {
-        let mut line = format!("    {:name_w$}", r["name"].as_str().unwrap_or(""));
+        let name = r["name"].as_str().unwrap_or("");
+        let name = if name.chars().count() > name_w {
+            let _ = writeln!(s, "    {name}");
+            ""
+        } else {
+            name
+        };
+        let mut line = format!("    {name:name_w$}");
         for f in linear_figures() {
             let cell = match normalized(r, f, v, base) {
                 Some(0.0) => "0".to_string(),
