@@ -127,6 +127,9 @@ fn every_numeric_option_refuses_bad_values_naming_itself() {
         "campaign --runs",
         "campaign --shard",
         "campaign --duration",
+        "sensitivity --variation",
+        "sensitivity --only",
+        "sensitivity --duration",
     ] {
         assert!(tested.contains_key(must), "{must} not tested: {tested:?}");
     }

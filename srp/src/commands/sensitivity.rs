@@ -55,7 +55,12 @@ pub struct Args {
     pub variation: f64,
     /// Vary only these parameters: their dotted keys in article.toml or assembly.toml
     /// (e.g. motor.torque_constant_n_m_per_a,load.current_limit_a).
-    #[arg(long, value_name = "KEY,...", value_delimiter = ',')]
+    #[arg(
+        long,
+        value_name = "KEY,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub only: Vec<String>,
     /// Duration of each pass in s (see `srp track --duration`).
     #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = duration_range())]
