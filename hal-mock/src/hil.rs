@@ -153,7 +153,21 @@ pub enum HilError {
 impl std::fmt::Display for HilError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            HilError::Settings(e) => write!(f, "controller settings refused: {e:?}"),
+            HilError::Settings(e) => {
+                let hint = if *e == firmware::settings::SettingsError::Deadband {
+                    "; the thresholds must stand three filtered noise sigma clear of \
+                     deadband.noise_sigma_m (the plant's transducer noise): raise \
+                     deadband.filter_shift or widen the deadband"
+                } else {
+                    ""
+                };
+                write!(
+                    f,
+                    "controller settings refused by the firmware's check {e:?}: `{}` \
+                     (`srp settings` gives each range{hint})",
+                    crate::settings_file::keys_of(*e).join("`, `")
+                )
+            }
             HilError::Plant(e) => write!(f, "plant refused an input: {e:?}"),
             HilError::Target(why) => write!(f, "target: {why}"),
         }
