@@ -26,6 +26,7 @@ files=(
   firmware/src/mode.rs
   firmware/src/position_loop.rs
   firmware/src/deadband.rs
+  firmware/src/brake.rs
 )
 args=()
 for f in "${files[@]}"; do args+=(-f "$f"); done
