@@ -25,8 +25,9 @@ use crate::units::{Metres, MetresPerSecond};
 /// A first-order low-pass on Q8.24 bits, `y += (x − y)/2^shift`, kept with 8 guard bits so
 /// that a long time constant never stalls short of its input (a plain shift on the bits would
 /// stop up to `2^shift − 1` LSB away; with the guard bits it is below 4 LSB at the largest
-/// shift, 10, and none up to 8). Inputs are clamped to ±2²³ LSB (±0.5 m or m/s), far beyond
-/// every threshold it is compared with, so the state fits an i32. It starts (and restarts)
+/// shift, 10, and none up to 8). Inputs are clamped to ±2²² LSB (±0.25 m or m/s), far beyond
+/// every threshold it is compared with (≤ 10 mm, ≤ 10 mm/s), so the state and the step from
+/// one extreme to the other fit an i32. It starts (and restarts)
 /// from zero, so a first reading counts as one of `2^shift`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 struct LowPass {
@@ -35,7 +36,7 @@ struct LowPass {
 
 impl LowPass {
     const GUARD: u32 = 8;
-    const LIMIT: i32 = 1 << 23;
+    const LIMIT: i32 = 1 << 22;
 
     fn step(&mut self, bits: i32, shift: u8) -> i32 {
         let x = bits.clamp(-Self::LIMIT, Self::LIMIT - 1) << Self::GUARD;
@@ -210,7 +211,13 @@ mod tests {
         let y = (0..2_000).map(|_| f.step(3, 6)).last();
         assert_eq!(y, Some(3), "no stall a few LSB short");
         assert_eq!(f.step(-5, 0), -5, "shift 0 is the input");
-        assert_eq!(f.step(i32::MIN, 0), -(1 << 23), "clamped to ±0.5 m");
+        assert_eq!(f.step(i32::MIN, 0), -(1 << 22), "clamped to ±0.25 m");
+        assert_eq!(
+            f.step(i32::MAX, 0),
+            (1 << 22) - 1,
+            "one extreme to the other: no overflow"
+        );
+        assert_eq!(f.step(i32::MIN, 0), -(1 << 22));
     }
 
     #[test]
@@ -287,6 +294,17 @@ mod tests {
             "at half the tracking speed it stops tracking"
         );
         assert!(!d.is_tracking());
+        // no feed-forward at all forgets the filtered speed: a fast target, then none, then a
+        // creeping one is not tracked on the fast one's memory
+        for _ in 0..200 {
+            d.update(&s, &f, um(1), lsb(1000));
+        }
+        assert!(d.is_tracking());
+        assert!(!d.update(&s, &f, um(1), MetresPerSecond::ZERO));
+        assert!(
+            !d.update(&s, &f, um(1), lsb(1)),
+            "the filter restarted from 0"
+        );
     }
 
     #[test]
