@@ -10,7 +10,7 @@ use crate::kinematics::Pose;
 use crate::mode::{self, Mode, Readiness};
 use crate::protocol::{
     Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
-    SrcMessage, ELEVATION_MAX_UDEG, TYPE_POSITION,
+    SrcMessage, TableMessage, ELEVATION_MAX_UDEG, TYPE_POSITION,
 };
 use crate::settings::{Settings, SettingsError};
 use crate::table::Offsets;
@@ -56,18 +56,18 @@ impl Controller {
             } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
                 self.offsets = o;
                 self.elevation_udeg = est.elevation_udeg;
-                self.offsets_ahead = self.table_ahead(est).unwrap_or(o);
+                self.offsets_live = true;
                 return;
             }
         }
         // No fresh estimate: the offsets stand still.
-        self.offsets_ahead = self.offsets;
+        self.offsets_live = false;
     }
 
     /// The table one second ahead along the pass at the measured rate (clamped to the
     /// table's 0-90°, ends held): the feed-forward's secant over `rate × 1 s` ≤ 0.5°, so that
     /// the change over that second is a speed without a division.
-    fn table_ahead(&self, est: &ElevationEstimate) -> Option<Offsets> {
+    pub(super) fn table_ahead(&self, est: &ElevationEstimate) -> Option<Offsets> {
         let ahead_udeg = est
             .elevation_udeg
             .saturating_add(est.rate_udeg_per_s)
@@ -165,7 +165,15 @@ impl Controller {
                 Ok(())
             }
             SrcMessage::Jog(j) => self.accept_jog(j, now),
-            SrcMessage::Table(t) => self.table.apply(t, &self.offset_limits),
+            SrcMessage::Table(t) => {
+                let r = self.table.apply(t, &self.offset_limits);
+                if r.is_ok() && matches!(t, TableMessage::Commit) {
+                    // this scan's offsets are the old table's: the new one ahead of them
+                    // would be neither's speed
+                    self.offsets_live = false;
+                }
+                r
+            }
             SrcMessage::Settings(m) => self.accept_settings(m),
         }
     }

@@ -88,9 +88,10 @@ pub struct Controller {
     /// When the last valid position command or jog arrived (`None`: neither yet).
     last_command_us: Option<u32>,
     offsets: Offsets,
-    /// The table one second ahead along the pass (the offsets themselves while the elevation
-    /// is stale or unknown): the feed-forward's input.
-    offsets_ahead: Offsets,
+    /// `offsets` were looked up this scan from a live elevation estimate and the table still
+    /// active (clear: frozen, or a table message arrived since): only then does auto look
+    /// the table up one second ahead for the feed-forward.
+    offsets_live: bool,
     elevation_udeg: i32,
     pose: Pose,
     src_rx_errors: u16,
@@ -143,10 +144,7 @@ impl Controller {
                 y: Metres::ZERO,
                 z: Metres::ZERO,
             },
-            offsets_ahead: Offsets {
-                y: Metres::ZERO,
-                z: Metres::ZERO,
-            },
+            offsets_live: false,
             elevation_udeg: 0,
             pose: Pose::default(),
             src_rx_errors: 0,

@@ -108,7 +108,12 @@ impl Controller {
             Mode::Auto => {
                 if self.command.is_some() && !timed_out {
                     let c = self.command_pose;
-                    let (o, a) = (self.offsets, self.offsets_ahead);
+                    let o = self.offsets;
+                    // the table one second ahead, looked up only here: auto alone uses it
+                    let a = match (&self.elevation, self.offsets_live) {
+                        (Some(est), true) => self.table_ahead(est).unwrap_or(o),
+                        _ => o,
+                    };
                     let at = |y: Metres, z: Metres| Pose {
                         y_m: c.y_m + y,
                         z_m: c.z_m + z,
