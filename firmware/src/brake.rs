@@ -120,6 +120,16 @@ mod tests {
         settle_scans: 25,
     };
 
+    /// A brake taken through its release delay by a move (5 scans releasing, then free).
+    fn released() -> Brake {
+        let mut b = Brake::default();
+        for _ in 0..6 {
+            b.update(&T, true);
+        }
+        assert!(b.may_drive());
+        b
+    }
+
     #[test]
     fn timing_rounds_up_to_whole_scans() {
         let p = ScanPeriod::from_us(20_000).unwrap();
@@ -147,10 +157,7 @@ mod tests {
 
     #[test]
     fn the_brake_sets_after_the_settle_time_and_not_before() {
-        let mut b = Brake::default();
-        for _ in 0..6 {
-            b.update(&T, true);
-        }
+        let mut b = released();
         for scan in 0..24 {
             assert!(b.update(&T, false), "scan {scan}: settling, still free");
         }
@@ -160,10 +167,7 @@ mod tests {
 
     #[test]
     fn a_move_inside_the_settle_time_starts_at_once() {
-        let mut b = Brake::default();
-        for _ in 0..6 {
-            b.update(&T, true);
-        }
+        let mut b = released();
         for _ in 0..20 {
             b.update(&T, false);
         }
@@ -175,10 +179,7 @@ mod tests {
 
     #[test]
     fn set_now_holds_at_once_and_a_new_move_waits_again() {
-        let mut b = Brake::default();
-        for _ in 0..6 {
-            b.update(&T, true);
-        }
+        let mut b = released();
         b.set_now();
         assert!(!b.coil_on() && !b.may_drive());
         assert!(!b.update(&T, true), "released again: the delay again");

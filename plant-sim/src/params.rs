@@ -263,12 +263,8 @@ impl Params {
     /// Every numeric entry with its full dotted key (`motor.resistance_ohm`), in file order:
     /// serde walks the structure, so a new key needs no list of its own.
     pub fn entries(&self) -> Vec<(String, f64)> {
-        let mut out = Vec::new();
         // Serializing plain numbers and strings into a TOML table cannot fail.
-        if let Ok(table) = toml::Table::try_from(self) {
-            collect_numbers("", &table, &mut out);
-        }
-        out
+        toml::Table::try_from(self).map_or_else(|_| Vec::new(), |table| collect_numbers(&table))
     }
 
     // ---- derived quantities of eq. 5, 8 and the moving mass --------------------------------
@@ -347,21 +343,37 @@ const POSITIVE_KEYS: [&str; 16] = [
     "hil.dac_rad_per_s_per_v",
 ];
 
-/// Appends every number under `table` with its dotted key, in the table's (file) order.
-fn collect_numbers(prefix: &str, table: &toml::Table, out: &mut Vec<(String, f64)>) {
-    for (name, value) in table {
-        let key = if prefix.is_empty() {
-            name.clone()
-        } else {
-            format!("{prefix}.{name}")
-        };
-        match value {
-            toml::Value::Float(v) => out.push((key, *v)),
-            toml::Value::Integer(v) => out.push((key, *v as f64)),
-            toml::Value::Table(t) => collect_numbers(&key, t, out),
-            _ => {}
+/// Every leaf (non-table value) of `table` with its dotted key (`motor.resistance_ohm`), in
+/// the table's (file) order: the one walk over a parameter file's keys.
+pub fn toml_leaves(table: &toml::Table) -> Vec<(String, &toml::Value)> {
+    fn walk<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
+        for (name, value) in table {
+            let key = if prefix.is_empty() {
+                name.clone()
+            } else {
+                format!("{prefix}.{name}")
+            };
+            match value {
+                toml::Value::Table(t) => walk(&key, t, out),
+                v => out.push((key, v)),
+            }
         }
     }
+    let mut out = Vec::new();
+    walk("", table, &mut out);
+    out
+}
+
+/// The numeric leaves of `table` ([`toml_leaves`]), integers as floats.
+fn collect_numbers(table: &toml::Table) -> Vec<(String, f64)> {
+    toml_leaves(table)
+        .into_iter()
+        .filter_map(|(key, v)| match v {
+            toml::Value::Float(x) => Some((key, *x)),
+            toml::Value::Integer(x) => Some((key, *x as f64)),
+            _ => None,
+        })
+        .collect()
 }
 
 fn invalid(key: &str, value: f64, reason: &'static str) -> ParamsError {

@@ -3,18 +3,17 @@
 //! refused (a refused frame changes nothing) and answered; then the SRC timeout.
 
 use super::{Controller, Derived};
-use crate::elevation::{ElevationEstimate, ElevationTracker};
+use crate::elevation::ElevationTracker;
 use crate::image::InputImage;
 use crate::interlocks::{Axes, Interlocks};
 use crate::kinematics::Pose;
 use crate::mode::{self, Mode, Readiness};
 use crate::protocol::{
     Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
-    SrcMessage, TableMessage, ELEVATION_MAX_UDEG, TYPE_POSITION,
+    SrcMessage, TableMessage, TYPE_POSITION,
 };
 use crate::settings::{Settings, SettingsError};
-use crate::table::Offsets;
-use crate::units::{Degrees, Metres};
+use crate::units::Metres;
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
 /// (121 bytes) and 11 acknowledgements (12 bytes each, PROTOCOL.md). An accepted position
@@ -62,20 +61,6 @@ impl Controller {
         }
         // No fresh estimate: the offsets stand still.
         self.offsets_live = false;
-    }
-
-    /// The table one second ahead along the pass at the measured rate (clamped to the
-    /// table's 0-90°, ends held): the feed-forward's secant over `rate × 1 s` ≤ 0.5°, so that
-    /// the change over that second is a speed without a division.
-    pub(super) fn table_ahead(&self, est: &ElevationEstimate) -> Option<Offsets> {
-        let ahead_udeg = est
-            .elevation_udeg
-            .saturating_add(est.rate_udeg_per_s)
-            .clamp(0, ELEVATION_MAX_UDEG);
-        self.table
-            .active()
-            .offsets_at(Degrees::from_udeg(ahead_udeg))
-            .ok()
     }
 
     /// Every SRC frame of the scan, in order: applied or refused, and acknowledged (an

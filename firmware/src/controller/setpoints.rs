@@ -3,11 +3,14 @@
 //! jogs, auto tracks command + offset table; the measured pose is computed here too.
 
 use super::Controller;
+use crate::elevation::ElevationEstimate;
 use crate::image::{Jack, JACKS};
 use crate::interlocks::{Axes, Interlocks};
 use crate::kinematics::{JackPositions, Pose};
 use crate::mode::{self, Mode};
-use crate::units::{DegreesPerSecond, Metres, MetresPerSecond};
+use crate::protocol::ELEVATION_MAX_UDEG;
+use crate::table::Offsets;
+use crate::units::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
 
 impl Controller {
     /// Enter `next` (already allowed by [`mode::request`] or an acknowledge): targets and
@@ -82,6 +85,20 @@ impl Controller {
             self.interlocks
                 .raise(Interlocks::TARGET_CLAMPED, Axes::empty());
         }
+    }
+
+    /// The table one second ahead along the pass at the measured rate (clamped to the
+    /// table's 0-90°, ends held): the feed-forward's secant over `rate × 1 s` ≤ 0.5°, so that
+    /// the change over that second is a speed without a division.
+    fn table_ahead(&self, est: &ElevationEstimate) -> Option<Offsets> {
+        let ahead_udeg = est
+            .elevation_udeg
+            .saturating_add(est.rate_udeg_per_s)
+            .clamp(0, ELEVATION_MAX_UDEG);
+        self.table
+            .active()
+            .offsets_at(Degrees::from_udeg(ahead_udeg))
+            .ok()
     }
 
     /// Step 5: this scan's targets by mode and their feed-forward, then the measured pose.

@@ -206,21 +206,6 @@ fn skip_reason(
     }
 }
 
-/// Every leaf of `table` with its dotted key, in the table's order.
-fn leaves<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
-    for (name, value) in table {
-        let key = if prefix.is_empty() {
-            name.clone()
-        } else {
-            format!("{prefix}.{name}")
-        };
-        match value {
-            toml::Value::Table(t) => leaves(&key, t, out),
-            v => out.push((key, v)),
-        }
-    }
-}
-
 /// The parameters as their TOML table (what a `--params` / `--assembly` file holds).
 fn table_of<T: Serialize>(source: Source, value: &T) -> Result<toml::Table, String> {
     toml::Table::try_from(value).map_err(|e| format!("{} parameters: {e}", source.name()))
@@ -243,9 +228,7 @@ pub fn parameters(
         ),
     ];
     for (source, table) in &tables {
-        let mut all = Vec::new();
-        leaves("", table, &mut all);
-        for (key, value) in all {
+        for (key, value) in plant_sim::params::toml_leaves(table) {
             let reason = match (
                 skip_reason(*source, &key, opts.plant, controller_owned),
                 value,

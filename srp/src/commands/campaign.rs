@@ -14,9 +14,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
-use std::time::Instant;
 
 use hal_mock::campaign::montecarlo::{self, Part, Shard, SummaryConfig, DEFAULT_RUNS, PART_FORMAT};
 use hal_mock::profile::PassPlan;
@@ -168,21 +165,10 @@ fn run_campaign(args: RunArgs) -> Result<ExitCode, CliError> {
         Some(s) => format!("campaign {s}"),
         None => "campaign".into(),
     };
-    let bar = Mutex::new(Bar::new(&label, quiet));
-    let done = AtomicU64::new(0);
-    let total = runs.len().max(1) as f64;
-    let wall = Instant::now();
-    let batch = montecarlo::run_many(&opts, common.seed, &runs, &|| {
-        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Ok(mut b) = bar.lock() {
-            b.update(d as f64 / total);
-        }
-    })
-    .map_err(scenario_error)?;
-    let wall_s = wall.elapsed().as_secs_f64();
-    if let Ok(b) = bar.lock() {
-        b.finish();
-    }
+    let (batch, wall_s) = Bar::counting(&label, quiet, runs.len(), |done| {
+        montecarlo::run_many(&opts, common.seed, &runs, done)
+    });
+    let batch = batch.map_err(scenario_error)?;
 
     match dest {
         Dest::Part(s, path) => {

@@ -9,6 +9,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use hal_mock::profile::{FeedChange, PassPlan, PassProfile, SampledProfile, MAX_PASS_S};
@@ -292,6 +294,31 @@ impl Bar {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
+    }
+
+    /// Runs `work`, which calls its argument once per finished item of `total` (from any
+    /// thread), behind a bar labelled `label`; returns the result and the wall time \[s\].
+    pub(crate) fn counting<T>(
+        label: &str,
+        quiet: bool,
+        total: usize,
+        work: impl FnOnce(&(dyn Fn() + Sync)) -> T,
+    ) -> (T, f64) {
+        let bar = Mutex::new(Self::new(label, quiet));
+        let done = AtomicU64::new(0);
+        let total = total.max(1) as f64;
+        let wall = Instant::now();
+        let result = work(&|| {
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Ok(mut b) = bar.lock() {
+                b.update(d as f64 / total);
+            }
+        });
+        let wall_s = wall.elapsed().as_secs_f64();
+        if let Ok(b) = bar.lock() {
+            b.finish();
+        }
+        (result, wall_s)
     }
 }
 

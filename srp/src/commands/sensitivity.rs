@@ -17,9 +17,6 @@
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
-use std::time::Instant;
 
 use hal_mock::campaign::sensitivity::{self, FIGURES, MAX_VARIATION};
 use hal_mock::scenario::Outcome;
@@ -101,21 +98,10 @@ pub fn run(args: Args) -> Result<ExitCode, CliError> {
     let out = out_dir(common, DEFAULT_OUT)?;
 
     let quiet = common.json || common.quiet;
-    let bar = Mutex::new(Bar::new("sensitivity", quiet));
-    let done = AtomicU64::new(0);
-    let total = (1 + 2 * params.len()) as f64;
-    let wall = Instant::now();
-    let study = sensitivity::run(&opts, &params, skipped, variation, &|| {
-        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Ok(mut b) = bar.lock() {
-            b.update(d as f64 / total);
-        }
-    })
-    .map_err(scenario_error)?;
-    let wall_s = wall.elapsed().as_secs_f64();
-    if let Ok(b) = bar.lock() {
-        b.finish();
-    }
+    let (study, wall_s) = Bar::counting("sensitivity", quiet, 1 + 2 * params.len(), |done| {
+        sensitivity::run(&opts, &params, skipped, variation, done)
+    });
+    let study = study.map_err(scenario_error)?;
     let outcome = sensitivity::summarize(&study, wall_s);
     let mut out = out;
     out.write(CSV_FILE, sensitivity::csv(&study).as_bytes())?;
