@@ -222,6 +222,25 @@ impl Drive {
         Drive::new(params, axis, dt_s, DriveOptions::default())
     }
 
+    /// `x ← Φ·x + Γ·u`, the products written out: nalgebra's generic `gemv` (and, by value, a
+    /// copy of the 7×7 Φ) was a fifth of the plant's time. The sums run in `gemv`'s order
+    /// (column by column), so the results are the same to the bit.
+    #[inline]
+    fn advance(&mut self, u: &SVector<f64, 3>) {
+        let x = self.x;
+        self.x = SVector::from_fn(|i, _| {
+            let mut s = self.phi[(i, 0)] * x[0];
+            for j in 1..DRIVE_STATES {
+                s = self.phi[(i, j)] * x[j] + s;
+            }
+            let mut g = self.gamma[(i, 0)] * u[0];
+            for j in 1..3 {
+                g = self.gamma[(i, j)] * u[j] + g;
+            }
+            s + g
+        });
+    }
+
     /// Advance one sub-step with the rate command `command_v` [V at the amplifier input, i.e.
     /// rad/s "as volts"] and the external force `load_force_n` [N, along +xo] held constant.
     /// Inputs must be finite.
@@ -234,7 +253,7 @@ impl Drive {
                 Mode::Sampled => self.sampled_amplifier(command_v),
             };
             let u = SVector::<f64, 3>::new(u0, load_force_n, 0.0);
-            self.x = self.phi * self.x + self.gamma * u;
+            self.advance(&u);
             return;
         }
         let tf = DirectionalFriction::constant(self.k.tf);
@@ -274,7 +293,7 @@ impl Drive {
             -friction.running_for(shaft) * shaft.signum()
         };
         let u = SVector::<f64, 3>::new(u0, load_force_n, f);
-        self.x = self.phi * self.x + self.gamma * u;
+        self.advance(&u);
         // Friction cannot reverse the motion within a step: a sign change means it stopped.
         let w1 = self.x[state::OMEGA_M];
         if !stuck && w0 != 0.0 && w1.signum() != w0.signum() {
@@ -299,7 +318,7 @@ impl Drive {
             Mode::Sampled => self.sampled_amplifier(command_v),
         };
         let u = SVector::<f64, 3>::new(u0, load_force_n, motor_torque_n_m);
-        self.x = self.phi * self.x + self.gamma * u;
+        self.advance(&u);
     }
 
     /// Advance one sub-step with a cabinet DAC voltage: `dac_v · dac_rad_per_s_per_v` is the

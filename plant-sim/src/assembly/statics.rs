@@ -103,7 +103,7 @@ impl ExternalLoads {
 /// The strut forces \[N\] (positive in compression) that balance `wrench`, given the inverse of
 /// the Jacobian at (or next to) the pose: `f = −J⁻ᵀ·w`.
 pub fn strut_forces_n(j_inv: &Matrix6<f64>, wrench: &Vector6<f64>) -> [f64; JACKS] {
-    let f = -(j_inv.transpose() * wrench);
+    let f = -j_inv.tr_mul(wrench);
     core::array::from_fn(|i| f[i])
 }
 
