@@ -273,13 +273,9 @@ pub struct Hil {
     last_report: Option<ScanReport>,
     scans: u64,
     watchdog_trips: u64,
-    settings: Settings,
     /// Booting after a watchdog reset until this time \[µs\].
     boot_until_us: Option<u64>,
     reboots: u64,
-    /// A reboot happened; the SRC downloads the settings and the table again once the status
-    /// shows them gone.
-    redownload_pending: bool,
     /// The processor that runs the scan, if not this host's controller.
     target: Option<Box<dyn Target>>,
     last_target_scan: Option<TargetScan>,
@@ -353,10 +349,8 @@ impl Hil {
             last_report: None,
             scans: 0,
             watchdog_trips: 0,
-            settings: config.settings,
             boot_until_us: None,
             reboots: 0,
-            redownload_pending: false,
             target: None,
             last_target_scan: None,
         })
@@ -524,7 +518,6 @@ impl Hil {
         h.watchdog_last_feed_us = now_us;
         self.boot_until_us = None;
         self.reboots += 1;
-        self.redownload_pending = true;
         Ok(())
     }
 
@@ -606,22 +599,6 @@ impl Hil {
         let el = (self.elevation)(now_us as f64 * 1e-6);
         self.asc.poll(now_us, el);
         self.src.poll(now_us);
-        if self.redownload_pending {
-            let gone = self.src.last_status().is_some_and(|s| {
-                !s.flags
-                    .contains(firmware::protocol::StatusFlags::SETTINGS_DOWNLOADED)
-            });
-            if gone {
-                // The SRC sees the SRDC came back on its built-in settings (and so without
-                // its table): download both again, the settings first.
-                self.src.download_settings(&self.settings);
-                if let Some(t) = &self.table {
-                    self.src.download_table(t, table_crc(t));
-                }
-                self.redownload_pending = false;
-            }
-        }
-
         let exec_us = if running {
             u64::from(self.harness.borrow().scan_exec_us)
         } else {

@@ -19,7 +19,7 @@ use std::collections::VecDeque;
 use firmware::interlocks::Interlocks;
 use firmware::protocol::{
     Ack, FaultAck, Message, Mode, PositionCommand, SettingsMessage, SrcMessage, SrdcDecoder,
-    SrdcMessage, Status, TableChunk, TableMessage, TxSequence, CHUNK_POINTS,
+    SrdcMessage, Status, StatusFlags, TableChunk, TableMessage, TxSequence, CHUNK_POINTS,
     DEFAULT_RESYNC_AFTER_US, MAX_FRAME,
 };
 use firmware::settings::download::download_messages;
@@ -170,6 +170,8 @@ pub struct SrcStats {
     pub settings_committed: u64,
     /// Settings downloads restarted after a refused settings message.
     pub settings_restarts: u64,
+    /// Times the SRDC was seen restarted on its built-in settings and configured again.
+    pub reconfigurations: u64,
 }
 
 /// The simulated SRC.
@@ -194,6 +196,13 @@ pub struct SrcSim {
     last_rejection: Option<Ack>,
     last_answer: Option<Ack>,
     stats: SrcStats,
+    /// A status has shown the downloaded settings in force.
+    settings_seen_in: bool,
+    /// The table the SRDC last reported as its active one (points and CRC).
+    committed_table: Option<(Vec<TablePoint>, u32)>,
+    /// The SRDC restarted: downloading again, no mode request until its status shows the
+    /// settings and the table back.
+    reconfiguring: bool,
 }
 
 impl SrcSim {
@@ -221,6 +230,9 @@ impl SrcSim {
             last_rejection: None,
             last_answer: None,
             stats: SrcStats::default(),
+            settings_seen_in: false,
+            committed_table: None,
+            reconfiguring: false,
         }
     }
 
@@ -430,6 +442,7 @@ impl SrcSim {
                 Some(Ok(r)) => match r.message {
                     SrdcMessage::Status(s) => {
                         self.stats.status_received += 1;
+                        self.on_status(&s);
                         self.last_status = Some(s);
                     }
                     SrdcMessage::Ack(a) => self.on_ack(a),
@@ -457,6 +470,59 @@ impl SrcSim {
         }
     }
 
+    /// A status decoded: notice an SRDC that restarted on its built-in settings (its status
+    /// lost the settings flag, and no settings download is under way) and configure it again
+    /// as after power-up: off, the settings, the table it had, and only then the mode.
+    fn on_status(&mut self, s: &Status) {
+        let settings_in = s.flags.contains(StatusFlags::SETTINGS_DOWNLOADED);
+        self.settings_seen_in |= settings_in;
+        let known = self.committed_table.as_ref().map(|(_, c)| *c);
+        if !self.table.is_empty() && s.table_crc == self.table_crc && known != Some(s.table_crc) {
+            self.committed_table = Some((self.table.clone(), self.table_crc));
+        }
+        let table_in = known.is_none_or(|c| c == s.table_crc);
+        if self.reconfiguring && settings_in && table_in {
+            self.reconfiguring = false;
+        }
+        let is_download = |m: &SrcMessage| matches!(m, SrcMessage::Settings(_));
+        let downloading = self.queue.iter().any(is_download)
+            || self
+                .outstanding
+                .as_ref()
+                .is_some_and(|o| is_download(&o.message));
+        if !(self.settings_seen_in && !settings_in && !downloading) {
+            return;
+        }
+        let Some(settings) = self.settings else {
+            return;
+        };
+        // A mode request in flight was meant for the board before the restart.
+        if self
+            .outstanding
+            .as_ref()
+            .is_some_and(|o| matches!(o.message, SrcMessage::ModeRequest(_)))
+        {
+            self.outstanding = None;
+        }
+        self.queue
+            .retain(|m| !matches!(m, SrcMessage::Settings(_) | SrcMessage::Table(_)));
+        let rest: Vec<SrcMessage> = self.queue.drain(..).collect();
+        if s.mode != Mode::Off {
+            // the SRDC takes settings only in off
+            self.queue.push_back(SrcMessage::ModeRequest(Mode::Off));
+        }
+        self.queue
+            .extend(download_messages(&settings).map(SrcMessage::Settings));
+        if let Some((points, crc)) = self.committed_table.clone() {
+            self.table = points;
+            self.table_crc = crc;
+            self.queue_table(crc);
+        }
+        self.queue.extend(rest);
+        self.reconfiguring = true;
+        self.stats.reconfigurations += 1;
+    }
+
     /// Sends the control message due at `now_us`, if any (one in flight at a time: a retry,
     /// the next queued one, or a mode request); true if it sent one.
     fn control_tick(&mut self, now_us: u64) -> bool {
@@ -481,7 +547,7 @@ impl SrcSim {
                 let due = self
                     .last_mode_request_us
                     .is_none_or(|t| now_us.saturating_sub(t) >= self.config.mode_retry_us);
-                if st.mode != want && st.mode != Mode::Fault && due {
+                if st.mode != want && st.mode != Mode::Fault && due && !self.reconfiguring {
                     self.last_mode_request_us = Some(now_us);
                     next = Some(SrcMessage::ModeRequest(want));
                 }

@@ -459,6 +459,15 @@ impl CaseRecord {
                     "table downloaded again after the restart",
                     hil.controller.table().is_downloaded(),
                 ),
+                // The SRC's settings, not the built-in ones: they go in only in off, so an SRC
+                // that asked for auto first would leave the board on the defaults.
+                Check::holds(
+                    "settings downloaded again after the restart",
+                    hil.controller
+                        .status()
+                        .flags
+                        .contains(firmware::protocol::StatusFlags::SETTINGS_DOWNLOADED),
+                ),
             ],
             Expect::RefuseFrames => {
                 let s = hil.controller.status();
