@@ -7,6 +7,7 @@
 
 pub mod adc;
 pub mod asc_sim;
+pub mod audit;
 pub mod campaign;
 pub mod clock;
 pub mod cputime;

@@ -18,6 +18,7 @@ use embedded_hal_nb::serial::{ErrorType, Read, Write};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+use crate::audit::{frame_spans, DirectionAudit, FrameCounts};
 use crate::harness::SharedHarness;
 
 /// A link shared between the peer simulator and the board's port.
@@ -92,7 +93,14 @@ pub struct Link {
     /// Byte buffers of delivered bursts, for the next ones (no allocation per frame).
     spare: Vec<Vec<u8>>,
     stats: LinkStats,
+    /// The frame audit, towards the board and from it (`None` unless enabled).
+    audit: Option<Box<[DirectionAudit; 2]>>,
 }
+
+/// Which [`Link::audit`] direction: towards the board.
+pub const TO_BOARD: usize = 0;
+/// Which [`Link::audit`] direction: from the board.
+pub const FROM_BOARD: usize = 1;
 
 impl Link {
     /// A link with `config`, its impairments seeded with `seed`.
@@ -110,6 +118,37 @@ impl Link {
             from_board_free_ns: 0,
             spare: Vec::new(),
             stats: LinkStats::default(),
+            audit: None,
+        }
+    }
+
+    /// Starts the frame audit ([`crate::audit`]) of both directions, from zero.
+    pub fn enable_audit(&mut self) {
+        self.audit = Some(Box::default());
+    }
+
+    /// The audit's counts, towards the board ([`TO_BOARD`]) and from it ([`FROM_BOARD`]),
+    /// if enabled.
+    pub fn audit(&self) -> Option<[FrameCounts; 2]> {
+        self.audit.as_ref().map(|a| [a[0].counts(), a[1].counts()])
+    }
+
+    /// Ends the audit's run: every byte still on the wire reaches the monitors, as if the
+    /// line were read once more after all of it arrived.
+    pub fn drain_audit(&mut self) {
+        if self.audit.is_none() {
+            return;
+        }
+        if !self.pending.is_empty() {
+            self.flush_pending();
+        }
+        let mut rest = Vec::new();
+        take_arrived(&mut self.to_board, u64::MAX, &mut rest, &mut self.spare);
+        let mut back = Vec::new();
+        take_arrived(&mut self.from_board, u64::MAX, &mut back, &mut self.spare);
+        if let Some(a) = self.audit.as_mut() {
+            a[TO_BOARD].arrived(&rest);
+            a[FROM_BOARD].arrived(&back);
         }
     }
 
@@ -168,6 +207,9 @@ impl Link {
             self.config.frame_loss > 0.0 && self.rng.random::<f64>() < self.config.frame_loss;
         if self.down || lost {
             self.stats.frames_lost += 1;
+            if let Some(a) = self.audit.as_mut() {
+                a[TO_BOARD].lost(frame_spans(frame).len() as u64);
+            }
             return;
         }
         // Times on the wire in ns, so that byte times do not round up one by one and no
@@ -185,6 +227,10 @@ impl Link {
         } else {
             bytes.extend_from_slice(frame);
         }
+        if let Some(a) = self.audit.as_mut() {
+            let (n, bad) = damaged(frame, &bytes);
+            a[TO_BOARD].sent(n, bad);
+        }
         // byte i arrives when its 10 bits are through, plus the latency
         self.to_board.push_back(Burst {
             first_arrival_ns: start_ns + byte_ns + latency_ns,
@@ -199,7 +245,11 @@ impl Link {
         if !self.pending.is_empty() {
             self.flush_pending();
         }
+        let before = out.len();
         take_arrived(&mut self.from_board, now_us * 1000, out, &mut self.spare);
+        if let (Some(a), Some(new)) = (self.audit.as_mut(), out.get(before..)) {
+            a[FROM_BOARD].arrived(new);
+        }
     }
 
     /// Moves every byte that has reached the board by `now_us` into `out`, in order.
@@ -207,6 +257,9 @@ impl Link {
         let before = out.len();
         take_arrived(&mut self.to_board, now_us * 1000, out, &mut self.spare);
         self.stats.bytes_to_board += (out.len() - before) as u64;
+        if let (Some(a), Some(new)) = (self.audit.as_mut(), out.get(before..)) {
+            a[TO_BOARD].arrived(new);
+        }
     }
 
     /// The next byte that has reached the board by `now_us`, if any.
@@ -241,6 +294,9 @@ impl Link {
         }
         self.stats.bytes_from_board += bytes.len() as u64;
         if self.down {
+            if let Some(a) = self.audit.as_mut() {
+                a[FROM_BOARD].lost(frame_spans(bytes).len() as u64);
+            }
             return;
         }
         self.pending_at_us = now_us;
@@ -253,10 +309,15 @@ impl Link {
     fn flush_pending(&mut self) {
         let spare = self.spare.pop().unwrap_or_default();
         let mut bytes = std::mem::replace(&mut self.pending, spare);
+        let original = self.audit.is_some().then(|| bytes.clone());
         if self.config.bit_error_rate > 0.0 {
             for b in bytes.iter_mut() {
                 *b = self.flip_bits(*b);
             }
+        }
+        if let (Some(a), Some(o)) = (self.audit.as_mut(), original) {
+            let (n, bad) = damaged(&o, &bytes);
+            a[FROM_BOARD].sent(n, bad);
         }
         let byte_ns = self.byte_time_ns();
         let start_ns = self.from_board_free_ns.max(self.pending_at_us * 1000);
@@ -268,6 +329,17 @@ impl Link {
             taken: 0,
         });
     }
+}
+
+/// The frames of `original` and how many of them arrive damaged as `received` (a bit flipped
+/// anywhere in the frame or its own delimiters).
+fn damaged(original: &[u8], received: &[u8]) -> (u64, u64) {
+    let spans = frame_spans(original);
+    let bad = spans
+        .iter()
+        .filter(|&&(a, b)| original.get(a..b) != received.get(a..b))
+        .count();
+    (spans.len() as u64, bad as u64)
 }
 
 /// Moves the bytes of `queue`'s bursts that have arrived by `now_ns` to `out`, in order

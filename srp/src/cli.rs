@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::commands::{
-    campaign, completions, hil, paper, pil, report, sensitivity, settings, step, sweep,
+    campaign, completions, hil, paper, pil, report, sensitivity, settings, soak, step, sweep,
 };
 use crate::error::EXIT_CODES_HELP;
 use crate::CliError;
@@ -46,6 +46,8 @@ pub enum Command {
     Campaign(campaign::Args),
     /// HIL: every physical parameter varied by +-20 %, what each changes (loops, focus error).
     Sensitivity(sensitivity::Args),
+    /// HIL: a day of operation (sidereal passes, feed changes, link impairments, faults).
+    Soak(soak::Args),
     /// One self-contained HTML page (plots, checks, provenance) for a run folder.
     Report(report::Args),
     /// Print the controller settings file (every key, unit and meaning) or check one.
@@ -86,6 +88,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Sweep(a) => sweep::run(a),
         Command::Campaign(a) => campaign::run(a),
         Command::Sensitivity(a) => sensitivity::run(a),
+        Command::Soak(a) => soak::run(a),
         Command::Report(a) => report::run(a),
         Command::Settings(a) => settings::run(a),
         Command::Completions(a) => completions::run(a),

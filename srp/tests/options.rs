@@ -18,6 +18,8 @@ fn valid_classes(option: &str) -> &'static [&'static str] {
         "feed-change-at" => &["zero"],
         // An antenna may be measured at the horizon.
         "elevation" => &["zero"],
+        // A soak may run without faults.
+        "faults" => &["zero"],
         _ => &[],
     }
 }

@@ -15,6 +15,7 @@
 pub mod analyser;
 pub mod montecarlo;
 pub mod sensitivity;
+pub mod soak;
 pub mod sweep;
 
 /// `x` as a short decimal for names and labels: `45`, `0.5`, `28.3` (three significant

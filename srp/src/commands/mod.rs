@@ -8,5 +8,6 @@ pub mod pil;
 pub mod report;
 pub mod sensitivity;
 pub mod settings;
+pub mod soak;
 pub mod step;
 pub mod sweep;
