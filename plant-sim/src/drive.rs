@@ -222,20 +222,21 @@ impl Drive {
         Drive::new(params, axis, dt_s, DriveOptions::default())
     }
 
-    /// `x ← Φ·x + Γ·u`, the products written out: nalgebra's generic `gemv` (and, by value, a
-    /// copy of the 7×7 Φ) was a fifth of the plant's time. The sums run in `gemv`'s order
-    /// (column by column), so the results are the same to the bit.
+    /// `x ← Φ·x + Γ·u`, the products written out: nalgebra's generic product, by value, copied
+    /// the 7×7 Φ every sub-step (with the product, 14 % of a realistic pass's instructions
+    /// under callgrind). The sums run in its order (column by column), so the results are the
+    /// same to the bit.
     #[inline]
     fn advance(&mut self, u: &SVector<f64, 3>) {
         let x = self.x;
         self.x = SVector::from_fn(|i, _| {
             let mut s = self.phi[(i, 0)] * x[0];
             for j in 1..DRIVE_STATES {
-                s = self.phi[(i, j)] * x[j] + s;
+                s += self.phi[(i, j)] * x[j];
             }
             let mut g = self.gamma[(i, 0)] * u[0];
             for j in 1..3 {
-                g = self.gamma[(i, j)] * u[j] + g;
+                g += self.gamma[(i, j)] * u[j];
             }
             s + g
         });

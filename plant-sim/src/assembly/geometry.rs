@@ -221,7 +221,7 @@ pub fn solve_pose(
     while r_max > FK_TOLERANCE_M && steps < FK_MAX_STEPS {
         // −(J⁻¹·r), not (−J⁻¹)·r: the same numbers (negation is exact) without negating the
         // whole matrix every step
-        let next = pose.moved(&-(&*j_inv * r));
+        let next = pose.moved(&-(*j_inv * r));
         let r_next = residual(&next);
         let next_max = r_next.amax();
         steps += 1;
