@@ -322,7 +322,7 @@ pub fn soak(
                 r.detected |= match case.expect {
                     Expect::Reset { .. } => r.watchdog_trips > 0,
                     Expect::RefuseFrames | Expect::RefuseTable => r.seen.is_empty(),
-                    e => expected_bits(e).intersects(active | latched),
+                    e => e.bits().intersects(active | latched),
                 };
                 if matches!(case.expect, Expect::RefuseFrames | Expect::RefuseTable)
                     && !raised.is_empty()
@@ -542,14 +542,6 @@ pub fn soak(
     out.series.push(("soak".into(), series));
     out.plots = plots;
     Ok(out)
-}
-
-/// The bits a latch or inhibit expects.
-fn expected_bits(e: Expect) -> Interlocks {
-    match e {
-        Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
-        _ => Interlocks::empty(),
-    }
 }
 
 /// The day in two panels: elevation, and each minute's worst focus error against the table,

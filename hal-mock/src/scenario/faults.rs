@@ -86,7 +86,7 @@ pub enum Expect {
 
 impl Expect {
     /// The interlock bits that show the expected reaction (none for refusals and resets).
-    fn bits(self) -> Interlocks {
+    pub fn bits(self) -> Interlocks {
         match self {
             Expect::Latch { any_of, .. } | Expect::Inhibit { any_of, .. } => any_of,
             Expect::RefuseFrames | Expect::RefuseTable | Expect::Reset { .. } => {
