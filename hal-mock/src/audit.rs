@@ -68,6 +68,8 @@ pub struct DirectionAudit {
     counts: FrameCounts,
     /// The piece since the last delimiter.
     piece: Vec<u8>,
+    /// Where a piece is un-stuffed (kept: no allocation per frame).
+    scratch: Vec<u8>,
 }
 
 impl DirectionAudit {
@@ -103,7 +105,9 @@ impl DirectionAudit {
         if self.piece.is_empty() {
             return;
         }
-        if frame_ok(&self.piece) {
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&self.piece);
+        if frame_ok(&mut self.scratch) {
             self.counts.accepted += 1;
         } else {
             self.counts.refused += 1;
@@ -112,10 +116,9 @@ impl DirectionAudit {
     }
 }
 
-/// A piece between delimiters is a good frame: it un-stuffs and its CRC matches.
-fn frame_ok(stuffed: &[u8]) -> bool {
-    let mut buf = stuffed.to_vec();
-    let Ok(n) = cobs::decode_in_place(&mut buf) else {
+/// A piece between delimiters is a good frame: it un-stuffs (in place) and its CRC matches.
+fn frame_ok(buf: &mut [u8]) -> bool {
+    let Ok(n) = cobs::decode_in_place(buf) else {
         return false;
     };
     let Some(payload) = buf.get(..n) else {

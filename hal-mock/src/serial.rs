@@ -309,14 +309,16 @@ impl Link {
     fn flush_pending(&mut self) {
         let spare = self.spare.pop().unwrap_or_default();
         let mut bytes = std::mem::replace(&mut self.pending, spare);
-        let original = self.audit.is_some().then(|| bytes.clone());
+        // the audit compares with what was written only where bits can flip
+        let original =
+            (self.audit.is_some() && self.config.bit_error_rate > 0.0).then(|| bytes.clone());
         if self.config.bit_error_rate > 0.0 {
             for b in bytes.iter_mut() {
                 *b = self.flip_bits(*b);
             }
         }
-        if let (Some(a), Some(o)) = (self.audit.as_mut(), original) {
-            let (n, bad) = damaged(&o, &bytes);
+        if let Some(a) = self.audit.as_mut() {
+            let (n, bad) = damaged(original.as_deref().unwrap_or(&bytes), &bytes);
             a[FROM_BOARD].sent(n, bad);
         }
         let byte_ns = self.byte_time_ns();

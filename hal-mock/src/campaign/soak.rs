@@ -274,7 +274,8 @@ pub fn soak(
     let accuracy_m = opts.article.positioner.linear_accuracy_m;
     let mut rec = Recorder::new(u64::MAX);
     let mut records = vec![FaultRecord::default(); plan.faults.len()];
-    let mut acked = vec![false; plan.faults.len()];
+    // the next fault to acknowledge (the faults are in time order)
+    let mut next_ack = 0usize;
     let mut spurious: Vec<(f64, String)> = Vec::new();
     let mut series = TimeSeries::new(&COLUMNS);
     let mut minute = [0.0f64; 3];
@@ -303,9 +304,9 @@ pub fn soak(
                 }
             }
         }
-        for (k, (t, _)) in plan.faults.iter().enumerate() {
-            if !acked[k] && t_scan >= t + ACK_AFTER_S {
-                acked[k] = true;
+        if let Some((t, _)) = plan.faults.get(next_ack) {
+            if t_scan >= t + ACK_AFTER_S {
+                next_ack += 1;
                 hil.src.acknowledge(FaultAck::ALL.interlock_mask);
             }
         }
@@ -354,9 +355,9 @@ pub fn soak(
             clean_s += dt_s;
         }
         rec.record(&hil, tracking);
-        let (ey, ez) = hil.plant.focus_error_vs_table_m();
-        let (ty, tz) = hil.plant.focus_error_m();
         if tracking {
+            let (ey, ez) = hil.plant.focus_error_vs_table_m();
+            let (ty, tz) = hil.plant.focus_error_m();
             minute[0] = minute[0].max(ey.abs());
             minute[1] = minute[1].max(ez.abs());
             minute[2] = minute[2].max(ty.hypot(tz));
@@ -417,20 +418,16 @@ pub fn soak(
     let focus_true_max = rec.focus_true_y.max_abs.max(rec.focus_true_z.max_abs);
     let detected = records.iter().filter(|r| r.detected).count();
     let recovered = records.iter().filter(|r| r.recovered).count();
-    let missed: Vec<String> = plan
-        .faults
-        .iter()
-        .zip(&records)
-        .filter(|(_, r)| !r.detected)
-        .map(|((t, c), _)| format!("{} at {:.0} s", c.name, t))
-        .collect();
-    let stuck: Vec<String> = plan
-        .faults
-        .iter()
-        .zip(&records)
-        .filter(|(_, r)| !r.recovered)
-        .map(|((t, c), _)| format!("{} at {:.0} s", c.name, t))
-        .collect();
+    // the faults whose record fails `ok`, named with their start
+    let faults_not = |ok: fn(&FaultRecord) -> bool| -> String {
+        plan.faults
+            .iter()
+            .zip(&records)
+            .filter(|(_, r)| !ok(r))
+            .map(|((t, c), _)| format!("{} at {t:.0} s", c.name))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
     let unaccounted: Vec<String> = directions
         .iter()
         .filter(|(_, c)| !c.accounted())
@@ -451,13 +448,14 @@ pub fn soak(
                 .collect::<Vec<_>>()
                 .join("; "),
         ),
-        Check::at_least("faults detected", detected as f64, n_faults).why(missed.join("; ")),
+        Check::at_least("faults detected", detected as f64, n_faults)
+            .why(faults_not(|r| r.detected)),
         Check::at_least(
             "faults recovered (auto again within their window)",
             recovered as f64,
             n_faults,
         )
-        .why(stuck.join("; ")),
+        .why(faults_not(|r| r.recovered)),
         Check::holds(
             "every lost or corrupted frame accounted for",
             unaccounted.is_empty(),
@@ -519,14 +517,8 @@ pub fn soak(
         .figure("frames_lost", total.lost)
         .figure("frames_corrupted", total.corrupted)
         .figure("frames_refused", total.refused)
-        .figure(
-            "frames_accounted",
-            if unaccounted.is_empty() {
-                total.destroyed()
-            } else {
-                total.missing().min(total.destroyed())
-            },
-        )
+        // where every direction is accounted for, the missing frames are the destroyed ones
+        .figure("frames_accounted", total.missing().min(total.destroyed()))
         .figure("links", Value::Object(links_json))
         .figure("motor_starts_per_hour", starts_per_hour)
         .figure("focus_error_max_m", focus_max)
