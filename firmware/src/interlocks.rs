@@ -14,8 +14,8 @@
 //! | 2 | `XDCR_FAULT` | ADC fault code; reading beyond travel ± margin; reading frozen for `stuck_scans` while driven (jack: speed demand ≥ `driven_speed_m_per_s`; rotation: ≥ 1/40 of its speed limit, 0.1 deg/s); rotation encoder off its home window while the home switch is actuated | safe, latched |
 //! | 3 | `FINAL_LIMIT` | a final-limit switch trips: latched on its rising edge, active while it is held | safe, latched; acknowledgeable from the scan after the edge even while held; then motion away from the switch only |
 //! | 4 | `FOLLOWING_ERR` | jack: over a window of driven scans the travel is below a fraction of the commanded travel; rotation: \|profile − angle\| above tolerance | safe, latched |
-//! | 5 | `SKEW_Y` | \|(y1 − y2) − commanded (y1 − y2)\| above tolerance | safe, latched |
-//! | 6 | `SKEW_Z` | spread of z1..z3 errors above tolerance | safe, latched |
+//! | 5 | `SKEW_Y` | \|(y1 − y2) − commanded (y1 − y2)\| above tolerance; in standby and auto also \|y1 − y2\| measured above `skew_abs_m` | safe, latched |
+//! | 6 | `SKEW_Z` | spread of z1..z3 errors above tolerance; in standby and auto also the measured spread above `skew_abs_m` | safe, latched |
 //! | 7 | `WATCHDOG` | gap between two scans longer than the watchdog time | safe, latched |
 //! | 8 | `SCAN_OVERRUN` | that many consecutive scans overran the period | safe, latched |
 //! | 16 | `PRE_LIMIT` | a pre-limit switch is tripped | no motion further in |

@@ -12,8 +12,9 @@
 //! an acknowledge that clears every latched bit; the controller then goes to `Off`. The SRC may
 //! request off, standby, manual or auto; a request is refused (and changes nothing) with
 //! [`ErrorCode::NotAllowedInMode`] from `Fault`, and with [`ErrorCode::InterlockActive`] into a
-//! driving mode while a drive is not ready or the e-stop is open, or into `Auto` before the
-//! first elevation sample.
+//! driving mode while a drive is not ready or the e-stop is open, into `Auto` before the
+//! first elevation sample, or into `Standby` or `Auto` while an axis is skewed beyond the
+//! absolute limit (`tolerances.skew_abs_m`): such an axis is taken back by jogs in `Manual`.
 
 use crate::protocol::ErrorCode;
 pub use crate::protocol::Mode;
@@ -25,6 +26,8 @@ pub struct Readiness {
     pub drives_ready: bool,
     /// The controller has an elevation estimate.
     pub elevation_valid: bool,
+    /// No axis's measured skew exceeds the absolute skew limit.
+    pub skew_within_limit: bool,
 }
 
 /// True in the modes whose drives are enabled.
@@ -39,6 +42,9 @@ pub fn request(current: Mode, wanted: Mode, ready: Readiness) -> Result<Mode, Er
         (_, Mode::Off) => Ok(Mode::Off),
         _ if !ready.drives_ready => Err(ErrorCode::InterlockActive),
         (_, Mode::Auto) if !ready.elevation_valid => Err(ErrorCode::InterlockActive),
+        (_, Mode::Standby | Mode::Auto) if !ready.skew_within_limit => {
+            Err(ErrorCode::InterlockActive)
+        }
         (_, w) => Ok(w),
     }
 }
@@ -50,6 +56,7 @@ mod tests {
     const READY: Readiness = Readiness {
         drives_ready: true,
         elevation_valid: true,
+        skew_within_limit: true,
     };
 
     #[test]
@@ -88,5 +95,17 @@ mod tests {
             request(Mode::Standby, Mode::Manual, no_elev),
             Ok(Mode::Manual)
         );
+        let racked = Readiness {
+            skew_within_limit: false,
+            ..READY
+        };
+        for m in [Mode::Standby, Mode::Auto] {
+            assert_eq!(
+                request(Mode::Off, m, racked),
+                Err(ErrorCode::InterlockActive)
+            );
+        }
+        assert_eq!(request(Mode::Off, Mode::Manual, racked), Ok(Mode::Manual));
+        assert_eq!(request(Mode::Auto, Mode::Off, racked), Ok(Mode::Off));
     }
 }

@@ -590,6 +590,161 @@ fn skew_z_ignores_an_equal_error_of_all_z_jacks() {
     b.assert_no_trip("all z jacks off by the same");
 }
 
+/// Settings whose absolute skew limit (snapped to the transducer grid) lies between the
+/// relative tolerance and twice it, so that a measured skew can pass it while the errors of
+/// the axis still agree; its word.
+fn absolute_skew_settings() -> (Settings, i32) {
+    let mut s = Settings::default();
+    let (raw, snapped) = jack_word(s.tolerances.skew_m * 3 / 2);
+    s.tolerances.skew_abs_m = snapped;
+    (s, raw)
+}
+
+#[test]
+fn skew_y_trips_in_standby_on_a_measured_skew_beyond_the_absolute_limit() {
+    // Standby holds the targets where the jacks were: a skew standing at entry is commanded,
+    // so the errors agree and only the absolute limit can see the axis rack further. (In auto
+    // the targets of an axis are equal, so there the relative check always trips first.)
+    let (s, raw) = absolute_skew_settings();
+    for (jack, sign) in [(Jack::Y1, 1), (Jack::Y2, 1), (Jack::Y1, -1)] {
+        let mut b = Bench::new(s);
+        b.frozen = [true; ADC_CHANNELS];
+        b.img.adc_raw[jack.index()] = sign * raw;
+        b.scan();
+        b.request_mode(Mode::Standby);
+        b.scans(2);
+        b.assert_no_trip("measured skew exactly the absolute limit");
+        // one LSB further: the errors differ by one LSB only, the measured skew is past it
+        b.img.adc_raw[jack.index()] = sign * (raw + 1);
+        b.scan();
+        b.assert_tripped(Interlocks::SKEW_Y, Axes::Y);
+    }
+}
+
+#[test]
+fn skew_z_trips_in_standby_on_a_measured_spread_beyond_the_absolute_limit() {
+    let (s, raw) = absolute_skew_settings();
+    for (hi, lo) in [
+        (Jack::Z1, Jack::Z3),
+        (Jack::Z2, Jack::Z1),
+        (Jack::Z3, Jack::Z2),
+    ] {
+        let mut b = Bench::new(s);
+        b.frozen = [true; ADC_CHANNELS];
+        b.img.adc_raw[hi.index()] = raw;
+        b.scan();
+        b.request_mode(Mode::Standby);
+        b.scans(2);
+        b.assert_no_trip("measured spread exactly the absolute limit");
+        b.img.adc_raw[lo.index()] = -1;
+        b.scan();
+        b.assert_tripped(Interlocks::SKEW_Z, Axes::Z);
+    }
+}
+
+#[test]
+fn a_measured_skew_beyond_the_absolute_limit_does_not_trip_in_manual() {
+    // Manual is where such a skew is jogged back: entered from off with y1 and z2 racked past
+    // the limit, it holds them there without a trip.
+    let (s, raw) = absolute_skew_settings();
+    let mut b = Bench::new(s);
+    b.frozen = [true; ADC_CHANNELS];
+    b.img.adc_raw[Jack::Y1.index()] = raw + 1;
+    b.img.adc_raw[Jack::Z2.index()] = -(raw + 1);
+    b.scan();
+    b.request_mode(Mode::Manual);
+    b.scans(5);
+    b.assert_no_trip("skew beyond the absolute limit, in manual");
+    assert_eq!(b.c.mode(), Mode::Manual);
+}
+
+#[test]
+fn standby_and_auto_are_refused_while_an_axis_is_skewed_beyond_the_absolute_limit() {
+    let s = Settings::default();
+    let (raw, snapped) = jack_word(s.tolerances.skew_abs_m);
+    let mut s = s;
+    s.tolerances.skew_abs_m = snapped;
+    for (jack, other) in [(Jack::Y2, Jack::Y1), (Jack::Z3, Jack::Z1)] {
+        let mut b = Bench::new(s);
+        b.frozen = [true; ADC_CHANNELS];
+        b.img.adc_raw[jack.index()] = raw + 1;
+        b.img.adc_raw[other.index()] = 0;
+        // in off the targets follow the readings; an elevation for auto
+        b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
+        for m in [Mode::Standby, Mode::Auto] {
+            assert_eq!(
+                b.try_mode(m),
+                Err(ErrorCode::InterlockActive),
+                "{m:?} with {jack:?} beyond the absolute skew limit"
+            );
+            assert_eq!(
+                b.c.mode(),
+                Mode::Off,
+                "a refused request changes nothing: {:?}",
+                b.c.interlocks()
+            );
+        }
+        b.request_mode(Mode::Manual);
+        b.request_mode(Mode::Off);
+        // exactly at the limit: allowed
+        b.img.adc_raw[jack.index()] = raw;
+        b.scan();
+        b.request_mode(Mode::Standby);
+        b.assert_no_trip("standby at the absolute skew limit");
+    }
+}
+
+#[test]
+fn a_jog_may_take_back_a_skew_beyond_the_tolerance_but_never_widen_it() {
+    let s = immediate_start(Settings::default());
+    for (jack, other, sign) in [
+        (Jack::Y1, Jack::Y2, 1),
+        (Jack::Y2, Jack::Y1, -1),
+        (Jack::Z2, Jack::Z1, 1),
+    ] {
+        let mut b = Bench::new(s);
+        // the jack ran on 5 mm (a broken coupling): manual holds it there
+        b.set_jack(jack.index(), Metres::from_f64(f64::from(sign) * 5e-3));
+        b.scan();
+        b.request_mode(Mode::Manual);
+        let t0 = b.c.jacks()[jack.index()].target_m;
+        let o0 = b.c.jacks()[other.index()].target_m;
+        // away from the others: refused target by target (the target does not move)
+        // (a jog is sent again every scan, as the SRC does: it stops after the SRC timeout)
+        for _ in 0..25 {
+            jog(&mut b, JogAxis::Jack(jack), sign as i16 * 500);
+            b.scan();
+        }
+        assert_eq!(
+            b.c.jacks()[jack.index()].target_m,
+            t0,
+            "{jack:?} jogged further apart"
+        );
+        // back towards them: allowed, down into the tolerance
+        for _ in 0..250 {
+            jog(&mut b, JogAxis::Jack(jack), -(sign as i16) * 1000);
+            b.scan();
+        }
+        let t = b.c.jacks()[jack.index()].target_m;
+        let spread = (t - o0).abs();
+        assert!(
+            spread <= s.tolerances.skew_m,
+            "{jack:?}: jogged back to {spread:?} from the others"
+        );
+        // ... and not past the tolerance on the other side
+        for _ in 0..250 {
+            jog(&mut b, JogAxis::Jack(jack), -(sign as i16) * 1000);
+            b.scan();
+        }
+        let t = b.c.jacks()[jack.index()].target_m;
+        assert!(
+            (t - o0).abs() <= s.tolerances.skew_m,
+            "{jack:?} past the others"
+        );
+        b.assert_no_trip("jogging a skew back");
+    }
+}
+
 // ---- WATCHDOG, SCAN_OVERRUN, OVERRUN --------------------------------------------------------
 
 #[test]

@@ -176,6 +176,8 @@ pub const KEYS: [Key; SETTINGS_WORDS] = [
         "from energising a jack's brake coil to driving its motor: the brake's release time plus margin; 0..=1e6"),
     key("brakes.settle_us", Int, "µs", E::Brakes,
         "a jack at rest this long after a move has its brake set; 0..=6e7"),
+    key("tolerances.skew_abs_m", Q24, "m", E::SkewTolerance,
+        "largest measured skew of an axis, whatever was commanded: trips in standby and auto, refuses those modes, manual jogs may only reduce it; skew_m..=0.05"),
 ];
 
 const STRUT_DOC: &str = "strut length pin to pin at zero travel, for the lean correction; \

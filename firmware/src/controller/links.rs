@@ -125,6 +125,7 @@ impl Controller {
             drives_ready: !a.intersects(Interlocks::DRIVE_FAULT | Interlocks::ESTOP)
                 && self.drives_all_ready,
             elevation_valid: self.elevation.is_some(),
+            skew_within_limit: self.skew_within_limit(),
         }
     }
 

@@ -27,7 +27,7 @@ pub const TYPE_SETTINGS_BEGIN: u8 = 0x30;
 pub const TYPE_SETTINGS_CHUNK: u8 = 0x31;
 /// Type byte of [`SettingsMessage::Commit`].
 pub const TYPE_SETTINGS_COMMIT: u8 = 0x32;
-/// Most words in one settings chunk (4 bytes each): 61 words are 8 chunks.
+/// Most words in one settings chunk (4 bytes each): 62 words are 8 chunks.
 pub const SETTINGS_CHUNK_WORDS: usize = 8;
 
 /// Most points in one table chunk (12 bytes each). Small on purpose: a chunk is decoded,

@@ -302,6 +302,13 @@ pub struct Tolerances {
     /// (y1 − y2; max − min of z1..z3). *Illustrative*: 1 mm, 20× the accuracy, far inside what
     /// the universal joints would have to absorb.
     pub skew_m: Metres,
+    /// Largest measured skew of an axis (|y1 − y2|; max − min of z1..z3) \[m] whatever was
+    /// commanded: the subreflector racked this far is not driven as an axis. In standby and
+    /// auto it trips `SKEW_Y`/`SKEW_Z`; a request into those modes is refused while it stands,
+    /// and in manual a jog may only reduce it. *Illustrative*: 2 mm, twice `skew_m`, the most
+    /// a jogged skew (≤ `skew_m`) plus an error spread just inside `skew_m` can reach; a jack
+    /// that ran on with its coupling broken (7 mm on the realistic plant) is beyond it.
+    pub skew_abs_m: Metres,
     /// A transducer reading further than this outside the soft travel limits is out of range
     /// (a broken or shorted transducer) \[m]. *Illustrative*: 20 mm, beyond the final limits.
     pub transducer_margin_m: Metres,
@@ -430,6 +437,7 @@ impl Default for Settings {
             },
             tolerances: Tolerances {
                 skew_m: const { Metres::lit("0.001") },
+                skew_abs_m: const { Metres::lit("0.002") },
                 transducer_margin_m: const { Metres::lit("0.02") },
                 driven_speed_m_per_s: const { MetresPerSecond::lit("0.0001") },
                 stuck_scans: 25,
@@ -505,7 +513,8 @@ pub enum SettingsError {
     /// `dac`: a zero factor, or full speed does not fit ±32767 counts.
     DacScaling = 11,
     /// `tolerances.skew_m` not in (0, 50 mm], or not above twice the deadband start (jacks
-    /// of one axis stopping at opposite edges of the deadband would trip it).
+    /// of one axis stopping at opposite edges of the deadband would trip it); or
+    /// `tolerances.skew_abs_m` not in [`skew_m`, 50 mm].
     SkewTolerance = 12,
     /// `tolerances.transducer_margin_m` not in (0, 0.1 m].
     TransducerMargin = 13,
@@ -614,13 +623,15 @@ fn travel_ok(l: &AxisLimits) -> bool {
 impl Settings {
     /// The product default with the article's literal deadband ([`DeadbandSettings::ARTICLE`]).
     /// Jacks of one axis may then stop anywhere within ±1.27 mm of a common target, so the
-    /// skew tolerance is widened to 3 mm (it must exceed twice the start threshold).
+    /// skew tolerance is widened to 3 mm (it must exceed twice the start threshold), and the
+    /// absolute skew limit with it to 6 mm.
     pub fn article_deadband() -> Self {
         let mut s = Self {
             deadband: DeadbandSettings::ARTICLE,
             ..Self::default()
         };
         s.tolerances.skew_m = const { Metres::lit("0.003") };
+        s.tolerances.skew_abs_m = const { Metres::lit("0.006") };
         s
     }
 
@@ -691,7 +702,9 @@ impl Settings {
         let t = &self.tolerances;
         check(
             in_range(t.skew_m, Metres::ZERO, const { Metres::lit("0.05") })
-                && t.skew_m > d.start_m * 2,
+                && t.skew_m > d.start_m * 2
+                && t.skew_abs_m >= t.skew_m
+                && t.skew_abs_m <= const { Metres::lit("0.05") },
             E::SkewTolerance,
         )?;
         check(
@@ -894,6 +907,17 @@ mod tests {
             deadband: DeadbandSettings::ARTICLE,
             ..Settings::default()
         };
+        assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
+
+        // the absolute skew limit: at least the relative tolerance, at most 50 mm
+        let mut s = Settings::default();
+        s.tolerances.skew_abs_m = s.tolerances.skew_m;
+        assert_eq!(s.validate(), Ok(()));
+        s.tolerances.skew_abs_m = s.tolerances.skew_m - Metres::from_bits(1);
+        assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
+        s.tolerances.skew_abs_m = Metres::lit("0.05");
+        assert_eq!(s.validate(), Ok(()));
+        s.tolerances.skew_abs_m = Metres::lit("0.05") + Metres::from_bits(1);
         assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
 
         let mut s = Settings::default();

@@ -14,12 +14,13 @@ use crate::units::{
 };
 
 /// Words in a settings download.
-pub const SETTINGS_WORDS: usize = 61;
+pub const SETTINGS_WORDS: usize = 62;
 /// The layout of [`SETTINGS_WORDS`] this firmware reads (the settings begin message names the
 /// layout it carries; any other is refused). Layout 2 appended the strut lengths and the
 /// feed-forward (words 50-54) to layout 1's 50 words; layout 3 the deadband's filter,
-/// persistence and noise, the tracking filter and the brakes (words 55-60).
-pub const SETTINGS_LAYOUT: u16 = 3;
+/// persistence and noise, the tracking filter and the brakes (words 55-60); layout 4 the
+/// absolute skew limit (word 61).
+pub const SETTINGS_LAYOUT: u16 = 4;
 
 /// The CRC of a download: the table's CRC-32/ISO-HDLC over the words' little-endian bytes in
 /// index order.
@@ -106,6 +107,7 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         i32::from(ff.tracking_filter_shift),
         u(b.release_delay_us),
         u(b.settle_us),
+        tol.skew_abs_m.to_bits(),
     ]
 }
 
@@ -118,7 +120,7 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     let m = Metres::from_bits;
     let deg = Degrees::from_bits;
     let dps = DegreesPerSecond::from_bits;
-    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv, db_k, db_n, db_sigma, ff_k, br_rel, br_set] =
+    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv, db_k, db_n, db_sigma, ff_k, br_rel, br_set, skew_abs] =
         *w;
     let mut s = Settings::default();
     s.geometry.torus_radius_m = m(g0);
@@ -144,6 +146,7 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     d.dac_full_scale_mv = u32_(dmv, E::DacScaling)?;
     let t = &mut s.tolerances;
     t.skew_m = m(skew);
+    t.skew_abs_m = m(skew_abs);
     t.transducer_margin_m = m(margin);
     t.driven_speed_m_per_s = MetresPerSecond::from_bits(driven);
     t.stuck_scans = u16_(stuck, E::StuckScans)?;

@@ -37,10 +37,13 @@ pub fn deadband(opts: &Options, progress: Progress<'_>) -> Result<Outcome, Scena
     let wall = Instant::now();
     let j = PoseAxis::Z.first_jack();
     // The article setting needs a wider skew tolerance (jacks of one axis may stop 2.54 mm
-    // apart): the firmware's own `Settings::article_deadband` widens it to 3 mm.
+    // apart): the firmware's own `Settings::article_deadband` widens it to 3 mm (and the
+    // absolute limit with it).
     let mut article = opts.settings;
     article.deadband = DeadbandSettings::ARTICLE;
-    article.tolerances.skew_m = Settings::article_deadband().tolerances.skew_m;
+    let wide = Settings::article_deadband().tolerances;
+    article.tolerances.skew_m = wide.skew_m;
+    article.tolerances.skew_abs_m = wide.skew_abs_m;
     let variants = [
         ("article", article),
         (

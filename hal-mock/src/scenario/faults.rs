@@ -13,6 +13,13 @@
 //! | 28 s | the SRC acknowledges all latched interlocks ([`ACK_AT_S`]); it then asks for auto again |
 //! | 50 s | end; the last 10 s must track within Table 1's 0.05 mm ([`END_S`]) |
 //!
+//! An axis left racked beyond `tolerances.skew_abs_m` (a jack that ran on with its coupling
+//! broken) is taken back after the acknowledge as the operator would ([`super::realign`]):
+//! manual, a jog, auto again. The run then ends [`RESUME_S`] after that request for auto,
+//! its last 10 s checked as above. A broken coupling's own jackscrew is outside the
+//! controller's reach (its brake is on the motor side of the coupling), so its run-on after
+//! the trip is reported (`run_on_m`), and "nothing moves" is judged on the other jacks.
+//!
 //! Safety faults (e-stop, drive fault, transducer faults, jam, broken coupling, a broken
 //! final-limit wire, scan overrun) must latch their interlock and put the outputs in the safe
 //! state (all DAC words 0, every enable off, every brake set) in the scan that latches it, and
@@ -31,6 +38,7 @@ use firmware::protocol::{Jog, JogAxis, Mode, SrcMessage};
 use plant_sim::assembly::{AssemblyInputs, LimitSwitch, JACKS};
 
 use super::manual::standing_hil;
+use super::realign::Realign;
 use super::record::interlock_names;
 use super::{Options, Outcome, Progress, ScenarioError};
 use crate::faults::{CabinetFault, FaultSchedule, HilFault, PlantFault};
@@ -47,6 +55,9 @@ pub const ACK_AT_S: f64 = 28.0;
 pub const END_S: f64 = 50.0;
 /// Start of the tracking check at the end \[s\].
 pub const RESUME_CHECK_FROM_S: f64 = 40.0;
+/// After a realignment, the run ends this long after auto was asked for again \[s\] (as
+/// after the acknowledge: 12 s to come back, 10 s checked).
+pub const RESUME_S: f64 = END_S - ACK_AT_S;
 
 /// Detection limit of a fault the input image shows directly \[s\]: detection times are counted
 /// from the first scan whose inputs were sampled with the fault acting, so such a fault must
@@ -276,6 +287,13 @@ struct CaseRecord {
     powered_while_tripped: u64,
     moved_while_tripped_m: f64,
     trip_pos: Option<[f64; JACKS]>,
+    /// The jack whose motion after the trip the controller cannot stop (a broken coupling's).
+    run_on_jack: Option<usize>,
+    /// Its largest motion from trip + 0.2 s to the acknowledge \[m\].
+    run_on_m: f64,
+    /// Start of the final tracking check \[s\] ([`RESUME_CHECK_FROM_S`], later after a
+    /// realignment).
+    resume_from_s: f64,
     hold_moved_m: f64,
     hold_ref: Option<[f64; JACKS]>,
     resume_err_m: f64,
@@ -286,8 +304,13 @@ struct CaseRecord {
 }
 
 impl CaseRecord {
-    fn new() -> Self {
+    fn new(case: &FaultCase) -> Self {
         Self {
+            run_on_jack: match case.fault {
+                HilFault::Plant(PlantFault::BrokenCoupling { jack }) => Some(jack),
+                _ => None,
+            },
+            resume_from_s: RESUME_CHECK_FROM_S,
             series: Some(TimeSeries::new(&[
                 "t_s",
                 "focus_error_y_m",
@@ -357,28 +380,40 @@ impl CaseRecord {
             self.onset_s = Some(hil.time_s());
         }
         let pos = hil.plant.jack_positions_m();
-        let widest = |reference: &mut Option<[f64; JACKS]>, worst: &mut f64| {
+        let run_on = self.run_on_jack;
+        // the largest motion from the reference on, of the jacks the controller holds, and of
+        // the run-on jack apart
+        let widest = |reference: &mut Option<[f64; JACKS]>, worst: &mut f64, own: &mut f64| {
             let r = *reference.get_or_insert(pos);
-            for (p, q) in pos.iter().zip(r) {
-                *worst = worst.max((p - q).abs());
+            for (i, (p, q)) in pos.iter().zip(r).enumerate() {
+                let w = if run_on == Some(i) {
+                    &mut *own
+                } else {
+                    &mut *worst
+                };
+                *w = w.max((p - q).abs());
             }
         };
         if let Some(hit) = self.first_hit_s {
             let settled = t_scan >= hit + 0.2;
             match case.expect {
-                Expect::Latch { .. } if settled && !acked => {
-                    widest(&mut self.trip_pos, &mut self.moved_while_tripped_m)
-                }
-                Expect::Inhibit { .. } if settled && t_scan < REPAIR_AT_S => {
-                    widest(&mut self.hold_ref, &mut self.hold_moved_m)
-                }
+                Expect::Latch { .. } if settled && !acked => widest(
+                    &mut self.trip_pos,
+                    &mut self.moved_while_tripped_m,
+                    &mut self.run_on_m,
+                ),
+                Expect::Inhibit { .. } if settled && t_scan < REPAIR_AT_S => widest(
+                    &mut self.hold_ref,
+                    &mut self.hold_moved_m,
+                    &mut self.run_on_m,
+                ),
                 _ => {}
             }
         }
         // Against the table's focus, as the track pass checks it (the survey's error is not
         // the controller's; for the ideal plant this is the true focus).
         let (ey, ez) = hil.plant.focus_error_vs_table_m();
-        if t_scan >= RESUME_CHECK_FROM_S {
+        if t_scan >= self.resume_from_s {
             self.resume_err_m = self.resume_err_m.max(ey.abs()).max(ez.abs());
         }
         if hil.scans().is_multiple_of(5) {
@@ -395,6 +430,15 @@ impl CaseRecord {
                     mode,
                 ]);
             }
+        }
+    }
+
+    /// The run now ends at `end_s`: the final tracking check covers its last 10 s.
+    fn end_at(&mut self, end_s: f64) {
+        let from = end_s - (END_S - RESUME_CHECK_FROM_S);
+        if from != self.resume_from_s {
+            self.resume_from_s = from;
+            self.resume_err_m = 0.0;
         }
     }
 
@@ -418,7 +462,11 @@ impl CaseRecord {
                     0.0,
                 ),
                 Check::at_most(
-                    "largest jack motion from trip + 0.2 s to acknowledge [m]",
+                    if self.run_on_jack.is_some() {
+                        "largest motion of the other jacks from trip + 0.2 s to acknowledge [m]"
+                    } else {
+                        "largest jack motion from trip + 0.2 s to acknowledge [m]"
+                    },
                     self.moved_while_tripped_m,
                     2.0e-6,
                 ),
@@ -557,13 +605,23 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
             .map_err(ScenarioError::Fault)?,
     );
 
-    let mut rec = CaseRecord::new();
+    let mut rec = CaseRecord::new(case);
     let mut acked = false;
-    while hil.time_s() < END_S {
+    let mut end_s = END_S;
+    // After the acknowledge an axis left racked (a jack that ran on) is jogged back by hand.
+    let mut realign = Realign::new(&opts.settings, Mode::Auto);
+    while hil.time_s() < end_s {
         let t_scan = hil.time_s();
         if !acked && t_scan >= ACK_AT_S {
             acked = true;
             hil.src.acknowledge(FaultAck::ALL.interlock_mask);
+        }
+        if acked {
+            realign.tick(&mut hil.src, hil.controller.table().active());
+            if let Some(t) = realign.resumed_at_s(t_scan) {
+                end_s = end_s.max(t + RESUME_S);
+                rec.end_at(end_s);
+            }
         }
         rec.before_scan(&hil, t_scan);
         hil.step()?;
@@ -587,7 +645,9 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         .figure("final_limit_violations", violations as u64)
         .figure("src_retries", hil.src.stats().retries)
         .figure("watchdog_trips", hil.watchdog_trips())
-        .figure("reboots", hil.reboots());
+        .figure("reboots", hil.reboots())
+        .figure("axes_realigned", u64::from(realign.realigned()))
+        .figure("run_on_m", rec.run_on_jack.map(|_| rec.run_on_m));
     out.interlocks = std::mem::take(&mut rec.events);
     if let Some(series) = rec.series.take() {
         out.series.push(("fault".into(), series));

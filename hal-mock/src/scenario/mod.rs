@@ -15,6 +15,7 @@ pub mod faults;
 pub mod feed_change;
 pub mod manual;
 pub mod outcome;
+pub mod realign;
 pub mod record;
 pub mod steps;
 pub mod track;

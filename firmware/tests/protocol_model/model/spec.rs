@@ -159,11 +159,11 @@ pub mod code {
 }
 
 /// §10: words in a settings download, most words in one chunk, the one layout.
-pub const SETTINGS_WORDS: usize = 61;
+pub const SETTINGS_WORDS: usize = 62;
 /// §10: most words in one settings chunk.
 pub const SETTINGS_CHUNK_WORDS: u8 = 8;
 /// §10: the settings layout the begin must name.
-pub const SETTINGS_LAYOUT: u16 = 3;
+pub const SETTINGS_LAYOUT: u16 = 4;
 /// `brakes.release_delay_us` = 100 ms: a jack's brake output is on this many scans before
 /// its DAC word may leave 0 (§10, `brakes`).
 pub const BRAKE_RELEASE_SCANS: u32 = 5;
