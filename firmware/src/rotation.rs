@@ -22,7 +22,44 @@
 //! profile speed A gets `+preload` and B `−preload` on top: they push the ring gear from both
 //! sides and the backlash is held closed. Above `preload_zero_above_deg_per_s` both drive the
 //! same way without bias; in between the bias fades linearly with speed, so the change is
-//! continuous.
+//! continuous. The defaults keep the full preload at every speed the profile reaches (full up
+//! to the 4 deg/s speed limit, zero only above 5 deg/s): A pushes and B holds back through a
+//! slew as at rest.
+//!
+//! # How much preload
+//! The bias is a rate-command difference; the drives' rate loops are proportional
+//! (`Va = Ka·(r − k_res·ω)`, Table 4), so at the speed the two share it adds `±ΔI = Ka·g·b/Ra`
+//! to the armature currents whatever that speed (`b` the bias in volts, `g` = 3600 r/min per
+//! 8 V = 47.12 rad/s per volt, the resolver scale). The two pinions carry the ring's load `L`
+//! between them, `T_A,B = L/2 ± N·(Kt·ΔI − T_f)` at the ring, and each stays on its own flank
+//! while `N·(Kt·ΔI − T_f) > |L|/2` (`T_f` the motor's stiction: a stalled shaft's worst case).
+//! The largest ring load of the plant (`plant-sim` `assembly/rotation.rs`, numbers from
+//! `assembly.toml` `[rotation]` and the article's tables), all in one direction:
+//!
+//! | load on the ring | value | source |
+//! |---|---|---|
+//! | disturbance (wind, cable wrap), `T0 + T1` | 0 + 1500 N m | `assembly.toml` |
+//! | ring bearing Coulomb friction | 300 N m | `assembly.toml` |
+//! | viscous friction at 4 deg/s | 2000 N m s/rad · 0.0698 rad/s = 140 N m | `assembly.toml`, Table 1 |
+//! | inertia at 1 deg/s² | 50,400 kg m² · 0.01745 rad/s² = 880 N m | Table 1 |
+//! | `L` | 2819 N m | |
+//!
+//! With a margin of 1.5 on `L` (the profile's corners excite the ~30 Hz motor-on-mesh mode,
+//! the P term adds to the profile's acceleration while the ring lags, and gains scatter
+//! between drives) each motor adds `1.5·2819/(2·4000) + 0.1` = 0.629 N m, i.e.
+//! ΔI = 0.629/0.85 = 0.740 A (N = 4000, `gear_ratio`; `T_f` 0.1 N m and Kt 0.85 N m/A,
+//! Table 2). A stalled rate loop gives `Ka·g/Ra` = 0.45 · 47.12 / 2.48 = 8.55 A per volt
+//! (Tables 2 and 4), so `b` = 86.5 mV = 283.4 counts at 10 V / 32768 a count: the default
+//! [`crate::settings::ROTATION_PRELOAD_COUNTS`] = 284. The motors' own inertia, damping and
+//! friction are common to A and B and never pass through the mesh. The plant's check
+//! (`plant-sim`, `sized_preload_keeps_the_backlash_closed_through_a_slew`) finds the pinions
+//! part only below about 0.55 of this bias, so the margin is real but not wasteful.
+//!
+//! Kept at full speed: the fastest command (1.25 · 4 deg/s = 24,272 counts, 7.41 V) plus 284
+//! counts is 7.49 V, 8,211 counts inside ±10 V and far from the 11.76 A current limit (each
+//! drive carries at most 0.74 A of bias plus 0.59 A of its share of `L`, stiction, damping and
+//! inertia). Mean current per drive on the default track pass: 4.09 A with the former 1638
+//! counts (0.5 V), 0.8 A with 284.
 //!
 //! Formats ([`crate::units`]): angles `I16F16` deg (15.3 µdeg), speeds `I16F16` deg/s, the
 //! braking curve in deg²/s²; `v·T` uses the Q32 scan period (no division in the scan); the
@@ -376,14 +413,68 @@ mod tests {
     }
 
     #[test]
-    fn test_antibacklash_preload_at_rest_same_way_at_speed_and_continuous() {
+    fn test_antibacklash_preload_held_at_every_profile_speed() {
         let g = gains();
-        // At rest: A and B opposed by the full preload.
-        assert_eq!(g.preload_counts(DegreesPerSecond::ZERO), 1638);
+        let full = crate::settings::ROTATION_PRELOAD_COUNTS;
+        // The sized bias (module docs): 86.5 mV = 283.4 counts, rounded up.
+        assert_eq!(full, 284);
+        // Full at rest and at every speed up to the 4 deg/s limit, either way.
+        for v in [0.0, 0.4, 1.2, -3.0, 4.0, -4.0] {
+            assert_eq!(
+                g.preload_counts(DegreesPerSecond::from_f64(v)),
+                full,
+                "{v} deg/s"
+            );
+        }
+        // Above the limit (never reached by the default profile) it fades to zero at 5 deg/s.
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(4.5)), full / 2);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(5.0)), 0);
+        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(-6.0)), 0);
+        // At rest with no error: A pushes +, B pushes −.
+        let mut r = Rotation::default();
+        let out = r.step(&g, Degrees::ZERO, Inhibit::default());
+        assert_eq!((out.dac_a, out.dac_b), (full, -full));
+        // Through a whole 120° slew A stays `2·preload` above B: A pushes, B holds back.
+        let mut r = Rotation::default();
+        r.command(&g, deg(120.0), 3);
+        let mut fastest = RotationOutput::default();
+        let mut scans = 0;
+        while !r.in_position(&g, r.profile_deg()) {
+            let m = r.profile_deg();
+            let out = r.step(&g, m, Inhibit::default());
+            assert_eq!(
+                i32::from(out.dac_a) - i32::from(out.dac_b),
+                2 * i32::from(full),
+                "scan {scans}"
+            );
+            if out.dac_a > fastest.dac_a {
+                fastest = out;
+            }
+            scans += 1;
+            assert!(scans < 5000);
+        }
+        // 4 deg/s profile plus the P term on the profile's advance in this scan (0.08 deg ×
+        // 5 1/s): 4.4 deg/s ≈ 6.52 V (21,360 counts), plus the preload on A, inside the 5 deg/s
+        // command clamp and far from full scale.
+        assert!(
+            (21_340 + 284..=21_380 + 284).contains(&fastest.dac_a),
+            "4.4 deg/s ≈ 6.52 V plus 284: {}",
+            fastest.dac_a
+        );
+    }
+
+    /// A set-up that wants the bias gone at speed still gets the continuous fade.
+    #[test]
+    fn test_antibacklash_fade_is_continuous() {
+        let mut s = Settings::default();
+        s.rotation.preload_counts = 1638;
+        s.rotation.preload_full_below_deg_per_s = DegreesPerSecond::from_f64(0.5);
+        s.rotation.preload_zero_above_deg_per_s = DegreesPerSecond::from_f64(1.0);
+        let period = s.position_loop.scan_period().unwrap();
+        let g = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
         assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(0.4)), 1638);
         assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(1.2)), 0);
-        assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(-3.0)), 0);
-        // Continuous: no jump larger than the fade slope allows between neighbouring speeds.
+        // No jump larger than the fade slope allows between neighbouring speeds.
         let mut prev = g.preload_counts(DegreesPerSecond::ZERO);
         for i in 1..=2000 {
             let v = DegreesPerSecond::from_f64(f64::from(i) * 0.001);
@@ -392,26 +483,6 @@ mod tests {
             assert!(b <= prev);
             prev = b;
         }
-        // At rest with no error: A pushes +, B pushes −.
-        let mut r = Rotation::default();
-        let out = r.step(&g, Degrees::ZERO, Inhibit::default());
-        assert_eq!((out.dac_a, out.dac_b), (1638, -1638));
-        // At full speed both drive the same way.
-        let mut r = Rotation::default();
-        r.command(&g, deg(120.0), 3);
-        let mut out = RotationOutput::default();
-        for _ in 0..400 {
-            let m = r.profile_deg();
-            out = r.step(&g, m, Inhibit::default());
-        }
-        assert_eq!(out.dac_a, out.dac_b);
-        // 4 deg/s profile plus the P term on the profile's advance in this scan (0.08 deg ×
-        // 5 1/s): 4.4 deg/s ≈ 6.52 V, inside the 5 deg/s command clamp.
-        assert!(
-            (21_340..=21_380).contains(&out.dac_a),
-            "4.4 deg/s ≈ 6.52 V: {}",
-            out.dac_a
-        );
     }
 
     /// Steps an ideal axis (measured = profile) until it is at rest on its target; asserts the

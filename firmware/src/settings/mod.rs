@@ -47,6 +47,12 @@ pub const ROTATION_SPEED_LIMIT_DEG_PER_S: DegreesPerSecond = DegreesPerSecond::l
 pub const ROTATION_ACCEL_DEG_PER_S2: DegreesPerSecondSquared = DegreesPerSecondSquared::lit("1");
 /// Rotation accuracy, Table 1: 0.0022 deg.
 pub const ROTATION_ACCURACY_DEG: Degrees = Degrees::lit("0.0022");
+/// Anti-backlash preload of the rotation pair [DAC counts]: the bias that keeps both pinions
+/// on opposite flanks against the plant's largest ring load with a margin of 1.5 (Table 1's
+/// inertia, speed and acceleration, Table 2's motor, `assembly.toml` `[rotation]`; derivation
+/// in [`crate::rotation`], and in [`RotationSettings::preload_counts`]). 86.5 mV = 283.4
+/// counts, rounded up. `hal-mock`'s tests recompute it from the plant's parameter files.
+pub const ROTATION_PRELOAD_COUNTS: i16 = 284;
 /// Linear position accuracy, Table 1: 0.00005 m (0.002 in.).
 pub const LINEAR_ACCURACY_M: Metres = Metres::lit("0.00005");
 /// The article's deadband (§II): the SRDC drives only when the error exceeds 0.00127 m.
@@ -354,13 +360,24 @@ pub struct RotationSettings {
     /// `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)` = 4854.5 counts per deg/s
     /// (1.48 V per deg/s): 4 deg/s is 5.93 V, inside ±10 V.
     pub gear_ratio: u32,
-    /// Anti-backlash preload: drive A is biased by +this, drive B by −this [DAC counts] at rest.
-    /// *Illustrative*: 1638 counts = 0.5 V.
+    /// Anti-backlash preload: drive A is biased by +this, drive B by −this [DAC counts].
+    /// Default 284 counts (86.7 mV), sized from the plant (derivation in
+    /// [`crate::rotation`], "How much preload"): both pinions stay on opposite flanks while
+    /// each drive's bias torque exceeds half the ring's largest load,
+    /// `N·(Kt·ΔI − T_f) > L/2`. `L` = 1500 N m disturbance + 300 N m Coulomb + 140 N m viscous
+    /// at 4 deg/s + 880 N m of inertia (Table 1: 50,400 kg m² at 1 deg/s²) = 2819 N m; with a
+    /// margin of 1.5, N = 4000, `T_f` = 0.1 N m and Kt = 0.85 N m/A (Table 2): ΔI = 0.740 A;
+    /// a stalled rate loop gives `Ka·g/Ra` = 0.45 · 47.12 / 2.48 = 8.55 A per volt (Tables 2
+    /// and 4, the resolver's 3600 r/min per 8 V): 86.5 mV = 283.4 → 284 counts
+    /// (10 V / 32768 a count). Was 1638 (0.5 V, 4.27 A a drive, 78 % of the continuous rating).
     pub preload_counts: i16,
-    /// Full preload below this profile speed [deg/s]. *Illustrative*: 0.5.
+    /// Full preload at and below this profile speed [deg/s]. Default 4 = the speed limit, so
+    /// the preload is kept through every slew (the profile never runs faster): the fastest
+    /// command, 5 deg/s (24,272 counts), plus 284 counts leaves 8,211 counts to ±10 V.
     pub preload_full_below_deg_per_s: DegreesPerSecond,
     /// No preload above this profile speed [deg/s] (linear, continuous fade in between).
-    /// *Illustrative*: 1.0.
+    /// Default 5, above anything the default profile reaches (the fade is there for a
+    /// set-up that wants it).
     pub preload_zero_above_deg_per_s: DegreesPerSecond,
     /// Largest allowed |profile − measured| \[deg]. *Illustrative*: 2°.
     pub following_tolerance_deg: Degrees,
@@ -454,9 +471,9 @@ impl Default for Settings {
                 in_position_deg: ROTATION_ACCURACY_DEG,
                 kp_per_s: const { PerSecond::lit("5") },
                 gear_ratio: 4000,
-                preload_counts: 1638,
-                preload_full_below_deg_per_s: const { DegreesPerSecond::lit("0.5") },
-                preload_zero_above_deg_per_s: const { DegreesPerSecond::lit("1") },
+                preload_counts: ROTATION_PRELOAD_COUNTS,
+                preload_full_below_deg_per_s: ROTATION_SPEED_LIMIT_DEG_PER_S,
+                preload_zero_above_deg_per_s: const { DegreesPerSecond::lit("5") },
                 following_tolerance_deg: const { Degrees::lit("2") },
                 transducer_margin_deg: const { Degrees::lit("5") },
                 home_deg: Degrees::ZERO,

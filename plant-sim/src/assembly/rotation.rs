@@ -21,15 +21,105 @@
 //! preload: a rate-command difference, which a stalled rate loop turns into torque), each
 //! pinion stays on its own flank and the ring is held from both sides.
 //!
+//! # How much preload ([`preload_sizing`])
+//! With both pinions in contact the two drives carry the ring's load `L` between them and the
+//! bias only moves torque from one to the other: a rate loop is proportional (the amplifier's
+//! `Va = Ka·(r − k_res·ω)`), so at the shared speed the bias `±b` volts adds `±ΔI = Ka·g·b/Ra`
+//! to each armature current (`g` the DAC's rad/s per volt), whatever the speed, and the mesh
+//! torques are `T_A,B = L/2 ± N·(Kt·ΔI − T_f)` (`T_f`: the motor's stiction, the worst case of
+//! a stalled shaft; when both turn it is common and drops out). Both pinions stay on their own
+//! flanks while `N·(Kt·ΔI − T_f) > |L|/2`. The largest `|L|` this plant puts on the ring is the
+//! disturbance amplitude plus the ring's Coulomb friction, its viscous friction at Table 1's
+//! 4 deg/s and its inertia (Table 1, 50,400 kg m²) at Table 1's 1 deg/s², all in the same
+//! direction. The motors' own inertia, damping and friction are common to both drives and never
+//! pass through the mesh. Nothing else acts about z here: the realistic profile's wind and
+//! centre-of-gravity offset load the jacks only.
+//!
 //! Integration: semi-implicit Euler at `rotation_substep_s`; contact torques from the state at
 //! the start of the sub-step, then speeds (friction never reversing motion within a step),
 //! then angles.
 
 use std::f64::consts::PI;
 
-use super::config::RotationParams;
+use super::config::{AssemblyParams, RotationParams};
 use super::limits::AxisLimits;
 use super::motor::{coulomb_step, current_decay, MotorConsts, MotorDrive, MotorState};
+use crate::params::Params;
+
+/// Margin of [`preload_sizing`] on the largest ring load: 1.5, for what the static sum leaves
+/// out (the profile's corners excite the ~30 Hz motor-on-mesh mode, the position loop's P term
+/// adds to the profile's acceleration while the ring lags, and amplifier gains scatter by ±5 %
+/// between drives, `[realistic.spread]`).
+pub const PRELOAD_MARGIN: f64 = 1.5;
+
+/// The anti-backlash bias that keeps both pinions on opposite flanks, derived from the plant's
+/// numbers ([module docs](self)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreloadSizing {
+    /// Largest disturbance torque on the ring, `|T0| + T1` [N m] (`assembly.toml` `[rotation]`).
+    pub disturbance_n_m: f64,
+    /// Ring Coulomb friction [N m] (`assembly.toml`).
+    pub coulomb_n_m: f64,
+    /// Ring viscous friction at the top speed [N m].
+    pub viscous_n_m: f64,
+    /// Ring inertia (Table 1) times the profile's acceleration [N m].
+    pub inertia_n_m: f64,
+    /// The largest load on the two pinions together, the sum of the four [N m].
+    pub load_n_m: f64,
+    /// The margin on the load.
+    pub margin: f64,
+    /// Bias torque each motor must add over its share of the load: `margin·L/(2N) + T_f` [N m].
+    pub motor_torque_n_m: f64,
+    /// The bias current of each drive, `motor_torque / Kt` \[A\].
+    pub current_a: f64,
+    /// Stall current per volt of rate command, `Ka·g/Ra` [A/V].
+    pub amps_per_volt: f64,
+    /// The bias as a rate-command difference \[V\] (A gets `+`, B `−`).
+    pub command_v: f64,
+    /// The largest common (load-sharing) current of each drive: its half of `L` unmargined, its
+    /// stiction, damping at top speed and inertia at the acceleration \[A\]. A drive's |current|
+    /// never exceeds `current_a + common_current_a` while the pinions stay in contact.
+    pub common_current_a: f64,
+}
+
+/// Sizes the anti-backlash bias for a ring driven at up to `speed_deg_per_s` and
+/// `accel_deg_per_s2` with `margin` on the load (the controller's limits: Table 1's 4 deg/s and
+/// 1 deg/s², [`PRELOAD_MARGIN`]).
+pub fn preload_sizing(
+    article: &Params,
+    assembly: &AssemblyParams,
+    speed_deg_per_s: f64,
+    accel_deg_per_s2: f64,
+    margin: f64,
+) -> PreloadSizing {
+    let r = &assembly.rotation;
+    let m = MotorConsts::new(article, assembly);
+    let d = &m.drive;
+    let (w, a) = (speed_deg_per_s.to_radians(), accel_deg_per_s2.to_radians());
+    let disturbance_n_m = r.disturbance_constant_n_m.abs() + r.disturbance_amplitude_n_m.abs();
+    let coulomb_n_m = r.coulomb_friction_n_m;
+    let viscous_n_m = r.viscous_friction_n_m_s_per_rad * w;
+    let inertia_n_m = article.positioner.inertia_z_kg_m2 * a;
+    let load_n_m = disturbance_n_m + coulomb_n_m + viscous_n_m + inertia_n_m;
+    let n = r.gear_ratio;
+    let motor_torque_n_m = margin * load_n_m / (2.0 * n) + m.friction_n_m;
+    let current_a = motor_torque_n_m / d.kt;
+    let amps_per_volt = d.ka * d.dac_rad_per_s_per_v / d.ra;
+    let common_n_m = load_n_m / (2.0 * n) + m.friction_n_m + d.dm * w * n + d.je * a * n;
+    PreloadSizing {
+        disturbance_n_m,
+        coulomb_n_m,
+        viscous_n_m,
+        inertia_n_m,
+        load_n_m,
+        margin,
+        motor_torque_n_m,
+        current_a,
+        amps_per_volt,
+        command_v: current_a / amps_per_volt,
+        common_current_a: common_n_m / d.kt,
+    }
+}
 
 /// Inputs of one rotation drive for a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -348,6 +438,104 @@ mod tests {
         println!("holding error p-p: preload off {off:.5} deg, on {on:.5} deg");
         assert!(off > 0.8 * backlash, "preload off: {off} deg p-p");
         assert!(on < 0.3 * backlash, "preload on: {on} deg p-p");
+    }
+
+    /// The sized bias as the controller writes it and the plant's limits (Table 1).
+    fn sizing(p: &AssemblyParams) -> PreloadSizing {
+        let a = Params::article();
+        preload_sizing(
+            &a,
+            p,
+            a.positioner.rotation_speed_max_deg_per_s,
+            a.positioner.rotation_acceleration_min_deg_per_s2,
+            PRELOAD_MARGIN,
+        )
+    }
+
+    #[test]
+    fn preload_sizing_numbers() {
+        let s = sizing(&AssemblyParams::builtin());
+        // 1500 + 300 + 2000·0.0698 + 50,400·0.01745 N m
+        assert!((s.load_n_m - 2819.27).abs() < 0.01, "{}", s.load_n_m);
+        // 1.5·2819.27/8000 + 0.1 = 0.6286 N m, /0.85 = 0.7395 A, /8.5507 A/V = 0.0865 V
+        assert!((s.current_a - 0.7395).abs() < 1e-4, "{}", s.current_a);
+        assert!(
+            (s.amps_per_volt - 8.5507).abs() < 1e-4,
+            "{}",
+            s.amps_per_volt
+        );
+        assert!((s.command_v - 0.08649).abs() < 1e-5, "{}", s.command_v);
+    }
+
+    /// What a feed change of `move_deg` does to the pinions: the controller's scheme
+    /// (firmware `rotation.rs`: a trapezoid at Table 1's 4 deg/s and 1 deg/s², the rate demand
+    /// its speed plus 5 1/s times the lag, clamped to 1.25 × 4 deg/s, drive A `+bias_v` and B
+    /// `−bias_v`) at 50 Hz, then 10 s of holding, the plant checked at every sub-step.
+    /// Returns the sub-steps with a pinion off its own flank (A not pushing +, or B not
+    /// pushing −), the largest holding error after the move \[deg\] and the mean |current| of
+    /// each drive \[A\].
+    fn slew(bias_v: f64, move_deg: f64) -> (usize, f64, [f64; 2]) {
+        let p = AssemblyParams::builtin();
+        let article = Params::article();
+        let mut r = axis(&p);
+        let (v_max, acc) = (4.0, 1.0);
+        let volts_per_deg_per_s =
+            p.rotation.gear_ratio * 1f64.to_radians() / article.hil.dac_rad_per_s_per_v;
+        let (mut pos, mut speed) = (0.0f64, 0.0f64);
+        let (mut open, mut hold_max) = (0, 0.0f64);
+        let mut amps = [0.0; 2];
+        let mut n = 0.0;
+        let h = r.substep_s();
+        let per_scan = (0.02 / h).round() as usize;
+        // 2 s at rest first: the pinions start centred in their play and the bias closes it.
+        let start = 2.0;
+        let end = start + move_deg / v_max + v_max / acc + 20.0;
+        let mut t = 0.0;
+        while t < end {
+            // the profile: the largest speed that can still stop on the target
+            let d = if t < start { 0.0 } else { move_deg - pos };
+            let reach = (2.0 * acc * d.abs()).sqrt().min(v_max) * d.signum();
+            speed = reach.clamp(speed - acc * 0.02, speed + acc * 0.02);
+            pos += speed * 0.02;
+            let cmd = (speed + 5.0 * (pos - r.angle_deg())).clamp(-1.25 * v_max, 1.25 * v_max);
+            let mut inputs = both(cmd * volts_per_deg_per_s);
+            inputs[0].command_v += bias_v;
+            inputs[1].command_v -= bias_v;
+            for _ in 0..per_scan {
+                r.step(t, h, &inputs);
+                t += h;
+                let [a, b] = r.mesh_torques_n_m();
+                if t > 1.0 && (a <= 0.0 || b >= 0.0) {
+                    open += 1;
+                }
+                for (s, d) in amps.iter_mut().zip(&r.drives) {
+                    *s += d.current_a.abs();
+                }
+                n += 1.0;
+            }
+            if t > end - 10.0 {
+                hold_max = hold_max.max((r.angle_deg() - move_deg).abs());
+            }
+        }
+        (open, hold_max, amps.map(|s| s / n))
+    }
+
+    #[test]
+    fn sized_preload_keeps_the_backlash_closed_through_a_slew() {
+        let s = sizing(&AssemblyParams::builtin());
+        let (open, hold, amps) = slew(s.command_v, 60.0);
+        println!(
+            "sized {:.4} V: {open} open sub-steps, hold {hold:.5} deg, {amps:?} A",
+            s.command_v
+        );
+        assert_eq!(open, 0, "a pinion left its flank");
+        assert!(hold < 0.0022, "holding error {hold} deg");
+        for i in amps {
+            assert!(i <= s.current_a + s.common_current_a, "mean {i} A");
+        }
+        // The sizing is not idle: half of it without the margin opens the backlash.
+        let (open, _, _) = slew(0.5 * s.command_v / s.margin, 60.0);
+        assert!(open > 0, "half the unmargined bias still held");
     }
 
     #[test]
