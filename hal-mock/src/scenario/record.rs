@@ -95,6 +95,11 @@ pub struct Recorder {
     current_sum_a: [f64; DRIVES],
     /// Scans inside the measurement window.
     pub window_scans: u64,
+    /// Scans inside the measurement window with the rotation backlash open: a pinion off its
+    /// own flank at the end of the scan (A's mesh torque on the ring not positive, or B's not
+    /// negative; [`plant_sim::assembly::RotationAxis::mesh_torques_n_m`]). Zero while the
+    /// anti-backlash preload holds the ring from both sides.
+    pub backlash_open_scans: u64,
     /// Servo error per jack over the measurement window in auto mode: the controller's
     /// reference minus the transducer's reading without its noise and quantisation
     /// ([`plant_sim::assembly::Assembly::jack_readings_noise_free_m`]) \[m\]: how well the
@@ -160,6 +165,7 @@ impl Recorder {
             peak_current_a: [0.0; DRIVES],
             current_sum_a: [0.0; DRIVES],
             window_scans: 0,
+            backlash_open_scans: 0,
             servo_error: [Stat::default(); JACKS],
             interlocks: Vec::new(),
             series: TimeSeries::new(&COLUMNS),
@@ -269,6 +275,10 @@ impl Recorder {
         }
         if in_window {
             self.window_scans += 1;
+            let [a, b] = plant.rotation().mesh_torques_n_m();
+            if a <= 0.0 || b >= 0.0 {
+                self.backlash_open_scans += 1;
+            }
             for (s, i) in self.current_sum_a.iter_mut().zip(currents) {
                 *s += i.abs();
             }

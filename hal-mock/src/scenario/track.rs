@@ -365,6 +365,7 @@ pub fn track_pass(
         .figure("peak_current_a", named(&rec.peak_current_a))
         .figure("mean_current_a", named(&rec.mean_current_a()))
         .figure("rotation_hold_max_deg", rot_hold_max_deg)
+        .figure("rotation_backlash_open_scans", rec.backlash_open_scans)
         .figure("feed_start", plan.feed_start)
         .figure("feed_target", final_feed)
         .figure("feed_change_at_s", plan.feed_change.map(|f| f.at_s))

@@ -77,8 +77,9 @@ pub struct PreloadSizing {
     /// The bias as a rate-command difference \[V\] (A gets `+`, B `−`).
     pub command_v: f64,
     /// The largest common (load-sharing) current of each drive: its half of `L` unmargined, its
-    /// stiction, damping at top speed and inertia at the acceleration \[A\]. A drive's |current|
-    /// never exceeds `current_a + common_current_a` while the pinions stay in contact.
+    /// stiction, damping at top speed and inertia at the acceleration \[A\]. Quasi-statically a
+    /// drive's |current| stays below `current_a + common_current_a` (the profile's corners and
+    /// a brake's release go beyond it for a few scans), so its mean over a pass does too.
     pub common_current_a: f64,
 }
 
