@@ -10,6 +10,10 @@ fn the_example_profile_and_table_run_and_pass() {
     let out = std::env::temp_dir().join(format!("srp-example-{}", std::process::id()));
     let r = Command::new(env!("CARGO_BIN_EXE_srp"))
         .arg("track")
+        // The example table is the article's focus curve: it is the truth of the ideal plant.
+        // On the realistic plant a table comes from its survey (`hal-mock/src/survey.rs`);
+        // a table from elsewhere is off by the structure's sag (about 0.5 mm), as on an antenna.
+        .args(["--plant", "ideal"])
         .arg("--profile")
         .arg(root.join("examples/elevation_profile.csv"))
         .arg("--table")
@@ -79,6 +83,10 @@ fn a_bad_profile_names_the_option_and_the_line() {
     std::fs::write(&f, "t_s,elevation_deg\n0,10\n10,15\n").unwrap();
     let r = Command::new(env!("CARGO_BIN_EXE_srp"))
         .arg("track")
+        // The example table is the article's focus curve: it is the truth of the ideal plant.
+        // On the realistic plant a table comes from its survey (`hal-mock/src/survey.rs`);
+        // a table from elsewhere is off by the structure's sag (about 0.5 mm), as on an antenna.
+        .args(["--plant", "ideal"])
         .arg("--profile")
         .arg(&f)
         .arg("--out")

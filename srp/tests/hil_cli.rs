@@ -59,7 +59,7 @@ fn track_with_defaults_passes_and_prints_the_summary_keys() {
     }
     assert_eq!(v["scenario"], "track");
     assert_eq!(v["passed"], true);
-    assert_eq!(v["plant"], "ideal", "ideal stays the default plant");
+    assert_eq!(v["plant"], "realistic", "realistic is the default plant");
     assert!(v["focus_error_max_m"].as_f64().unwrap() <= 0.00005);
     assert!(v["sim_duration_s"].as_f64().unwrap() > 600.0);
     assert!(out.join("track.csv").is_file());

@@ -201,32 +201,31 @@ impl Controller {
         if matches!(self.mode, Mode::Standby | Mode::Auto) {
             let abs = self.settings.tolerances.skew_abs_m;
             let (y, z) = self.measured_skews();
-            if y.is_some_and(|s| s > abs) {
+            if y > abs {
                 self.interlocks.raise(Interlocks::SKEW_Y, Axes::Y);
             }
-            if z.is_some_and(|s| s > abs) {
+            if z > abs {
                 self.interlocks.raise(Interlocks::SKEW_Z, Axes::Z);
             }
         }
     }
 
-    /// The measured skew of the y pair (|y1 − y2|) and of the z triple (max − min), each
-    /// `None` while one of its transducers is invalid (a transducer fault is tripped then).
-    fn measured_skews(&self) -> (Option<Metres>, Option<Metres>) {
+    /// The measured skew of the y pair (|y1 − y2|) and of the z triple (max − min). A faulty
+    /// transducer's jack counts at its last good reading (its fault trips on its own).
+    fn measured_skews(&self) -> (Metres, Metres) {
         let [_, y1, y2, z1, z2, z3] = &self.jacks;
-        let y = (y1.valid && y2.valid).then(|| (y1.measured_m - y2.measured_m).abs());
-        let z = (z1.valid && z2.valid && z3.valid).then(|| {
-            let (a, b, c) = (z1.measured_m, z2.measured_m, z3.measured_m);
-            a.max(b).max(c) - a.min(b).min(c)
-        });
-        (y, z)
+        let (a, b, c) = (z1.measured_m, z2.measured_m, z3.measured_m);
+        (
+            (y1.measured_m - y2.measured_m).abs(),
+            a.max(b).max(c) - a.min(b).min(c),
+        )
     }
 
     /// No axis is skewed beyond the absolute limit (a request into standby or auto needs it).
     pub(super) fn skew_within_limit(&self) -> bool {
         let abs = self.settings.tolerances.skew_abs_m;
         let (y, z) = self.measured_skews();
-        y.is_none_or(|s| s <= abs) && z.is_none_or(|s| s <= abs)
+        y <= abs && z <= abs
     }
 }
 

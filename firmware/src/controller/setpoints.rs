@@ -149,9 +149,10 @@ impl Controller {
     }
 
     /// Manual jogs move the targets by `v·T`, within travel, and never so that the commanded
-    /// skew of an axis (the spread of its targets) exceeds the skew tolerance, unless the jog
-    /// reduces it or leaves it as it was: an axis already skewed further (a jack that ran on
-    /// with its coupling broken) can be jogged back, not further apart.
+    /// skew of an axis exceeds the skew tolerance: against every other jack of its axis the
+    /// new target must be within the tolerance or no further than before. An axis already
+    /// skewed further (a jack that ran on with its coupling broken) can so be jogged back, not
+    /// further apart.
     fn jog_targets(&mut self) {
         let travel = self.settings.travel;
         let tol = self.settings.tolerances.skew_m;
@@ -162,32 +163,21 @@ impl Controller {
                 continue;
             }
             let l = travel.for_jack(jack);
-            let t = (j.target_m + self.period.travel(j.jog_m_per_s))
+            let was = j.target_m;
+            let t = (was + self.period.travel(j.jog_m_per_s))
                 .max(l.min_m)
                 .min(l.max_m);
-            let before = self.target_spread(jack, None);
-            let after = self.target_spread(jack, Some(t));
-            if after <= tol || after <= before {
+            let allowed = jack.axis_jacks().filter(|&k| k != i).all(|k| {
+                self.jacks.get(k).is_none_or(|o| {
+                    let d = (o.target_m - t).abs();
+                    d <= tol || d <= (o.target_m - was).abs()
+                })
+            });
+            if allowed {
                 if let Some(j) = self.jacks.get_mut(i) {
                     j.target_m = t;
                 }
             }
         }
-    }
-
-    /// The spread (max − min) of the targets of `jack`'s axis, with `jack`'s own replaced by
-    /// `with` if given.
-    fn target_spread(&self, jack: Jack, with: Option<Metres>) -> Metres {
-        let mut lo = Metres::MAX;
-        let mut hi = Metres::MIN;
-        for k in jack.axis_jacks() {
-            let own = self.jacks.get(k).map(|o| o.target_m);
-            let t = if k == jack.index() { with.or(own) } else { own };
-            if let Some(t) = t {
-                lo = lo.min(t);
-                hi = hi.max(t);
-            }
-        }
-        hi - lo
     }
 }

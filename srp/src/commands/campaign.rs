@@ -54,9 +54,8 @@ pub enum Action {
 
 /// Options of a campaign run.
 #[derive(clap::Args, Clone, Debug)]
-#[command(mut_arg("plant", |a| a.default_value("realistic")))]
 pub struct RunArgs {
-    /// Shared options (`--plant` defaults to `realistic` here: the tolerances are the point;
+    /// Shared options (`--plant realistic`, the default, is the point here: the tolerances;
     /// `--seed` is the base seed, run i uses seed + i).
     #[command(flatten)]
     pub common: CommonArgs,

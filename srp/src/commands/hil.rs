@@ -50,10 +50,11 @@ pub struct CommonArgs {
     /// it to the firmware through the protocol. Default: the firmware's built-in settings.
     #[arg(long, value_name = "FILE")]
     pub settings: Option<PathBuf>,
-    /// Plant: `ideal` (the article's model exactly: identical lossless jacks, no wind, the
-    /// table is the truth) or `realistic` (drivetrain losses and brakes, spread between the
-    /// jacks, exact strut geometry and statics, compliance, wind, sensor errors, survey error).
-    #[arg(long, value_name = "PLANT", default_value = "ideal", allow_hyphen_values = true,
+    /// Plant: `realistic` (drivetrain losses and brakes, spread between the jacks, exact strut
+    /// geometry and statics, compliance, wind, sensor errors, survey error; the default since
+    /// the controller passes on it) or `ideal` (the article's model exactly: identical lossless
+    /// jacks, no wind, the table is the truth).
+    #[arg(long, value_name = "PLANT", default_value = "realistic", allow_hyphen_values = true,
           value_parser = ["ideal", "realistic"])]
     pub plant: String,
     /// Seed of the link impairments and of the plant (noise; realistic: spread, gusts,

@@ -12,7 +12,7 @@
 //! one or makes the linear position loop unstable (exit 1 otherwise); a variation the
 //! parameter files refuse is reported as invalid, not judged.
 //!
-//! `--plant` defaults to `realistic` here, as for `srp campaign`; `--seed` fixes the plant's
+//! `--plant` defaults to `realistic`, as for every HIL command; `--seed` fixes the plant's
 //! draw (spread, gusts, survey error, noise) for every pass, so only the parameter changes.
 
 use std::fmt::Write as _;
@@ -39,9 +39,8 @@ pub const CSV_FILE: &str = "sensitivity.csv";
 
 /// Options of `srp sensitivity`.
 #[derive(clap::Args, Clone, Debug)]
-#[command(mut_arg("plant", |a| a.default_value("realistic")))]
 pub struct Args {
-    /// Shared options (`--plant` defaults to `realistic` here; `--seed` is every pass's seed;
+    /// Shared options (`--seed` is every pass's seed;
     /// `--params`, `--assembly` and `--settings` give the point the variations are around).
     #[command(flatten)]
     pub common: CommonArgs,

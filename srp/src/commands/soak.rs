@@ -11,7 +11,7 @@
 //! recovered from, every lost or corrupted frame accounted for, the focus error within
 //! Table 1 while tracking and at most 60 motor starts per jack and hour (exit 1 otherwise).
 //!
-//! `--plant` defaults to `realistic` here, as for `srp campaign`.
+//! `--plant` defaults to `realistic`, as for every HIL command.
 
 use std::process::ExitCode;
 
@@ -27,9 +27,8 @@ pub const DEFAULT_OUT: &str = "out/soak";
 
 /// Options of `srp soak`.
 #[derive(clap::Args, Clone, Debug)]
-#[command(mut_arg("plant", |a| a.default_value("realistic")))]
 pub struct Args {
-    /// Shared options (`--plant` defaults to `realistic` here; `--seed` draws the passes, the
+    /// Shared options (`--seed` draws the passes, the
     /// faults and the plant; `--frame-loss` and `--bit-error-rate` act for the whole soak).
     #[command(flatten)]
     pub common: CommonArgs,

@@ -45,10 +45,15 @@ pub enum InjectionArg {
     Add,
 }
 
-/// Options of `srp sweep`.
+/// Options of `srp sweep`. Unlike the other HIL commands its `--plant` defaults to `ideal`:
+/// the sweep's verdict compares the measured loop with the article's linear model (Fig. 8's
+/// set-up), which only the ideal plant is; on `realistic` the same measurement shows what
+/// friction, spread and compliance do to it (a commissioning record, expected to differ).
 #[derive(clap::Args, Clone, Debug)]
+#[command(mut_arg("plant", |a| a.default_value("ideal")))]
 pub struct Args {
-    /// Shared options (`--out` is the parent folder of the runs' folders).
+    /// Shared options (`--out` is the parent folder of the runs' folders; `--plant` defaults
+    /// to `ideal` here, the model the verdict compares with).
     #[command(flatten)]
     pub common: CommonArgs,
     /// The loop measured.
