@@ -6,7 +6,7 @@
 //! never move). The deadband is therefore a hysteresis pair ([`DeadbandSettings`]): a stopped
 //! jack starts when `|error| > start`, a moving one stops when `|error| < stop`. The named
 //! settings are [`DeadbandSettings::ARTICLE`] (1.27 mm, literal) and
-//! [`DeadbandSettings::DEFAULT`] (20 µm / 5 µm), which meets the accuracy.
+//! [`DeadbandSettings::DEFAULT`] (8 µm / 3 µm), which meets the accuracy.
 //!
 //! Under transducer noise a raw error would cross the thresholds at random: the deadband
 //! judges the error low-passed by `2^-filter_shift` per scan, a start must persist
@@ -150,26 +150,27 @@ mod tests {
     fn test_stop_inside_deadband() {
         let s = raw();
         let mut d = Deadband::default();
-        assert!(!held(&mut d, &s, um(19)), "19 µm is inside the 20 µm start");
-        assert!(held(&mut d, &s, um(-21)), "21 µm starts, either sign");
-        assert!(held(&mut d, &s, um(10)), "keeps moving above the 5 µm stop");
-        assert!(held(&mut d, &s, um(6)));
-        assert!(!held(&mut d, &s, um(4)), "stops inside 5 µm");
-        assert!(!held(&mut d, &s, um(15)), "does not restart below 20 µm");
+        assert!(!held(&mut d, &s, um(7)), "7 µm is inside the 8 µm start");
+        assert!(held(&mut d, &s, um(-9)), "9 µm starts, either sign");
+        assert!(held(&mut d, &s, um(5)), "keeps moving above the 3 µm stop");
+        assert!(held(&mut d, &s, um(4)));
+        assert!(!held(&mut d, &s, um(2)), "stops inside 3 µm");
+        assert!(!held(&mut d, &s, um(6)), "does not restart below 8 µm");
     }
 
     #[test]
     fn test_default_moves_smallest_article_step() {
         // §V.C: 0.0000254 m steps settle in < 2 s; the default starts on them, after the
-        // filter has risen past 20 µm and three scans of persistence.
+        // filter has risen past 8 µm (25.4 · (1 − 0.75²) = 11.1 µm) and three scans of
+        // persistence.
         let s = DeadbandSettings::DEFAULT;
         let mut d = Deadband::default();
         held(&mut d, &s, Metres::ZERO);
         let started = (1..=20).find(|_| held(&mut d, &s, Metres::from_f64(0.0000254)));
         assert_eq!(
             started,
-            Some(8),
-            "beyond 20 µm from the 6th scan, on for the 3rd"
+            Some(4),
+            "beyond 8 µm from the 2nd scan, on for the 3rd"
         );
     }
 
@@ -183,7 +184,7 @@ mod tests {
         assert!(!held(&mut d, &s, um(30)));
         assert!(!held(&mut d, &s, um(30)));
         assert!(
-            !held(&mut d, &s, um(10)),
+            !held(&mut d, &s, um(5)),
             "one scan back inside: the count restarts"
         );
         assert!(!held(&mut d, &s, um(30)));
@@ -193,12 +194,13 @@ mod tests {
 
     #[test]
     fn test_a_noise_spike_does_not_start_the_jack() {
-        // A single 60 µm reading (12 σ of a 5 µm noise) is a quarter of that through the
-        // k = 2 filter, and gone before it could persist three scans.
+        // A single 40 µm reading (16 σ of the 2.5 µm noise the default allows) is a quarter
+        // of that through the k = 2 filter, 10 µm: past the start for one scan, and back
+        // inside (7.5 µm) before it could persist three.
         let s = DeadbandSettings::DEFAULT;
         let mut d = Deadband::default();
         held(&mut d, &s, Metres::ZERO);
-        assert!(!held(&mut d, &s, um(60)));
+        assert!(!held(&mut d, &s, um(40)));
         for _ in 0..10 {
             assert!(!held(&mut d, &s, Metres::ZERO));
         }
@@ -223,17 +225,17 @@ mod tests {
     #[test]
     fn test_thresholds_are_checked_against_the_noise() {
         let mut s = DeadbandSettings::DEFAULT;
-        s.noise_sigma_m = Metres::from_f64(4.4e-6);
+        s.noise_sigma_m = Metres::from_f64(2.6e-6);
         assert!(
             s.clear_of_noise(),
-            "k = 2: σ_f = 1.66 µm, 3σ_f = 4.99 µm ≤ 5 µm"
+            "k = 2: σ_f = 0.98 µm, 3σ_f = 2.95 µm ≤ 3 µm"
         );
-        s.noise_sigma_m = Metres::from_f64(4.5e-6);
-        assert!(!s.clear_of_noise(), "3σ_f = 5.1 µm > the 5 µm stop");
+        s.noise_sigma_m = Metres::from_f64(2.7e-6);
+        assert!(!s.clear_of_noise(), "3σ_f = 3.06 µm > the 3 µm stop");
         s.filter_shift = 4;
         assert!(s.clear_of_noise(), "a longer filter makes room");
         let narrow = DeadbandSettings {
-            start_m: um(6),
+            start_m: um(4),
             noise_sigma_m: Metres::from_f64(1.5e-6),
             ..DeadbandSettings::DEFAULT
         };
@@ -242,7 +244,7 @@ mod tests {
             "1 µm of hysteresis < 3σ_f = 1.7 µm"
         );
         let wider = DeadbandSettings {
-            start_m: um(7),
+            start_m: um(5),
             ..narrow
         };
         assert!(wider.clear_of_noise(), "2 µm ≥ 1.7 µm");

@@ -104,8 +104,9 @@ fn without_feed_forward_the_deadband_lets_the_error_grow_to_its_start() {
     let mut s = Settings::default();
     s.feed_forward.gain = Ratio::ZERO;
     let (worst, starts) = ramp(s, 30.0, 20.0);
-    // the pure P loop stops inside the 5 µm stop threshold and restarts at the 20 µm start
-    assert!(worst[1] > 15e-6, "y1: {} µm", worst[1] * 1e6);
+    // the pure P loop stops inside the stop threshold and restarts at the start (8 µm)
+    let start = s.deadband.start_m.to_f64();
+    assert!(worst[1] > 0.75 * start, "y1: {} µm", worst[1] * 1e6);
     assert!(starts[1] >= 5, "y1 restarts: {}", starts[1]);
 }
 

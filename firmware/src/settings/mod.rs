@@ -200,14 +200,19 @@ impl DeadbandSettings {
         start_scans: 1,
         noise_sigma_m: Metres::ZERO,
     };
-    /// The product default: start above 20 µm (below the 25.4 µm smallest step of §V.C, so that
-    /// step moves), stop inside 5 µm (one tenth of the 0.05 mm accuracy). The 15 µm between the
-    /// two is 150 transducer LSBs. The error is filtered over ~4 scans and must persist 3
-    /// scans (60 ms, 0.6 % of the 10 s a 25.4 µm step may take): together they allow a noise σ
-    /// up to 4.4 µm at this stop threshold.
+    /// The product default: start above 8 µm, stop inside 3 µm. A jack held in the deadband
+    /// drifts from its target by up to the start threshold before it restarts, so the start
+    /// bounds the servo error: 8 µm keeps it inside 10 µm (issue 14's target) across the
+    /// realistic plant's spread (1,000-run campaign) and at sidereal rate, where the x jack's
+    /// target creeps with the struts' lean (before, 20 µm left up to 20 µm). It is below the
+    /// 25.4 µm smallest step of §V.C, so that step moves. The 5 µm between the two is 50
+    /// transducer LSBs. The error is filtered over ~4 scans and must persist 3 scans (60 ms,
+    /// 0.6 % of the 10 s a 25.4 µm step may take): together they allow a noise σ up to 2.6 µm
+    /// at this stop threshold (the realistic transducers: 1.5 µm; a noisier one needs a longer
+    /// filter, `filter_shift`).
     pub const DEFAULT: Self = Self {
-        start_m: const { Metres::lit("0.00002") },
-        stop_m: const { Metres::lit("0.000005") },
+        start_m: const { Metres::lit("0.000008") },
+        stop_m: const { Metres::lit("0.000003") },
         filter_shift: 2,
         start_scans: 3,
         noise_sigma_m: Metres::ZERO,

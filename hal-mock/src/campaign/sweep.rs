@@ -231,7 +231,7 @@ impl SweepConfig {
     }
 
     /// The position loop of the same jack's axis: 0.2 mm peak to peak of command (the
-    /// linear range: 5× the deadband's 20 µm start, and at 2 Hz still below Table 1's
+    /// linear range: 25× the deadband's 8 µm start, and at 2 Hz still below Table 1's
     /// 1.27 mm/s), 0.1-10 Hz, compared over 0.1-2 Hz.
     pub fn article_position(elevation_deg: f64) -> Self {
         Self {
@@ -1185,10 +1185,11 @@ mod tests {
 
     /// The closed position loop through the firmware (SRC command in, transducers out) has the
     /// model's bandwidth within 1 % with the deadband judged raw; at 0.2 mm p-p the firmware's
-    /// 20 µm deadband costs about 0.3 dB at 0.1 Hz (the slow reversal spends long inside it),
-    /// 5× the amplitude almost none. The default deadband's filter and start persistence
-    /// (issue 14 item 3) restart a jack a few scans later after each reversal: at this
-    /// amplitude they cost 9 % of bandwidth (1.48 against 1.62 Hz when measured).
+    /// 8 µm deadband start costs 0.04 dB at 0.1 Hz (the slow reversal spends a while inside
+    /// it), 5× the amplitude a third of that (0.015 dB). The default filter and start
+    /// persistence (issue 14 item 3) restart a jack a few scans later after each reversal; with
+    /// the 8 µm start that costs no bandwidth (1.625 against 1.616 Hz raw). With the former
+    /// 20 µm start the loss was 0.3 dB, and filter and persistence cost 9 % (1.48 Hz).
     #[test]
     fn ideal_position_loop_has_the_model_bandwidth_and_a_deadband_loss() {
         let mut opts = Options::default();
@@ -1208,7 +1209,7 @@ mod tests {
         let (bw, model) = (f("bandwidth_hz"), f("model_bandwidth_hz"));
         assert!((bw / model - 1.0).abs() < 0.01, "{bw} vs {model}");
         let small = f("low_frequency_gain_db");
-        assert!((-0.5..-0.1).contains(&small), "{small}");
+        assert!((-0.2..-0.01).contains(&small), "{small}");
         let big = SweepConfig {
             amplitude_pp: 1e-3,
             f_max_hz: 0.3,
@@ -1216,12 +1217,12 @@ mod tests {
         };
         let o = sweep(&opts, &big, &mut |_| {}).unwrap();
         let g = o.figures["low_frequency_gain_db"].as_f64().unwrap();
-        assert!(g > -0.05 && g > small + 0.1, "{g} vs {small}");
+        assert!(g > -0.03 && g > small, "{g} vs {small}");
         opts.settings.deadband = filtered;
         let o = sweep(&opts, &cfg, &mut |_| {}).unwrap();
         let bw_filtered = o.figures["bandwidth_hz"].as_f64().unwrap();
         assert!(
-            bw_filtered < 0.95 * bw && bw_filtered > 0.85 * bw,
+            (bw_filtered / bw - 1.0).abs() < 0.03,
             "{bw_filtered} vs {bw} raw"
         );
     }

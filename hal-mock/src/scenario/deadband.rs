@@ -4,7 +4,7 @@
 //! 0.00005 m accuracy (Table 1) and settles 0.0000254 m steps (§V.C): taken literally these
 //! contradict each other. This scenario shows it with the firmware in the loop: z steps of the
 //! article's four sizes and a slow z ramp (0.03 mm/s for 60 s: 1.8 mm), once with
-//! `DeadbandSettings::ARTICLE` and once with the default (start 20 µm, stop 5 µm), on the
+//! `DeadbandSettings::ARTICLE` and once with the default (start 8 µm, stop 3 µm), on the
 //! assembly's drive (motor friction, current limit).
 //!
 //! Checks: the default meets 0.05 mm on every step and along the ramp; the article setting

@@ -487,7 +487,7 @@ impl CaseRecord {
                 ),
                 Check::at_most("safety interlocks latched", safety_latched, 0.0),
                 Check::at_most(
-                    "largest jack motion while holding [m] (within the 20 um deadband start)",
+                    "largest jack motion while holding [m]",
                     self.hold_moved_m,
                     25.0e-6,
                 ),

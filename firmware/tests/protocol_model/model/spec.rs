@@ -197,7 +197,8 @@ pub const FEED_UDEG: [i64; 3] = [-120_000_000, 0, 120_000_000];
 pub const ROT_ACCURACY_UDEG: i64 = 2_200 + 16;
 /// A jack held where it was (§3, entering manual) keeps its error (target − measured) within
 /// this [nm]: stopping from full speed at the acceleration limit takes three 20 ms scans and
-/// under 50 µm, the deadband starts at 20 µm (settings docs); twice their sum, rounded up.
+/// under 50 µm, the deadband starts at 8 µm (settings docs; 20 µm before); twice their sum
+/// (then 20 µm), rounded up: it holds for the narrower deadband too.
 pub const HELD_ERROR_NM: i64 = 150_000;
 /// §3 jog: axis 6 is the rotation.
 pub const JOG_AXIS_ROTATION: u8 = 6;
