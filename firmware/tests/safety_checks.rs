@@ -1781,6 +1781,47 @@ fn jog_moves_the_target_at_its_permille_of_the_speed_limit() {
 }
 
 #[test]
+fn a_full_speed_jog_waits_for_a_slow_jack_instead_of_running_into_the_skew_trip() {
+    // y1 stands 7 mm off y2 (a jack that ran on) and makes 80 % of the speed it is asked for:
+    // jogged back at 1000 ‰, the target would gain 0.25 mm a second on it and pass the 1 mm
+    // skew tolerance against y2 in 4 s. The target waits once its lead passes 2·v_max/Kp.
+    let s = Settings::default();
+    let v_max = s.position_loop.speed_limit_m_per_s;
+    let cap = (v_max * 2).to_f64() / s.position_loop.kp_per_s.to_f64();
+    let mut b = Bench::new(s);
+    b.gain[Jack::Y1.index()] = 0.8;
+    b.set_jack(Jack::Y1.index(), Metres::from_f64(7e-3));
+    b.scan();
+    b.request_mode(Mode::Manual);
+    let mut lead: f64 = 0.0;
+    for _ in 0..600 {
+        jog(&mut b, JogAxis::Jack(Jack::Y1), -1000);
+        b.scan();
+        let j = &b.c.jacks()[Jack::Y1.index()];
+        lead = lead.max((j.target_m - j.measured_m).to_f64().abs());
+    }
+    b.assert_no_trip("a slow jack jogged back 12 s at full speed");
+    assert!(
+        lead <= cap + 2.0 * v_max.to_f64() * 0.02,
+        "lead {lead} m, cap {cap} m"
+    );
+    let skew = b.pos_m[Jack::Y1.index()] - b.pos_m[Jack::Y2.index()];
+    assert!(
+        skew.abs() <= s.tolerances.skew_m.to_f64(),
+        "jogged back to {skew} m"
+    );
+    // a jack that keeps up is not held back: x at full speed for 10 s
+    let mut b = Bench::new(s);
+    b.go_manual();
+    for _ in 0..500 {
+        jog(&mut b, JogAxis::Jack(Jack::X), 1000);
+        b.scan();
+    }
+    let moved = b.pos_m[Jack::X.index()];
+    assert!(moved > v_max.to_f64() * 10.0 - cap, "x moved {moved} m");
+}
+
+#[test]
 fn entering_manual_holds_the_rotation_and_auto_takes_up_the_stored_goal() {
     let mut b = Bench::new(Settings::default());
     b.track(3, 30.0, 0.0, 0.0, 0.0, 3);

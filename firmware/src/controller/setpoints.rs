@@ -152,10 +152,14 @@ impl Controller {
     /// skew of an axis exceeds the skew tolerance: against every other jack of its axis the
     /// new target must be within the tolerance or no further than before. An axis already
     /// skewed further (a jack that ran on with its coupling broken) can so be jogged back, not
-    /// further apart.
+    /// further apart. Nor may a target run away from its jack: once the lead would exceed
+    /// twice the P loop's saturation (`Kp·lead > 2·v_max`, 0.25 mm by default) it waits. A jog
+    /// at the speed limit gives the loop no headroom, so a jack a little slower than nominal
+    /// would otherwise fall behind without bound, into the skew trip.
     fn jog_targets(&mut self) {
         let travel = self.settings.travel;
         let tol = self.settings.tolerances.skew_m;
+        let (kp, v_max) = (self.gains.kp_per_s, self.gains.speed_limit_m_per_s);
         for jack in Jack::ALL {
             let i = jack.index();
             let Some(j) = self.jacks.get(i) else { continue };
@@ -167,13 +171,15 @@ impl Controller {
             let t = (was + self.period.travel(j.jog_m_per_s))
                 .max(l.min_m)
                 .min(l.max_m);
+            let lead = (t - j.measured_m).abs();
+            let followed = lead * kp <= v_max + v_max || lead <= (was - j.measured_m).abs();
             let allowed = jack.axis_jacks().filter(|&k| k != i).all(|k| {
                 self.jacks.get(k).is_none_or(|o| {
                     let d = (o.target_m - t).abs();
                     d <= tol || d <= (o.target_m - was).abs()
                 })
             });
-            if allowed {
+            if allowed && followed {
                 if let Some(j) = self.jacks.get_mut(i) {
                     j.target_m = t;
                 }

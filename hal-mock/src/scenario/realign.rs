@@ -4,7 +4,7 @@
 //! jog that reduces the skew is allowed (PROTOCOL.md §0x02, §0x04). [`Realign`] does what the
 //! operator at the SRC would: from off, ask for manual, jog the jack that is furthest from
 //! where auto puts it (command + table at the reported elevation) towards the other jacks of
-//! its axis at half speed ([`JOG_PERMILLE`]), stop once the axis is within half the skew tolerance, and ask for
+//! its axis at full speed ([`JOG_PERMILLE`]), stop once the axis is within half the skew tolerance, and ask for
 //! the mode it was in before. It reads only what the SRC sees: the status over the link and
 //! the table it downloaded.
 
@@ -16,10 +16,11 @@ use firmware::units::Degrees;
 
 use crate::src_sim::SrcSim;
 
-/// The jog's speed [‰ of the speed limit]: half, as an operator takes back a racked axis.
-/// At full speed the target would move at the speed limit, so a jack a little slower than
-/// nominal could never close its lag, and the lag grows into the skew tolerance.
-pub const JOG_PERMILLE: i16 = 500;
+/// The jog's speed [‰ of the speed limit]: full. The jack being taken back is often a little
+/// slower than nominal (the realistic plant's spread); the firmware holds a jog target that
+/// leads its jack by more than twice the P loop's saturation, so its lag cannot grow into
+/// the skew trip (before that rule, this jog tripped SKEW_Y 4 s in).
+pub const JOG_PERMILLE: i16 = 1000;
 
 /// Where the procedure is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
