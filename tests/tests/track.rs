@@ -30,6 +30,19 @@ fn track_with_the_article_deadband_fails_the_focus_check() {
         .any(|c| c.name.starts_with("focus error")));
 }
 
+/// The preload sizing of `opts`' plant at Table 1's top rotation speed and acceleration.
+fn table1_sizing(opts: &Options) -> plant_sim::assembly::rotation::PreloadSizing {
+    use plant_sim::assembly::rotation::{preload_sizing, PRELOAD_MARGIN};
+    let p = &opts.article.positioner;
+    preload_sizing(
+        &opts.article,
+        &opts.assembly,
+        p.rotation_speed_max_deg_per_s,
+        p.rotation_acceleration_min_deg_per_s2,
+        PRELOAD_MARGIN,
+    )
+}
+
 /// The rotation axis on the default pass (a 120° feed change at the top) on both plants:
 /// held within Table 1's 0.0022° before and after the slew, the backlash closed in every scan
 /// of it, and each rotation motor's mean current within what the preload sizing allows (its
@@ -37,18 +50,11 @@ fn track_with_the_article_deadband_fails_the_focus_check() {
 /// 0.74 + 0.59 A; the former 0.5 V preload drew 4.09 A).
 #[test]
 fn rotation_holds_with_the_sized_preload_closed_backlash_and_least_current() {
-    use plant_sim::assembly::rotation::{preload_sizing, PRELOAD_MARGIN};
     use plant_sim::assembly::PlantProfile;
     for plant in [PlantProfile::Ideal, PlantProfile::Realistic] {
         let opts = Options::on_plant(plant);
         let p = &opts.article.positioner;
-        let sized = preload_sizing(
-            &opts.article,
-            &opts.assembly,
-            p.rotation_speed_max_deg_per_s,
-            p.rotation_acceleration_min_deg_per_s2,
-            PRELOAD_MARGIN,
-        );
+        let sized = table1_sizing(&opts);
         let o = track(&opts, &mut |_| {}).expect("track runs");
         let f = &o.figures;
         let hold = f["rotation_hold_max_deg"].as_f64().unwrap();
@@ -74,16 +80,8 @@ fn rotation_holds_with_the_sized_preload_closed_backlash_and_least_current() {
 /// 1.5) in DAC counts, rounded up.
 #[test]
 fn default_rotation_preload_is_the_sizing_of_the_plant() {
-    use plant_sim::assembly::rotation::{preload_sizing, PRELOAD_MARGIN};
     let opts = Options::default();
-    let p = &opts.article.positioner;
-    let sized = preload_sizing(
-        &opts.article,
-        &opts.assembly,
-        p.rotation_speed_max_deg_per_s,
-        p.rotation_acceleration_min_deg_per_s2,
-        PRELOAD_MARGIN,
-    );
+    let sized = table1_sizing(&opts);
     let counts = (sized.command_v / firmware::image::DAC_VOLTS_PER_LSB).ceil();
     let s = firmware::settings::Settings::default().rotation;
     assert_eq!(f64::from(s.preload_counts), counts, "{sized:?}");

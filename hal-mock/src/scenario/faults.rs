@@ -618,8 +618,8 @@ pub fn run_case(opts: &Options, case: &FaultCase) -> Result<Outcome, ScenarioErr
         }
         if acked {
             realign.tick(&mut hil.src, hil.controller.table().active());
-            if let Some(t) = realign.resumed_at_s(t_scan) {
-                end_s = end_s.max(t + RESUME_S);
+            if realign.resumed() {
+                end_s = end_s.max(t_scan + RESUME_S);
                 rec.end_at(end_s);
             }
         }

@@ -75,9 +75,9 @@ impl Realign {
         self.realigned
     }
 
-    /// `Some(t_s)` if the last tick (at `t_s`) asked for the resume mode again.
-    pub fn resumed_at_s(&self, t_s: f64) -> Option<f64> {
-        self.resumed.then_some(t_s)
+    /// True if the last tick asked for the resume mode again.
+    pub fn resumed(&self) -> bool {
+        self.resumed
     }
 
     /// One scan of the procedure, on the SRC's last status and its table.
