@@ -95,6 +95,16 @@ impl Brake {
         matches!(self.phase, BrakePhase::Released(_))
     }
 
+    /// True while the brake will still hold the jack in this scan's drive: set, or releasing
+    /// with more than this scan to go (the axis reference waits for it).
+    pub fn holds_this_scan(&self, t: &BrakeTiming) -> bool {
+        match self.phase {
+            BrakePhase::Set => true,
+            BrakePhase::Releasing(n) => n < t.release_scans,
+            BrakePhase::Released(_) => false,
+        }
+    }
+
     /// True while the coil is on (releasing or released): the brake output.
     pub fn coil_on(&self) -> bool {
         self.phase != BrakePhase::Set

@@ -38,6 +38,9 @@ pub struct LoopGains {
     pub speed_step_m_per_s: MetresPerSecond,
     /// DAC counts per m/s.
     pub counts_per_m_per_s: CountsPerMetrePerSecond,
+    /// `1/T` [1/s]: a step per scan times this is its speed (50 1/s at 20 ms; `I8F24`,
+    /// truncated).
+    pub scans_per_s: PerSecond,
 }
 
 impl LoopGains {
@@ -50,6 +53,7 @@ impl LoopGains {
             // accel × T, rounded from the exact µs count (see `ScanPeriod`).
             speed_step_m_per_s: period.speed_step_exact(l.accel_limit_m_per_s2)?,
             counts_per_m_per_s: dac.counts_per_m_per_s()?,
+            scans_per_s: period.rate(),
         })
     }
 

@@ -1167,6 +1167,9 @@ fn rate_clamp_ramps_the_jack_demand_at_the_accel_limit_up_to_the_speed_limit() {
     let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
     let mut b = Bench::new(s);
     b.go_manual();
+    // A jack at half speed lags its axis reference, so the loop asks more than the ramp (the
+    // reference's speed plus Kp·lag) and the clamp, not the reference, sets the demand.
+    b.gain[0] = 0.5;
     b.position(0.05, 0.0, 0.0, 2);
     let mut v = firmware::units::MetresPerSecond::ZERO;
     for k in 0..10 {
@@ -1704,9 +1707,12 @@ fn safe_state_resets_the_jack_loops_so_that_a_restart_ramps_from_zero() {
     let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
     let mut b = Bench::new(s);
     b.go_manual();
+    // At half speed the jack lags its reference: the loop is held at the speed limit.
+    b.gain[0] = 0.5;
     b.keep_sending(0.02, 0.0, 0.0, 2);
     let out = b.scans(10);
     assert_eq!(out.dac_words[0], g.dac_word(g.speed_limit_m_per_s));
+    b.gain[0] = 1.0;
     b.img.estop_ok = false;
     b.scan();
     b.assert_tripped(Interlocks::ESTOP, Axes::CABINET);

@@ -69,7 +69,7 @@ impl Controller {
             }
             if self.first_scan {
                 j.prev_measured_m = j.measured_m;
-                j.target_m = j.measured_m;
+                j.hold_at_measured();
             }
             let v = j.pos_loop.speed_m_per_s();
             let driven = v.abs() >= tol.driven_speed_m_per_s;
@@ -182,18 +182,19 @@ impl Controller {
         }
     }
 
-    /// Step 2, skew: the errors of the jacks of one axis must agree within the tolerance (a
-    /// commanded skew is no fault: the errors are target − measured); in standby and auto the
+    /// Step 2, skew: the following errors of the jacks of one axis must agree within the
+    /// tolerance (a commanded skew is no fault: the errors are reference − measured, and the
+    /// axis reference moves its jacks together, `super::reference`); in standby and auto the
     /// measured skew itself must also be within the absolute limit, whatever was commanded
     /// (manual is where a skew beyond it is jogged back, see `jog_targets`).
     pub(super) fn check_skew(&mut self) {
         let tol = self.settings.tolerances.skew_m;
         let [_, y1, y2, z1, z2, z3] = &self.jacks;
-        if y1.valid && y2.valid && (y1.error_m() - y2.error_m()).abs() > tol {
+        if y1.valid && y2.valid && (y1.following_m() - y2.following_m()).abs() > tol {
             self.interlocks.raise(Interlocks::SKEW_Y, Axes::Y);
         }
         if z1.valid && z2.valid && z3.valid {
-            let (a, b, c) = (z1.error_m(), z2.error_m(), z3.error_m());
+            let (a, b, c) = (z1.following_m(), z2.following_m(), z3.following_m());
             if a.max(b).max(c) - a.min(b).min(c) > tol {
                 self.interlocks.raise(Interlocks::SKEW_Z, Axes::Z);
             }

@@ -16,16 +16,25 @@ pub struct JackState {
     pub measured_m: Metres,
     /// Measured position of the previous scan \[m].
     pub prev_measured_m: Metres,
-    /// Target \[m].
+    /// Target \[m]: where the mode's logic wants the jack (`controller::setpoints`).
     pub target_m: Metres,
+    /// The axis reference \[m]: the point on the way to the target that the loop follows
+    /// this scan ([`super::reference`]).
+    pub(super) reference_m: Metres,
+    /// The reference's step this scan, taken after the loop ([`super::reference`]).
+    pub(super) reference_step_m: Metres,
     /// Transducer reading valid this scan.
     pub valid: bool,
     /// Directional inhibit this scan.
     pub inhibit: Inhibit,
     /// Jog speed (manual mode) [m/s].
     pub jog_m_per_s: MetresPerSecond,
-    /// The table's feed-forward this scan [m/s] (zero unless auto follows a command).
+    /// The table's feed-forward this scan [m/s] (zero unless auto follows a command): the
+    /// target's speed, which the deadband's tracking rule judges.
     pub feed_forward_m_per_s: MetresPerSecond,
+    /// The feed-forward the loop adds this scan [m/s]: the reference's speed while the axis
+    /// reference is on its way, else the table's ([`super::reference`]).
+    pub(super) loop_feed_forward_m_per_s: MetresPerSecond,
     /// DAC word written this scan.
     pub dac: i16,
     pub(super) deadband: Deadband,
@@ -37,14 +46,27 @@ pub struct JackState {
 }
 
 impl JackState {
-    /// Target − measured \[m].
+    /// Target − measured \[m]: the way still to go (the deadband's decision, the status's
+    /// error, `IN_POSITION`).
     pub fn error_m(&self) -> Metres {
         self.target_m - self.measured_m
     }
 
     /// The reference the loop follows this scan \[m].
     pub fn reference_m(&self) -> Metres {
-        self.target_m
+        self.reference_m
+    }
+
+    /// Reference − measured \[m]: the following error the P loop and the relative skew
+    /// check judge.
+    pub fn following_m(&self) -> Metres {
+        self.reference_m - self.measured_m
+    }
+
+    /// Target and reference where the jack is: a hold that asks no motion.
+    pub(super) fn hold_at_measured(&mut self) {
+        self.target_m = self.measured_m;
+        self.reference_m = self.measured_m;
     }
 
     /// The deadband's state: true while moving to the target.
@@ -82,14 +104,18 @@ impl Controller {
                 j.stop();
                 continue;
             }
-            let e = j.error_m();
+            // The deadband judges the way to the target, the loop follows the reference.
             let ff = j.feed_forward_m_per_s;
-            let wanted = j.deadband.update(&db, &ff_settings, e, ff);
+            let wanted = j.deadband.update(&db, &ff_settings, j.error_m(), ff);
             let still = j.pos_loop.speed_m_per_s() == MetresPerSecond::ZERO;
             let free = j.brake.update(&self.brake_timing, wanted || !still);
-            let v = j
-                .pos_loop
-                .step(&self.gains, e, ff, wanted && free, j.inhibit);
+            let v = j.pos_loop.step(
+                &self.gains,
+                j.following_m(),
+                j.loop_feed_forward_m_per_s,
+                wanted && free,
+                j.inhibit,
+            );
             j.dac = if free { self.gains.dac_word(v) } else { 0 };
         }
     }

@@ -14,7 +14,8 @@
 //!    refused frame changes nothing; the SRC timeout;
 //! 4. mode (here): any latched safety interlock forces `Fault` now;
 //! 5. `setpoints` by mode (auto: command + offset table(elevation) → kinematics → jack
-//!    targets; manual: jogs);
+//!    targets; manual: jogs); `reference`: one reference per axis moves the jacks of the
+//!    axis together towards their targets, waiting for the slowest;
 //! 6. `jacks`: per jack, deadband → brake → P loop (speed and acceleration limits, directional
 //!    inhibits) → DAC;
 //! 7. `rotation`: profile, loop, anti-backlash pair;
@@ -26,6 +27,7 @@ mod inputs;
 mod jacks;
 mod links;
 mod outputs;
+mod reference;
 mod rotation;
 mod setpoints;
 mod status;
@@ -48,7 +50,7 @@ use crate::settings::download::SettingsDownload;
 use crate::settings::{Settings, SettingsError};
 use crate::stats::CycleStats;
 use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
-use crate::units::{Metres, ScanPeriod};
+use crate::units::{Metres, MetresPerSecond, ScanPeriod};
 use rotation::RotationAxis;
 
 /// The SRDC controller: settings, derived constants and all run state.
@@ -80,6 +82,8 @@ pub struct Controller {
     clock_stalled: bool,
     overrun_run: u8,
     jacks: [JackState; JACKS],
+    /// The speed of each axis's reference (x, y, z), `reference`.
+    axis_speeds_m_per_s: [MetresPerSecond; 3],
     rotation: RotationAxis,
     drives_all_ready: bool,
 
@@ -135,6 +139,7 @@ impl Controller {
             clock_stalled: false,
             overrun_run: 0,
             jacks: [JackState::default(); JACKS],
+            axis_speeds_m_per_s: [MetresPerSecond::ZERO; 3],
             rotation: RotationAxis::new(rot_gains),
             drives_all_ready: false,
             command: None,
@@ -183,7 +188,9 @@ impl Controller {
 
         // 5-7. Setpoints, jacks, rotation.
         self.update_setpoints(timed_out);
+        self.advance_references();
         self.run_jacks(enabled);
+        self.end_references();
         let (rot_a, rot_b) = self.run_rotation(enabled);
 
         // 8. Outputs and status.

@@ -23,14 +23,14 @@ impl Controller {
         let was = mode::drives_enabled(self.mode);
         if mode::drives_enabled(next) && !was {
             for j in self.jacks.iter_mut() {
-                j.target_m = j.measured_m;
+                j.hold_at_measured();
                 j.stop();
             }
             self.rotation.profile.hold_at(self.rotation.measured_deg);
         }
         if next == Mode::Standby && was {
             for j in self.jacks.iter_mut() {
-                j.target_m = j.measured_m;
+                j.hold_at_measured();
             }
         }
         match next {
@@ -41,7 +41,7 @@ impl Controller {
                 self.rotation.pending = None;
                 if self.mode != Mode::Manual {
                     for j in self.jacks.iter_mut() {
-                        j.target_m = j.measured_m;
+                        j.hold_at_measured();
                     }
                     self.rotation.profile.stop(&self.rotation.gains);
                 }
@@ -109,7 +109,7 @@ impl Controller {
         match self.mode {
             Mode::Off | Mode::Fault => {
                 for j in self.jacks.iter_mut() {
-                    j.target_m = j.measured_m;
+                    j.hold_at_measured();
                 }
             }
             Mode::Standby => {}

@@ -423,24 +423,30 @@ fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
     );
     assert_eq!(b.c.mode(), Mode::Fault);
 
-    // A y jack at half speed: skew between y1 and y2 trips before 1 mm of travel difference
-    // turns into more.
-    let mut b = Bench::new(Settings::default());
+    // A y jack at 60 % speed: the axis reference waits for it, so y2 keeps with it instead of
+    // running ahead into the skew trip, and the pair moves at the slow jack's pace.
+    let s = Settings::default();
+    let cap =
+        (s.position_loop.speed_limit_m_per_s * 2).to_f64() / s.position_loop.kp_per_s.to_f64();
+    let mut b = Bench::new(s);
     b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
     b.request_mode(Mode::Standby);
     b.request_mode(Mode::Auto);
-    b.gain[1] = 0.5;
-    let mut tripped_at = None;
-    for k in 0..300 {
-        b.track(1, 30.0, 0.0, 0.02, 0.0, 2);
-        if !b.c.interlocks().latched().is_empty() {
-            tripped_at = Some(k);
-            break;
-        }
+    b.gain[1] = 0.6;
+    let mut skew: f64 = 0.0;
+    for _ in 0..1000 {
+        b.track(1, 30.0, 0.0, 0.01, 0.0, 2);
+        skew = skew.max((b.pos_m[1] - b.pos_m[2]).abs());
     }
-    assert!(tripped_at.is_some());
-    assert_eq!(b.c.interlocks().latched(), Interlocks::SKEW_Y);
-    assert!((b.pos_m[1] - b.pos_m[2]).abs() < 1.1e-3);
+    assert!(
+        b.c.interlocks().latched().is_empty(),
+        "a slow y jack: {:?}",
+        b.c.interlocks().latched()
+    );
+    assert!(skew <= cap, "skew {skew} m, cap {cap} m");
+    for j in [1, 2] {
+        assert!((b.pos_m[j] - 0.01).abs() < 5e-6, "y{j} at {} m", b.pos_m[j]);
+    }
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 use super::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
-    MetresPerSecondSquared,
+    MetresPerSecondSquared, PerSecond,
 };
 
 /// Microseconds per second.
@@ -48,6 +48,18 @@ impl ScanPeriod {
         // |bits| ≤ 2³¹ and q32 < 2³²: the product fits an i64 exactly; shifted right by 32 it
         // is within ±2³¹, the range of an i32.
         ((bits as i64 * self.q32 as i64) >> 32) as i32
+    }
+
+    /// The scan rate `1/T` \[1/s] (`I8F24`, truncated: 50 exactly at 20 ms; at least 1 since
+    /// `T < 1 s`, at most 128 as the format saturates, i.e. periods from 7.8 ms up are exact to
+    /// the format's resolution).
+    pub const fn rate(self) -> PerSecond {
+        let bits = (US_PER_S << 24) / self.us as u64;
+        PerSecond::from_bits(if bits > i32::MAX as u64 {
+            i32::MAX
+        } else {
+            bits as i32
+        })
     }
 
     /// The travel of a speed over one scan, `v·T` (Q32, truncated).

@@ -7,7 +7,7 @@ use fixed::types::{I16F16, I8F24};
 
 use super::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
-    MetresPerSecond, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
+    MetresPerSecond, MetresPerSecondSquared, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
 };
 
 /// `lhs · rhs` for operands of one format: the `fixed` product, saturating.
@@ -77,9 +77,26 @@ impl Metres {
 }
 
 impl Metres {
+    /// `self / whole`, a pure number (`I8F24` quotient, truncated toward zero); `None` for a
+    /// zero `whole` or a quotient beyond ±128. A share `|self| ≤ |whole|` always fits.
+    pub fn ratio_to(self, whole: Metres) -> Option<Ratio> {
+        self.0.checked_div(whole.0).map(Ratio)
+    }
+
     /// The speed of a change by `self` over one second [m/s].
     pub fn per_second(self) -> MetresPerSecond {
         MetresPerSecond(self.0)
+    }
+}
+
+impl MetresPerSecond {
+    /// `self² ≤ 2·a·d`: a motion at this speed can stop within `d` decelerating at `a` (the
+    /// braking curve). Exact: both sides in 64 bits with 2⁻⁴⁸ m²/s², saturating (no square
+    /// root, no division); false for a negative `d` or `a`.
+    pub fn stops_within(self, a: MetresPerSecondSquared, d: Metres) -> bool {
+        let v = i64::from(self.to_bits());
+        let reach = i64::from(a.to_bits()).saturating_mul(i64::from(d.to_bits()));
+        v.saturating_mul(v) <= reach.saturating_mul(2)
     }
 }
 

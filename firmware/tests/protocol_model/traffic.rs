@@ -686,10 +686,15 @@ fn plan_download(r: &mut Pcg64Mcg, tables: &mut HashMap<u32, Vec<Point>>) -> Pla
             }
         })
         .collect();
+    // An offset outside the travel (6) reaches a commit only if the whole download gets
+    // through, about 3 times in 40,000 scans at one share in eleven: it has two shares.
     let defect = if r.random_bool(0.5) {
         0
     } else {
-        r.random_range(1..=11)
+        match r.random_range(1..=12) {
+            12 => 6,
+            d => d,
+        }
     };
     let k = r.random_range(0..n);
     match defect {
