@@ -31,6 +31,10 @@ const VECTORS: &[(&str, &[u8])] = &[
         "fault_ack",
         include_bytes!("../../../firmware/vectors/fault_ack.bin"),
     ),
+    (
+        "worst_case",
+        include_bytes!("../../../firmware/vectors/worst_case.bin"),
+    ),
 ];
 
 #[cfg(target_os = "none")]
