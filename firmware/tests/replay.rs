@@ -13,6 +13,7 @@ use firmware::settings::Settings;
 
 const STARTUP_TRACK: &[u8] = include_bytes!("../vectors/startup_track.bin");
 const FAULT_ACK: &[u8] = include_bytes!("../vectors/fault_ack.bin");
+const WORST_CASE: &[u8] = include_bytes!("../vectors/worst_case.bin");
 
 struct Logic(Controller);
 
@@ -45,6 +46,58 @@ fn test_startup_track_replays_bit_for_bit() {
 #[test]
 fn test_fault_ack_replays_bit_for_bit() {
     assert!(replay_file(FAULT_ACK) >= 200);
+}
+
+#[test]
+fn test_worst_case_replays_bit_for_bit() {
+    assert!(replay_file(WORST_CASE) >= 700);
+}
+
+/// The worst-case vector holds what its docs (tests/examples/record_vectors.rs) claim: every
+/// interlock bit but `TARGET_CLAMPED` active in some status, an accepted acknowledgement of
+/// every acknowledged message type, and a refusal with every error code of the SRC link
+/// (15 and 16 are the elevation link's and the encoder's; 70: a bad setting, Kp).
+#[test]
+fn test_worst_case_covers_every_ack_and_interlock() {
+    use firmware::interlocks::Interlocks;
+    use firmware::protocol::{SrdcDecoder, SrdcMessage, DEFAULT_RESYNC_AFTER_US};
+    use std::collections::BTreeSet;
+    let mut r = VectorReader::new(WORST_CASE).unwrap();
+    let mut dec = SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US);
+    let mut seen = Interlocks::empty();
+    let mut accepted = BTreeSet::new();
+    let mut refused = BTreeSet::new();
+    while let Some((input, out)) = r.next_scan().unwrap() {
+        let mut rest: &[u8] = &out.src_tx;
+        while !rest.is_empty() {
+            let (used, m) = dec.push_bytes(rest, input.now_us);
+            rest = &rest[used..];
+            match m {
+                Some(Ok(rx)) => match rx.message {
+                    SrdcMessage::Status(s) => seen |= s.active_interlocks,
+                    SrdcMessage::Ack(a) => match a.result {
+                        Ok(()) => {
+                            accepted.insert(a.acked_type);
+                        }
+                        Err(e) => {
+                            refused.insert(e.code());
+                        }
+                    },
+                },
+                Some(Err(e)) => panic!("the controller sent a bad frame: {e:?}"),
+                None => {}
+            }
+        }
+    }
+    let want = Interlocks::all().difference(Interlocks::TARGET_CLAMPED);
+    assert_eq!(seen & want, want, "interlocks seen: {seen:?}");
+    let types: BTreeSet<u8> = [0x02, 0x03, 0x04, 0x10, 0x11, 0x12, 0x30, 0x31, 0x32].into();
+    assert_eq!(accepted, types, "accepted acks");
+    let codes: BTreeSet<u8> = (1..=14)
+        .chain(17..=22)
+        .chain([32, 33, 34, 70])
+        .collect();
+    assert_eq!(refused, codes, "refusal codes");
 }
 
 /// Per-file counts of what the outputs show.

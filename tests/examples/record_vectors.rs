@@ -382,10 +382,10 @@ fn worst_case() -> Result<Recording, String> {
     t.scans(15)?;
 
     // Every refusal by the codec (and a refused command and jog in auto).
-    let mut cmd_frame = frame(&SrcMessage::Position(command), 1);
-    let k = cmd_frame.len() / 2;
-    cmd_frame[k] ^= 0x10;
-    t.send(Tx::Raw(cmd_frame))?; // BadCrc
+    let seq = t.src_seq.wrapping_add(1).to_le_bytes();
+    let mut bad_crc = raw_frame(&[0x02, seq[0], seq[1], 1]);
+    bad_crc[2] = 0x03; // the type byte (first of the first block), the CRC still of 0x02
+    t.send(Tx::Raw(bad_crc))?; // BadCrc
     t.scans(1)?;
     t.send(Tx::Raw(vec![0x00, 0x05, 0x01, 0x02, 0x00]))?; // BadFraming
     t.scans(1)?;
