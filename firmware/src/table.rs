@@ -93,6 +93,14 @@ pub struct OffsetLimits {
 }
 
 impl OffsetLimits {
+    /// True when every offset within `other` is within `self` too.
+    pub fn encloses(&self, other: &OffsetLimits) -> bool {
+        self.y_min <= other.y_min
+            && self.y_max >= other.y_max
+            && self.z_min <= other.z_min
+            && self.z_max >= other.z_max
+    }
+
     /// The axis travel of Table 1: y −0.1778..+0.127 m, z −0.1143..+0.10668 m.
     pub const TABLE_1: OffsetLimits = OffsetLimits {
         y_min: Metres::lit("-0.1778"),

@@ -213,6 +213,20 @@ fn travel_limits_that_no_longer_hold_the_active_table_are_refused() {
     s.travel.z.max_m = Metres::lit("0.06");
     b.download_settings(&s);
     assert_eq!(b.settings(), s);
+    // Limits that contain those in force hold the table without a look at its points; limits
+    // inside them are checked point by point again (against the table, not the defaults).
+    let mut wider = s;
+    wider.travel.z.max_m = Metres::lit("0.08");
+    b.download_settings(&wider);
+    assert_eq!(b.settings(), wider);
+    let mut narrower = wider;
+    narrower.travel.z.max_m = Metres::lit("0.045");
+    send_words(&mut b, &to_words(&narrower));
+    assert_eq!(
+        send(&mut b, SettingsMessage::Commit),
+        Err(ErrorCode::TableOffsetOutsideTravel)
+    );
+    assert_eq!(b.settings(), wider);
 }
 
 #[test]

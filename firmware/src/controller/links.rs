@@ -184,8 +184,14 @@ impl Controller {
         if s.position_loop.scan_period_us != self.settings.position_loop.scan_period_us {
             return Err(ErrorCode::InvalidSetting(SettingsError::ScanPeriod));
         }
-        let d = Derived::new(s).map_err(ErrorCode::InvalidSetting)?;
-        if !self.table.active().fits(&d.offset_limits) {
+        // `s` passed validation in the download's commit.
+        let d = Derived::derive(s).map_err(ErrorCode::InvalidSetting)?;
+        // The active table lies within the limits in force (a table commit checks its points
+        // against them, and so does every settings commit): new limits that contain those
+        // hold it too, without a look at its up to 91 points.
+        if !d.offset_limits.encloses(&self.offset_limits)
+            && !self.table.active().fits(&d.offset_limits)
+        {
             return Err(ErrorCode::TableOffsetOutsideTravel);
         }
         if s.elevation != self.settings.elevation {

@@ -205,8 +205,15 @@ struct Derived {
 }
 
 impl Derived {
+    /// Validates `settings`, then derives.
     fn new(settings: &Settings) -> Result<Self, SettingsError> {
         settings.validate()?;
+        Self::derive(settings)
+    }
+
+    /// The constants of settings already validated (a settings download validates them when
+    /// it is committed, [`crate::settings::download`]): validation is not repeated.
+    fn derive(settings: &Settings) -> Result<Self, SettingsError> {
         let period = settings
             .position_loop
             .scan_period()

@@ -270,6 +270,30 @@ impl DacScaling {
     /// (`I16F16`, rounded down): `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)`.
     /// `None` when a factor is zero or it does not fit.
     pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<CountsPerDegreePerSecond> {
+        // In u64 when the factors fit it (the defaults: 4.1e18 over 1e11), which costs a
+        // 64-bit division instead of a 128-bit one (~3,000 target instructions, twice per
+        // settings commit); the u128 form otherwise. Both give the same quotient.
+        let fast = u64::from(gear_ratio)
+            .checked_mul(60)
+            .and_then(|n| n.checked_mul(u64::from(self.resolver_mv)))
+            .and_then(|n| n.checked_mul(32768 << 16))
+            .zip(
+                u64::from(self.resolver_rpm)
+                    .checked_mul(360)
+                    .and_then(|d| d.checked_mul(u64::from(self.dac_full_scale_mv))),
+            );
+        let bits = match fast {
+            Some((num, den)) => u128::from(num.checked_div(den)?),
+            None => self.counts_per_deg_per_s_wide(gear_ratio)?,
+        };
+        i32::try_from(bits)
+            .ok()
+            .filter(|&b| b > 0)
+            .map(CountsPerDegreePerSecond::from_bits)
+    }
+
+    /// The quotient of [`Self::counts_per_deg_per_s`] in u128 (`None`: a zero factor).
+    fn counts_per_deg_per_s_wide(&self, gear_ratio: u32) -> Option<u128> {
         let num = u128::from(gear_ratio)
             .checked_mul(60)?
             .checked_mul(u128::from(self.resolver_mv))?
@@ -278,11 +302,7 @@ impl DacScaling {
         let den = u128::from(self.resolver_rpm)
             .checked_mul(360)?
             .checked_mul(u128::from(self.dac_full_scale_mv))?;
-        let bits = num.checked_div(den)?;
-        i32::try_from(bits)
-            .ok()
-            .filter(|&b| b > 0)
-            .map(CountsPerDegreePerSecond::from_bits)
+        num.checked_div(den)
     }
 
     /// DAC counts per m/s of jack speed demand (rounded to the nearest count per m/s):
@@ -895,6 +915,36 @@ mod tests {
         let reference = 4000.0 * core::f64::consts::PI / 180.0 / rad_per_s_per_v * 3276.8;
         assert!((g - reference).abs() < 1e-4, "{g} vs {reference}");
         assert!((4.0 * g * 10.0 / 32768.0 - 5.926).abs() < 0.001);
+    }
+
+    /// The u64 path of `counts_per_deg_per_s` gives the u128 quotient, across the factors'
+    /// range (defaults, the u64 boundary, zeros, the largest).
+    #[test]
+    fn test_rotation_gain_u64_path_matches_u128() {
+        let d = Settings::default().dac;
+        let mut cases = vec![(d, 4000u32), (d, 1), (d, 0), (d, u32::MAX)];
+        for g in [1u32, 7, 4000, 65_536, 1 << 20, 71_582_788, 71_582_789, u32::MAX] {
+            for mv in [0u32, 1, 8000, 1 << 16, u32::MAX] {
+                for rpm in [0u32, 1, 3600, u32::MAX] {
+                    let dac = DacScaling {
+                        resolver_mv: mv,
+                        resolver_rpm: rpm,
+                        ..d
+                    };
+                    cases.push((dac, g));
+                }
+            }
+        }
+        for (dac, g) in cases {
+            let wide = dac.counts_per_deg_per_s_wide(g).and_then(|b| {
+                i32::try_from(b)
+                    .ok()
+                    .filter(|&b| b > 0)
+                    .map(CountsPerDegreePerSecond::from_bits)
+            });
+            assert_eq!(dac.counts_per_deg_per_s(g), wide, "{dac:?} gear {g}");
+        }
+        assert!(d.counts_per_deg_per_s(4000).is_some());
     }
 
     #[test]
