@@ -93,10 +93,7 @@ fn test_worst_case_covers_every_ack_and_interlock() {
     assert_eq!(seen & want, want, "interlocks seen: {seen:?}");
     let types: BTreeSet<u8> = [0x02, 0x03, 0x04, 0x10, 0x11, 0x12, 0x30, 0x31, 0x32].into();
     assert_eq!(accepted, types, "accepted acks");
-    let codes: BTreeSet<u8> = (1..=14)
-        .chain(17..=22)
-        .chain([32, 33, 34, 70])
-        .collect();
+    let codes: BTreeSet<u8> = (1..=14).chain(17..=22).chain([32, 33, 34, 70]).collect();
     assert_eq!(refused, codes, "refusal codes");
 }
 

@@ -7,6 +7,7 @@ mod common;
 use common::Bench;
 use firmware::protocol::{
     ErrorCode, Mode, SettingsMessage, SrcMessage, StatusFlags, SETTINGS_CHUNK_WORDS,
+    TYPE_MODE_REQUEST, TYPE_SETTINGS_COMMIT,
 };
 use firmware::settings::download::download_messages;
 use firmware::settings::wire::{settings_crc, to_words, SETTINGS_WORDS};
@@ -36,9 +37,7 @@ fn step_response(b: &mut Bench) -> Vec<[i16; 8]> {
 
 /// Sends one settings message, one scan; its acknowledgement.
 fn send(b: &mut Bench, m: SettingsMessage) -> Result<(), ErrorCode> {
-    b.send(SrcMessage::Settings(m));
-    b.scan();
-    b.ack()
+    b.settings_message(m)
 }
 
 fn chunk(first_index: u16, words: &[i32]) -> SettingsMessage {
@@ -266,4 +265,90 @@ fn a_changed_elevation_config_restarts_the_tracker_and_an_unchanged_one_keeps_it
     b.download_settings(&s);
     assert!(!b.st().flags.contains(StatusFlags::ELEVATION_VALID));
     assert_eq!(b.settings(), s);
+}
+
+/// Begin and chunks of `s` accepted, then its commit sent (in off) and scanned; the commit's
+/// seq.
+fn commit_validated(b: &mut Bench, s: &Settings) -> u16 {
+    send_words(b, &to_words(s));
+    let seq = b.send(SrcMessage::Settings(SettingsMessage::Commit));
+    b.scan();
+    seq
+}
+
+/// §10: a commit that passes its checks is answered in the next scan, and the new set is in
+/// force from that scan's link step; its own scan still runs on the old set and reports the
+/// download as loading. (Answering in the commit's scan fails the first assertion.)
+#[test]
+fn a_validated_commit_is_answered_and_applied_in_the_next_scan() {
+    let mut b = Bench::new(Settings::default());
+    let seq = commit_validated(&mut b, &custom());
+    assert!(b.acks.is_empty(), "no answer in the commit's scan: {:?}", b.acks);
+    assert_eq!(b.settings(), Settings::default());
+    let flags = b.st().flags;
+    assert!(flags.contains(StatusFlags::SETTINGS_LOADING));
+    assert!(!flags.contains(StatusFlags::SETTINGS_DOWNLOADED));
+    b.scan();
+    assert_eq!(b.acks.len(), 1);
+    assert_eq!(
+        (b.acks[0].acked_seq, b.acks[0].acked_type, b.acks[0].result),
+        (seq, TYPE_SETTINGS_COMMIT, Ok(()))
+    );
+    assert_eq!(b.settings(), custom());
+    let flags = b.st().flags;
+    assert!(!flags.contains(StatusFlags::SETTINGS_LOADING));
+    assert!(flags.contains(StatusFlags::SETTINGS_DOWNLOADED));
+}
+
+/// §10: a frame after a validated commit in the same scan is handled after the commit
+/// completed: a mode request leaving off finds the new set in force, and the answers come in
+/// frame order. (Completing only at the next scan's link step refuses the commit in standby.)
+#[test]
+fn a_frame_after_a_validated_commit_in_its_scan_follows_the_applied_set() {
+    let mut b = Bench::new(Settings::default());
+    b.track(5, 45.0, 0.0, 0.0, 0.0, 1);
+    send_words(&mut b, &to_words(&custom()));
+    let commit = b.send(SrcMessage::Settings(SettingsMessage::Commit));
+    let request = b.send(SrcMessage::ModeRequest(Mode::Standby));
+    b.scan();
+    let answers: Vec<_> = b
+        .acks
+        .iter()
+        .map(|a| (a.acked_seq, a.acked_type, a.result))
+        .collect();
+    assert_eq!(
+        answers,
+        [
+            (commit, TYPE_SETTINGS_COMMIT, Ok(())),
+            (request, TYPE_MODE_REQUEST, Ok(()))
+        ]
+    );
+    assert_eq!(b.settings(), custom());
+    assert_eq!(b.c.mode(), Mode::Standby);
+}
+
+/// §10: a validated commit still needs off when it completes: an interlock that forces fault
+/// in the commit's own scan refuses it (`NotAllowedInMode`), the old set stays in force and the
+/// download is over. (Without the check the set is applied in fault.)
+#[test]
+fn a_commit_completing_outside_off_is_refused_and_changes_nothing() {
+    let mut b = Bench::new(Settings::default());
+    b.track(5, 45.0, 0.0, 0.0, 0.0, 1);
+    send_words(&mut b, &to_words(&custom()));
+    b.img.estop_ok = false;
+    let seq = b.send(SrcMessage::Settings(SettingsMessage::Commit));
+    b.scan();
+    assert_eq!(b.c.mode(), Mode::Fault);
+    assert!(b.acks.is_empty());
+    b.img.estop_ok = true;
+    b.scan();
+    assert_eq!(b.acks.len(), 1);
+    assert_eq!(
+        (b.acks[0].acked_seq, b.acks[0].result),
+        (seq, Err(ErrorCode::NotAllowedInMode))
+    );
+    assert_eq!(b.settings(), Settings::default());
+    let flags = b.st().flags;
+    assert!(!flags.contains(StatusFlags::SETTINGS_LOADING));
+    assert!(!flags.contains(StatusFlags::SETTINGS_DOWNLOADED));
 }

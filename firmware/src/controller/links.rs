@@ -10,7 +10,7 @@ use crate::kinematics::Pose;
 use crate::mode::{self, Mode, Readiness};
 use crate::protocol::{
     Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
-    SrcMessage, TableMessage, TYPE_POSITION,
+    SrcMessage, TableMessage, TYPE_POSITION, TYPE_SETTINGS_COMMIT,
 };
 use crate::settings::{Settings, SettingsError};
 use crate::units::Metres;
@@ -67,11 +67,15 @@ impl Controller {
     /// accepted position command by the status instead).
     pub(super) fn receive_src(&mut self, input: &InputImage) {
         let now = input.now_us;
+        // A commit validated in the previous scan: applied before this scan's frames.
+        self.complete_settings_commit();
         let mut rest: &[u8] = &input.src_rx;
         while !rest.is_empty() {
             let (used, r) = self.src.push_bytes(rest, now);
             rest = rest.get(used..).unwrap_or(&[]);
             if let Some(r) = r {
+                // ... or one validated by an earlier frame of this scan: before this one.
+                self.complete_settings_commit();
                 let ack = match r {
                     Ok(rx) => {
                         let t = rx.message.msg_type();
@@ -83,6 +87,11 @@ impl Controller {
                             // Acknowledged implicitly by this scan's status
                             // (`last_position_seq`, PROTOCOL.md §3): no ack frame.
                             self.last_position_seq = Some(rx.seq);
+                            continue;
+                        }
+                        if result.is_ok() && t == TYPE_SETTINGS_COMMIT {
+                            // Validated: applied and acknowledged when it completes.
+                            self.settings_commit_seq = Some(rx.seq);
                             continue;
                         }
                         Ack {
@@ -100,6 +109,34 @@ impl Controller {
                     self.acks_dropped = self.acks_dropped.saturating_add(1);
                 }
             }
+        }
+    }
+
+    /// Completes a validated settings commit, if one waits: derives its constants, checks
+    /// what needs the controller (still `Off`, the scan period, the table within the new
+    /// travel) and applies the set in one step, or refuses it and changes nothing; either way
+    /// the commit is acknowledged now, with its own seq (PROTOCOL.md §10). A validated commit
+    /// costs two scans' share of work instead of one scan's whole.
+    fn complete_settings_commit(&mut self) {
+        let Some(seq) = self.settings_commit_seq.take() else {
+            return;
+        };
+        let result = match self.settings_download.take_validated() {
+            Some(_) if self.mode != Mode::Off => Err(ErrorCode::NotAllowedInMode),
+            Some(s) => self.apply_settings(&s),
+            // Validated words decode again; never reached.
+            None => Err(ErrorCode::SettingsNotBegun),
+        };
+        if result.is_err() {
+            self.src_rx_errors = self.src_rx_errors.wrapping_add(1);
+        }
+        let ack = Ack {
+            acked_seq: seq,
+            acked_type: TYPE_SETTINGS_COMMIT,
+            result,
+        };
+        if self.acks.push(ack).is_err() {
+            self.acks_dropped = self.acks_dropped.saturating_add(1);
         }
     }
 
@@ -164,20 +201,19 @@ impl Controller {
         }
     }
 
-    /// A settings download message; a completed download becomes the settings in force,
-    /// only in `Off` (drives disabled, brakes set: no loop is running on the old gains).
-    /// Not inlined: its frame (a whole `Settings` and the constants derived from it) is then
-    /// on the stack only in the scans that carry a settings message, not in every scan.
+    /// A settings download message. A commit is checked here up to the settings' own
+    /// validation, only in `Off` (drives disabled, brakes set: no loop is running on the old
+    /// gains); `Ok` for a commit means validated: [`Self::complete_settings_commit`] applies it
+    /// and answers it, before the next frame.
     fn accept_settings(&mut self, msg: &SettingsMessage) -> Result<(), ErrorCode> {
         if matches!(msg, SettingsMessage::Commit) && self.mode != Mode::Off {
             return Err(ErrorCode::NotAllowedInMode);
         }
-        match self.settings_download.apply(msg)? {
-            Some(s) => self.apply_settings(&s),
-            None => Ok(()),
-        }
+        self.settings_download.apply(msg).map(|_| ())
     }
 
+    /// Not inlined: its frame (a whole `Settings` and the constants derived from it) is then
+    /// on the stack only in the scan that completes a commit, not in every scan.
     #[inline(never)]
     fn apply_settings(&mut self, s: &Settings) -> Result<(), ErrorCode> {
         // The scan period is the board's timer, fixed when it is built: a download must agree.

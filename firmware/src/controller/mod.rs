@@ -61,6 +61,9 @@ pub struct Controller {
     offset_limits: OffsetLimits,
     period: ScanPeriod,
     settings_download: SettingsDownload,
+    /// Seq of a settings commit that passed its checks in an earlier frame and is applied and
+    /// acknowledged before the next SRC frame, at the latest in the next scan (PROTOCOL.md §10).
+    settings_commit_seq: Option<u16>,
     /// The settings in force came from a download (clear: the built-in defaults).
     settings_downloaded: bool,
 
@@ -120,6 +123,7 @@ impl Controller {
             offset_limits,
             period,
             settings_download: SettingsDownload::default(),
+            settings_commit_seq: None,
             settings_downloaded: false,
             mode: Mode::Off,
             interlocks: InterlockState::default(),

@@ -2,8 +2,9 @@
 //! order, commit. It mirrors the table download ([`crate::table::TableStore`]): a chunk out of
 //! order or before a begin is refused and changes nothing; a commit before the last word is
 //! refused and keeps the download; any other refused commit (CRC, a bad field) ends it, so the
-//! SRC starts again from its begin. The controller decides whether a committed set may be
-//! applied (PROTOCOL.md §10).
+//! SRC starts again from its begin. A commit that passes keeps the validated words until the
+//! controller takes them ([`SettingsDownload::take_validated`], in the next scan or before the
+//! next frame) and decides whether the set may be applied (PROTOCOL.md §10).
 
 use super::wire::{decode, settings_crc, to_words, SETTINGS_WORDS};
 use super::Settings;
@@ -19,6 +20,8 @@ pub struct SettingsDownload {
     /// pay for all 200 bytes at once).
     crc_so_far: u32,
     crc_expected: Option<u32>,
+    /// A commit validated `words`; the controller has not taken them yet.
+    validated: bool,
 }
 
 impl Default for SettingsDownload {
@@ -28,25 +31,28 @@ impl Default for SettingsDownload {
             received: 0,
             crc_so_far: 0,
             crc_expected: None,
+            validated: false,
         }
     }
 }
 
 impl SettingsDownload {
-    /// True between an accepted begin and the commit that ends it.
+    /// True between an accepted begin and the commit that ends it, and while a validated
+    /// commit waits to be taken.
     pub fn in_progress(&self) -> bool {
-        self.crc_expected.is_some()
+        self.crc_expected.is_some() || self.validated
     }
 
-    /// Applies a begin or a chunk; `Ok(None)`, or for a commit the settings it completes
-    /// (converted and validated, [`super::wire::from_words`]).
-    pub fn apply(&mut self, msg: &SettingsMessage) -> Result<Option<Settings>, ErrorCode> {
+    /// Applies a begin, a chunk or a commit. `Ok(true)`: a commit whose set is converted and
+    /// validated ([`super::wire::from_words`]); take it with [`Self::take_validated`].
+    pub fn apply(&mut self, msg: &SettingsMessage) -> Result<bool, ErrorCode> {
         match msg {
             SettingsMessage::Begin { crc } => {
+                self.validated = false;
                 self.received = 0;
                 self.crc_so_far = 0;
                 self.crc_expected = Some(*crc);
-                Ok(None)
+                Ok(false)
             }
             SettingsMessage::Chunk { first_index, words } => {
                 if self.crc_expected.is_none() {
@@ -69,13 +75,22 @@ impl SettingsDownload {
                 }
                 self.crc_so_far = digest.finalize();
                 self.received = end;
-                Ok(None)
+                Ok(false)
             }
-            SettingsMessage::Commit => self.commit().map(Some),
+            SettingsMessage::Commit => self.commit().map(|()| true),
         }
     }
 
-    fn commit(&mut self) -> Result<Settings, ErrorCode> {
+    /// The set the last commit validated, once (`None`: none is waiting). Converting the
+    /// words again costs less than keeping a second `Settings`.
+    pub fn take_validated(&mut self) -> Option<Settings> {
+        if !core::mem::take(&mut self.validated) {
+            return None;
+        }
+        decode(&self.words).ok()
+    }
+
+    fn commit(&mut self) -> Result<(), ErrorCode> {
         let crc = self.crc_expected.ok_or(ErrorCode::SettingsNotBegun)?;
         if self.received < SETTINGS_WORDS {
             return Err(ErrorCode::SettingsIncomplete);
@@ -87,7 +102,8 @@ impl SettingsDownload {
         }
         let s = decode(&self.words).map_err(ErrorCode::InvalidSetting)?;
         s.validate().map_err(ErrorCode::InvalidSetting)?;
-        Ok(s)
+        self.validated = true;
+        Ok(())
     }
 }
 

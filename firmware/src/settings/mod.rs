@@ -923,7 +923,16 @@ mod tests {
     fn test_rotation_gain_u64_path_matches_u128() {
         let d = Settings::default().dac;
         let mut cases = vec![(d, 4000u32), (d, 1), (d, 0), (d, u32::MAX)];
-        for g in [1u32, 7, 4000, 65_536, 1 << 20, 71_582_788, 71_582_789, u32::MAX] {
+        for g in [
+            1u32,
+            7,
+            4000,
+            65_536,
+            1 << 20,
+            71_582_788,
+            71_582_789,
+            u32::MAX,
+        ] {
             for mv in [0u32, 1, 8000, 1 << 16, u32::MAX] {
                 for rpm in [0u32, 1, 3600, u32::MAX] {
                     let dac = DacScaling {

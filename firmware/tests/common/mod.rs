@@ -17,8 +17,8 @@ use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
     Ack, AscMessage, ErrorCode, FaultAck, FeedCone, Message, PositionCommand, RotationCommand,
-    SrcMessage, SrdcDecoder, SrdcMessage, Status, TableChunk, TableMessage, CHUNK_POINTS,
-    DEFAULT_RESYNC_AFTER_US,
+    SettingsMessage, SrcMessage, SrdcDecoder, SrdcMessage, Status, StatusFlags, TableChunk,
+    TableMessage, CHUNK_POINTS, DEFAULT_RESYNC_AFTER_US, TYPE_SETTINGS_COMMIT,
 };
 use firmware::settings::Settings;
 use firmware::table::{table_crc, TablePoint};
@@ -348,10 +348,28 @@ impl Bench {
     /// Downloads and commits controller settings (each step acknowledged with 0).
     pub fn download_settings(&mut self, s: &Settings) {
         for m in firmware::settings::download::download_messages(s) {
-            self.send(SrcMessage::Settings(m));
-            self.scan();
-            assert_eq!(self.ack(), Ok(()));
+            assert_eq!(self.settings_message(m), Ok(()));
         }
+    }
+
+    /// Sends one settings message and returns its acknowledgement: in the same scan, or for
+    /// a commit that passed its checks in the next one (PROTOCOL.md §10: nothing answers it
+    /// in its own scan, and the answer carries its seq).
+    pub fn settings_message(&mut self, m: SettingsMessage) -> Result<(), ErrorCode> {
+        let commit = matches!(m, SettingsMessage::Commit);
+        let seq = self.send(SrcMessage::Settings(m));
+        self.scan();
+        if commit && self.acks.is_empty() {
+            assert!(
+                self.st().flags.contains(StatusFlags::SETTINGS_LOADING),
+                "a commit waiting to complete is still loading"
+            );
+            self.scan();
+            assert_eq!(self.acks.len(), 1, "the commit's ack: {:?}", self.acks);
+            assert_eq!(self.acks[0].acked_seq, seq);
+            assert_eq!(self.acks[0].acked_type, TYPE_SETTINGS_COMMIT);
+        }
+        self.ack()
     }
 
     /// Downloads and commits an offset table (each step acknowledged with 0).
