@@ -42,7 +42,9 @@
 //!   a pose move; auto again. (`TARGET_CLAMPED` is the one interlock bit it does not trip.)
 
 use firmware::controller::Controller;
+use firmware::image::Jack;
 use firmware::image::{Drives, InputImage, LimitSwitches, OutputImage, ADC_FAULT_CODE};
+use firmware::interlocks::Interlocks;
 use firmware::protocol::{
     AscMessage, FaultAck, Jog, JogAxis, Message, Mode, PositionCommand, SettingsMessage,
     SrcMessage, TableChunk, TableMessage, FRAME_CRC,
@@ -51,8 +53,6 @@ use firmware::replay::VectorWriter;
 use firmware::settings::download::download_messages;
 use firmware::settings::Settings;
 use firmware::table::{table_crc, TablePoint};
-use firmware::image::Jack;
-use firmware::interlocks::Interlocks;
 use hal_mock::faults::{CabinetFault, FaultSchedule, PlantFault};
 use hal_mock::hil::{table_from_plant, Hil, HilConfig};
 use plant_sim::assembly::AssemblyInputs;
@@ -170,7 +170,8 @@ fn raw_frame(payload: &[u8]) -> Vec<u8> {
 
 fn frame(msg: &SrcMessage, seq: u16) -> Vec<u8> {
     let mut v = heapless::Vec::<u8, 256>::new();
-    msg.encode_into(seq, &mut v).expect("an SRC frame fits 256 bytes");
+    msg.encode_into(seq, &mut v)
+        .expect("an SRC frame fits 256 bytes");
     v.to_vec()
 }
 
@@ -226,7 +227,11 @@ struct Tail {
 }
 
 impl Tail {
-    fn scan(&mut self, tx: Option<Tx>, edit: impl FnOnce(&mut InputImage, &mut ToyPlant)) -> Result<(), String> {
+    fn scan(
+        &mut self,
+        tx: Option<Tx>,
+        edit: impl FnOnce(&mut InputImage, &mut ToyPlant),
+    ) -> Result<(), String> {
         let mut i = self.input.clone();
         i.now_us = i.now_us.wrapping_add(20_000);
         i.last_exec_us = 400;
@@ -432,12 +437,15 @@ fn worst_case() -> Result<Recording, String> {
     for _ in 0..3 {
         t.scan(None, |i, _| i.estop_ok = false)?; // ESTOP
     }
-    t.scan(Some(Tx::Msg(SrcMessage::FaultAck(FaultAck::ALL))), |i, _| {
-        i.estop_ok = false
-    })?; // InterlockActive: the e-stop is still open
+    t.scan(
+        Some(Tx::Msg(SrcMessage::FaultAck(FaultAck::ALL))),
+        |i, _| i.estop_ok = false,
+    )?; // InterlockActive: the e-stop is still open
     t.recover()?;
     for _ in 0..3 {
-        t.scan(None, |i, _| i.drive_ready.remove(Drives::from_bits_retain(1 << 4)))?;
+        t.scan(None, |i, _| {
+            i.drive_ready.remove(Drives::from_bits_retain(1 << 4))
+        })?;
     }
     t.recover()?;
     for _ in 0..2 {
@@ -445,7 +453,9 @@ fn worst_case() -> Result<Recording, String> {
     }
     t.recover()?;
     for _ in 0..3 {
-        t.scan(None, |i, _| i.limits[0] = LimitSwitches::PRE_POS | LimitSwitches::FINAL_POS)?;
+        t.scan(None, |i, _| {
+            i.limits[0] = LimitSwitches::PRE_POS | LimitSwitches::FINAL_POS
+        })?;
     }
     t.recover()?;
     for _ in 0..2 {
@@ -460,7 +470,12 @@ fn worst_case() -> Result<Recording, String> {
     t.plant.jammed = Some(0);
     t.command.x_nm += 500_000;
     let mut n = 0;
-    while !t.ctl.interlocks().latched().contains(Interlocks::FOLLOWING_ERR) {
+    while !t
+        .ctl
+        .interlocks()
+        .latched()
+        .contains(Interlocks::FOLLOWING_ERR)
+    {
         t.scans(1)?;
         n += 1;
         if n > 100 {
@@ -474,7 +489,11 @@ fn worst_case() -> Result<Recording, String> {
     t.msg(SrcMessage::FaultAck(FaultAck::ALL))?;
     t.scans(2)?;
     if t.mode() != Mode::Off {
-        return Err(format!("not off after the jam: {:?} {:?}", t.mode(), t.ctl.interlocks()));
+        return Err(format!(
+            "not off after the jam: {:?} {:?}",
+            t.mode(),
+            t.ctl.interlocks()
+        ));
     }
 
     // In off: a reading beyond the soft limit, then every download refusal.
@@ -578,7 +597,11 @@ fn worst_case() -> Result<Recording, String> {
     t.scans(2)?;
     t.msg(SrcMessage::ModeRequest(Mode::Manual))?;
     t.scans(2)?;
-    for axis in [JogAxis::Jack(Jack::Y1), JogAxis::Jack(Jack::Z2), JogAxis::Rotation] {
+    for axis in [
+        JogAxis::Jack(Jack::Y1),
+        JogAxis::Jack(Jack::Z2),
+        JogAxis::Rotation,
+    ] {
         for speed in [600, 0] {
             for _ in 0..15 {
                 t.msg(SrcMessage::Jog(Jog {

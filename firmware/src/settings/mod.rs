@@ -921,8 +921,9 @@ mod tests {
     /// range (defaults, the u64 boundary, zeros, the largest).
     #[test]
     fn test_rotation_gain_u64_path_matches_u128() {
+        extern crate std;
         let d = Settings::default().dac;
-        let mut cases = vec![(d, 4000u32), (d, 1), (d, 0), (d, u32::MAX)];
+        let mut cases = std::vec![(d, 4000u32), (d, 1), (d, 0), (d, u32::MAX)];
         for g in [
             1u32,
             7,
