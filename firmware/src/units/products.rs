@@ -3,24 +3,37 @@
 
 use core::ops::Mul;
 
+use fixed::types::extra::LeEqU32;
 use fixed::types::{I16F16, I8F24};
+use fixed::FixedI32;
 
 use super::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
     MetresPerSecond, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
 };
 
-/// `lhs · rhs` for operands of one format: the `fixed` product, saturating.
+/// `lhs · rhs` for operands of one format: the `fixed` product, saturating
+/// ([`saturating_mul`]).
 macro_rules! product {
     ($lhs:ident * $rhs:ident = $out:ident, $doc:literal) => {
         impl Mul<$rhs> for $lhs {
             type Output = $out;
             #[doc = $doc]
             fn mul(self, rhs: $rhs) -> $out {
-                $out(self.0.saturating_mul(rhs.0))
+                $out(saturating_mul(self.0, rhs.0))
             }
         }
     };
+}
+
+/// `FixedI32::saturating_mul` bit for bit (the exact 64-bit product shifted down, i.e. rounded
+/// toward −∞, then saturated; the tests compare the two), in one 32 × 32 → 64 multiply: the
+/// crate's generic form costs about four times as many target instructions, and the scan
+/// makes a few dozen of these products.
+#[inline(always)]
+fn saturating_mul<Frac: LeEqU32>(a: FixedI32<Frac>, b: FixedI32<Frac>) -> FixedI32<Frac> {
+    let p = (i64::from(a.to_bits()) * i64::from(b.to_bits())) >> FixedI32::<Frac>::FRAC_NBITS;
+    FixedI32::from_bits(saturate_i32(p))
 }
 
 product!(Metres * Ratio = Metres, "A length scaled by a pure number.");
@@ -127,6 +140,49 @@ fn saturate_i32(v: i64) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one-multiply product is the `fixed` crate's, for both formats, at the edges and
+    /// over a spread of values (signs, saturation both ways, products that round).
+    #[test]
+    fn test_saturating_mul_is_the_fixed_crates() {
+        let edges = [
+            i32::MIN,
+            i32::MIN + 1,
+            -(1 << 24) - 1,
+            -(1 << 24),
+            -(1 << 16),
+            -3,
+            -1,
+            0,
+            1,
+            3,
+            1 << 16,
+            1 << 24,
+            (1 << 24) + 1,
+            i32::MAX - 1,
+            i32::MAX,
+        ];
+        let mut x: u32 = 0x1234_5678;
+        let mut values = edges.to_vec();
+        for _ in 0..2000 {
+            // xorshift32
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let v = x as i32;
+            values.push(v);
+            values.push(v >> 12);
+            values.push(v >> 20);
+        }
+        for (k, &a) in values.iter().enumerate() {
+            for &b in values.iter().skip(k % 7).step_by(97).chain(edges.iter()) {
+                let (fa, fb) = (I8F24::from_bits(a), I8F24::from_bits(b));
+                assert_eq!(saturating_mul(fa, fb), fa.saturating_mul(fb), "{a} * {b} Q24");
+                let (ga, gb) = (I16F16::from_bits(a), I16F16::from_bits(b));
+                assert_eq!(saturating_mul(ga, gb), ga.saturating_mul(gb), "{a} * {b} Q16");
+            }
+        }
+    }
 
     #[test]
     fn test_rotation_gain_product_is_the_i16f16_product_for_a_q16_gain() {
