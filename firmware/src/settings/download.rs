@@ -100,8 +100,12 @@ impl SettingsDownload {
         if self.crc_so_far != crc {
             return Err(ErrorCode::SettingsCrcMismatch);
         }
-        let s = decode(&self.words).map_err(ErrorCode::InvalidSetting)?;
-        s.validate().map_err(ErrorCode::InvalidSetting)?;
+        // Checked where `decode` built it: moving a `Settings` out of its `Result` costs
+        // three byte-wise copies of ~300 bytes on the target.
+        match &decode(&self.words) {
+            Ok(s) => s.validate().map_err(ErrorCode::InvalidSetting)?,
+            Err(e) => return Err(ErrorCode::InvalidSetting(*e)),
+        }
         self.validated = true;
         Ok(())
     }
