@@ -39,7 +39,14 @@ update=0
 # the PIL image's flash from 48 to 52 KiB for the struts' lean and the table feed-forward
 # (+2.5 KB; the STM32F4 image still fits 48 KiB), and the step maximum from 4,000 to 8,192 since
 # the self-test's vectors hold the settings download the HIL now makes at start-up: its commit
-# scan costs ~7,500. Issue 14 item 8 (<= 4,000 with the commit split over scans) stays open.
+# scan costs ~7,500. Issue 14 item 8, in part: the self-test replays a third vector,
+# worst_case (both downloads, every refusal and interlock, jogs, a feed change); the settings
+# commit validates once, divides in u64 and is split over two scans (PROTOCOL.md §10), so its
+# scans cost ~4,300 instead of 7,890, and the step maximum is lowered to 5,120. It is a
+# worst_case scan that receives a 160-byte over-long frame in auto (~4,880: every received
+# byte is un-stuffed in its scan). <= 4,000 stays open: tracking scans reach ~4,050, the
+# settings commit's derivation scan ~4,320, and a frame beyond the protocol's largest message
+# (40 bytes) costs ~6.5 instructions a byte.
 # Revised again (issue 14, brakes and the deadband's filter): static RAM from 8 to 10 KiB on
 # both boards. main's frame grew 2.1 KB (PIL 7,072 -> 9,232 B, STM32F4 5,928 -> 8,072 B)
 # while the Controller itself grew ~200 B (host size_of 4,200 -> 4,416 B); the cause of the
@@ -49,7 +56,7 @@ declare -A target=(
     [static_ram_bytes]=10240
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=8192
+    [instructions_per_scan_max]=5120
     [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )

@@ -16,7 +16,8 @@ for line in text.splitlines():
         fig[key] = (int(measured), None if target == "-" else int(target))
 m = re.search(r"PIL board (\d+) \+ (\d+) B, STM32F4 board (\d+) \+ (\d+) B", text)
 scans = re.search(r"over the (\d+) scans of the PIL pass", text)
-if not (m and scans):
+replayed = re.search(r"over the (\d+) replayed scans", text)
+if not (m and scans and replayed):
     sys.exit("readme-budgets: budgets.txt lacks the static RAM split or the PIL scan count")
 pil_sec, pil_frame, f4_sec, f4_frame = (int(g) for g in m.groups())
 
@@ -43,7 +44,8 @@ rows = [
      "`main`'s frame)", b("stm32f4_static_ram_bytes"), t("stm32f4_static_ram_bytes")),
     (f"stack of a scan (`srdc` below its scan loop, PIL pass, {n(int(scans.group(1)))} scans)",
      b("stack_scan_bytes"), t("stack_scan_bytes", " (2 KiB)")),
-    ("stack of `Controller::step` (self-test, 650 recorded scans)", b("stack_step_bytes"),
+    (f"stack of `Controller::step` (self-test, {n(int(replayed.group(1)))} recorded scans)",
+     b("stack_step_bytes"),
      t("stack_step_bytes")),
     ("stack at start-up (`srdc`, reset to scan loop, for information)",
      b("stack_startup_bytes"), "–"),
