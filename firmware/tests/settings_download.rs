@@ -283,7 +283,11 @@ fn commit_validated(b: &mut Bench, s: &Settings) -> u16 {
 fn a_validated_commit_is_answered_and_applied_in_the_next_scan() {
     let mut b = Bench::new(Settings::default());
     let seq = commit_validated(&mut b, &custom());
-    assert!(b.acks.is_empty(), "no answer in the commit's scan: {:?}", b.acks);
+    assert!(
+        b.acks.is_empty(),
+        "no answer in the commit's scan: {:?}",
+        b.acks
+    );
     assert_eq!(b.settings(), Settings::default());
     let flags = b.st().flags;
     assert!(flags.contains(StatusFlags::SETTINGS_LOADING));

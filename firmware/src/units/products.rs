@@ -177,9 +177,17 @@ mod tests {
         for (k, &a) in values.iter().enumerate() {
             for &b in values.iter().skip(k % 7).step_by(97).chain(edges.iter()) {
                 let (fa, fb) = (I8F24::from_bits(a), I8F24::from_bits(b));
-                assert_eq!(saturating_mul(fa, fb), fa.saturating_mul(fb), "{a} * {b} Q24");
+                assert_eq!(
+                    saturating_mul(fa, fb),
+                    fa.saturating_mul(fb),
+                    "{a} * {b} Q24"
+                );
                 let (ga, gb) = (I16F16::from_bits(a), I16F16::from_bits(b));
-                assert_eq!(saturating_mul(ga, gb), ga.saturating_mul(gb), "{a} * {b} Q16");
+                assert_eq!(
+                    saturating_mul(ga, gb),
+                    ga.saturating_mul(gb),
+                    "{a} * {b} Q16"
+                );
             }
         }
     }
