@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Mutation testing of the firmware's safety logic (issue 14): every mutant of the interlocks,
 # the controller's checks, the mode rules, the jack loop's clamps and the deadband must be
-# caught by tests/safety_checks.rs, the test file that names one test per safety check.
+# caught by tests/safety_checks.rs, the test file that names one test per safety check, and
+# tests/axis_reference.rs, one test per rule of the axis reference.
 #
-#   scripts/mutants-safety.sh                # the safety files against safety_checks only
+#   scripts/mutants-safety.sh                # the safety files against those two
 #   TESTS="--lib --test refusals" scripts/mutants-safety.sh   # against other test targets
 #   OUT=/tmp/m scripts/mutants-safety.sh     # where mutants.out goes (default: target/)
 #
@@ -12,7 +13,7 @@
 # (too slow for every submission). Equivalent mutants are listed in docs/safety-checks.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TESTS=${TESTS:---test=safety_checks}
+TESTS=${TESTS:---test=safety_checks --test=axis_reference}
 OUT=${OUT:-target/mutants-safety}
 files=(
   firmware/src/interlocks.rs
@@ -20,6 +21,7 @@ files=(
   firmware/src/controller/links.rs
   firmware/src/controller/outputs.rs
   firmware/src/controller/setpoints.rs
+  firmware/src/controller/reference.rs
   firmware/src/controller/jacks.rs
   firmware/src/controller/mod.rs
   firmware/src/controller/rotation.rs

@@ -11,6 +11,7 @@ use common::{immediate_start, Bench};
 use firmware::brake::BrakePhase;
 use firmware::image::{Jack, LimitSwitches, Z_JACKS};
 use firmware::mode::Mode;
+use firmware::protocol::{Jog, JogAxis, SrcMessage};
 use firmware::settings::Settings;
 use firmware::units::Metres;
 
@@ -90,25 +91,58 @@ fn the_z_jacks_close_a_standing_spread_together_without_a_skew_trip() {
 
 #[test]
 fn a_jack_stopped_at_its_pre_limit_holds_the_other_jacks_of_its_axis() {
-    let s = immediate_start(Settings::default());
-    let mut b = Bench::new(s);
-    b.go_auto();
-    for _ in 0..100 {
-        b.track(1, 30.0, 0.0, 0.01, 0.0, 2);
+    for (switch, dir) in [
+        (LimitSwitches::PRE_POS, 1.0),
+        (LimitSwitches::PRE_NEG, -1.0),
+    ] {
+        let s = immediate_start(Settings::default());
+        let mut b = Bench::new(s);
+        b.go_auto();
+        for _ in 0..100 {
+            b.track(1, 30.0, 0.0, dir * 0.01, 0.0, 2);
+        }
+        let y2_at_limit = b.pos_m[Jack::Y2.index()];
+        assert!(dir * y2_at_limit > 1e-3, "moving: {y2_at_limit} m");
+        b.img.limits[Jack::Y1.index()] = switch;
+        for _ in 0..200 {
+            b.track(1, 30.0, 0.0, dir * 0.01, 0.0, 2);
+        }
+        let ran_on = dir * (b.pos_m[Jack::Y2.index()] - y2_at_limit);
+        // y2 comes to rest within its acceleration limit: (v_max)²/(2·a) = 32 µm, plus a scan.
+        assert!(
+            ran_on < 2.0 * full_step_m(&s) + 32.3e-6,
+            "y2 ran on {ran_on} m while y1 stood at its pre-limit ({switch:?})"
+        );
+        assert_eq!(b.c.mode(), Mode::Auto, "an inhibit, not a fault");
     }
-    let y2_at_limit = b.pos_m[Jack::Y2.index()];
-    assert!(y2_at_limit > 1e-3, "moving: {y2_at_limit} m");
-    b.img.limits[Jack::Y1.index()] = LimitSwitches::PRE_POS;
-    for _ in 0..200 {
-        b.track(1, 30.0, 0.0, 0.01, 0.0, 2);
+}
+
+#[test]
+fn a_jack_at_its_pre_limit_with_nowhere_to_go_holds_nothing() {
+    // y1 stands on a pre-limit with its target where it is; a jog of y2 (within the skew
+    // tolerance) is y2's alone: only a jack inhibited the way it should go holds its axis.
+    for (switch, permille) in [
+        (LimitSwitches::PRE_POS, 500),
+        (LimitSwitches::PRE_NEG, -500),
+    ] {
+        let s = immediate_start(Settings::default());
+        let mut b = Bench::new(s);
+        b.img.limits[Jack::Y1.index()] = switch;
+        b.go_manual();
+        for _ in 0..40 {
+            b.send(SrcMessage::Jog(Jog {
+                axis: JogAxis::Jack(Jack::Y2),
+                speed_permille: permille,
+            }));
+            b.scan();
+        }
+        let moved = b.pos_m[Jack::Y2.index()] * f64::from(permille.signum());
+        assert!(
+            moved > 0.2e-3,
+            "y2 jogged {moved} m beside a y1 at {switch:?}"
+        );
+        assert_eq!(b.pos_m[Jack::Y1.index()], 0.0, "y1 stays");
     }
-    let ran_on = b.pos_m[Jack::Y2.index()] - y2_at_limit;
-    // y2 comes to rest within its acceleration limit: (v_max)²/(2·a) = 32 µm, plus a scan.
-    assert!(
-        ran_on < 2.0 * full_step_m(&s) + 32.3e-6,
-        "y2 ran on {ran_on} m while y1 stood at its pre-limit"
-    );
-    assert_eq!(b.c.mode(), Mode::Auto, "an inhibit, not a fault");
 }
 
 #[test]
@@ -156,18 +190,20 @@ fn a_reversal_restarts_the_axis_reference_from_rest() {
     )
     .unwrap();
     let first_step_m = g.speed_step_m_per_s.to_f64() * 0.02;
-    let mut b = Bench::new(s);
-    b.go_auto();
-    for _ in 0..50 {
-        b.track(1, 30.0, 0.01, 0.0, 0.0, 2);
+    for dir in [1.0, -1.0] {
+        let mut b = Bench::new(s);
+        b.go_auto();
+        for _ in 0..50 {
+            b.track(1, 30.0, dir * 0.01, 0.0, 0.0, 2);
+        }
+        let before = reference(&b, Jack::X);
+        b.track(1, 30.0, -dir * 0.01, 0.0, 0.0, 2);
+        let step = (reference(&b, Jack::X) - before) * dir;
+        assert!(
+            step < 0.0 && -step <= first_step_m + 1e-9,
+            "first step back {step} m, at most {first_step_m} m (direction {dir})"
+        );
     }
-    let before = reference(&b, Jack::X);
-    b.track(1, 30.0, -0.01, 0.0, 0.0, 2);
-    let step = reference(&b, Jack::X) - before;
-    assert!(
-        step < 0.0 && -step <= first_step_m + 1e-9,
-        "first step back {step} m, at most {first_step_m} m"
-    );
 }
 
 #[test]
