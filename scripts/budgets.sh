@@ -51,13 +51,19 @@ update=0
 # both boards. main's frame grew 2.1 KB (PIL 7,072 -> 9,232 B, STM32F4 5,928 -> 8,072 B)
 # while the Controller itself grew ~200 B (host size_of 4,200 -> 4,416 B); the cause of the
 # rest (a temporary LTO keeps in main's frame?) is not found, so this is a revision, not a fix.
+# Revised a third time (issue 14 item 4, the axis reference, controller/reference.rs): flash
+# from 52 to 54 KiB (PIL) and 48 to 50 KiB (STM32F4), the step maximum from 5,120 to 5,632.
+# The reference costs ~1.7 KB of flash (LTO inlines its profile once per axis; an out-of-line
+# copy over a slice came out larger, 3.9 KB, its loops unrolled) and ~300 instructions in the
+# mean scan (3,359 -> ~3,670; the worst scan 4,876 -> ~5,170). A size and speed pass over it
+# is open, like <= 4,000 above.
 declare -A target=(
-    [flash_bytes]=53248
+    [flash_bytes]=55296
     [static_ram_bytes]=10240
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=5120
-    [stm32f4_flash_bytes]=49152
+    [instructions_per_scan_max]=5632
+    [stm32f4_flash_bytes]=51200
     [stm32f4_static_ram_bytes]=10240
 )
 # Percent, for figures measured with the same compiler as the file (with another one, e.g.

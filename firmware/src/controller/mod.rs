@@ -87,6 +87,8 @@ pub struct Controller {
     jacks: [JackState; JACKS],
     /// The speed of each axis's reference (x, y, z), `reference`.
     axis_speeds_m_per_s: [MetresPerSecond; 3],
+    /// An axis reference took a profiled step this scan (`reference`).
+    references_stepped: bool,
     rotation: RotationAxis,
     drives_all_ready: bool,
 
@@ -144,6 +146,7 @@ impl Controller {
             overrun_run: 0,
             jacks: [JackState::default(); JACKS],
             axis_speeds_m_per_s: [MetresPerSecond::ZERO; 3],
+            references_stepped: false,
             rotation: RotationAxis::new(rot_gains),
             drives_all_ready: false,
             command: None,

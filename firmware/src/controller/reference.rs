@@ -5,8 +5,9 @@
 //! Per axis (x; y1, y2; z1, z2, z3), once a scan:
 //!
 //! - the axis's distance `D` is the largest `|target − reference|` of its jacks;
-//! - its speed `v` rises by at most Table 1's acceleration step `a·T` per scan, to the speed
-//!   limit, and falls by `a·T` per scan once its braking curve (`v² ≤ 2·a·(D − v·T)`) asks,
+//! - its speed `v` rises by Table 1's acceleration step `a·T` per scan, to the speed limit,
+//!   while the braking curve (`v² ≤ 2·a·(D − v·T)`) allows the faster speed, and else falls
+//!   by `a·T` (near the curve it so alternates, within the acceleration limit either way),
 //!   so that a jack following with the feed-forward stops on its target without an
 //!   overshoot; a moving reference keeps at least `a·T` (0.5 mm/s by default), so it arrives;
 //! - a reversal (a target now behind its reference) restarts `v` from zero; a jack inhibited
@@ -22,31 +23,32 @@
 //! - if `Kp·D ≤ v_max` (0.127 mm by default) every reference takes its target at once, and
 //!   `v` becomes the speed it took, `D/T` (at most `v'`, one acceleration step up): the P loop
 //!   does not saturate, so the jacks of the axis close their errors in proportion by
-//!   themselves. That is the article's step response of §V.C, the last 0.127 mm of every
+//!   themselves (and its directional inhibits act on their own). That is the article's step response of §V.C, the last 0.127 mm of every
 //!   move, and tracking: a target moving at up to 6.35 mm/s is followed scan by scan, as
 //!   without the reference (the loop's feed-forward is then the table's). Only if that P
 //!   demand can stop within `D` (`(Kp·D)² ≤ 2·a·D`; by default always, `2·a/Kp² = 0.5 mm`),
 //!   so that under a low acceleration limit the reference brakes first;
-//! - otherwise every jack's reference moves by `v·T·d/D` (`d` its own `target − reference`)
-//!   at the end of the scan (the loop compares the measurement with the reference of the
-//!   scan's start), and the loop's feed-forward is that speed, `v·d/D`, times the
-//!   feed-forward gain (0: the article's pure P loop; the deadband still judges the target's
+//! - otherwise every jack's reference moves by `v·T·d/D` (`d` its own `target − reference`;
+//!   a quotient only for a jack whose `|d|` is not `D`) at the end of the scan (the loop
+//!   compares the measurement with the reference of the scan's start), and the loop's
+//!   feed-forward is that speed, `v·d/D`, times the feed-forward gain (0: the article's pure P loop; the deadband still judges the target's
 //!   own speed, the table's).
 //!   All jacks of the axis arrive in the same scan (the step that would pass the target takes
 //!   it), and on the way their commanded skew is a blend of the skews at the start and at the
 //!   end: never more than the larger of the two.
 
-use super::Controller;
+use super::{Controller, JackState};
+use crate::brake::BrakeTiming;
 use crate::image::{X_JACKS, Y_JACKS, Z_JACKS};
-use crate::units::{Metres, MetresPerSecond};
+use crate::position_loop::LoopGains;
+use crate::units::{Metres, MetresPerSecond, MetresPerSecondSquared, Ratio, ScanPeriod};
 
 impl Controller {
     /// Step 5b: every axis's reference one scan nearer its targets (see the module docs).
     pub(super) fn advance_references(&mut self) {
         let g = self.gains;
         let accel = self.settings.position_loop.accel_limit_m_per_s2;
-        let gain = self.settings.feed_forward.gain;
-        let timing = self.brake_timing;
+        let mut stepped = false;
         for (axis, speed) in [X_JACKS, Y_JACKS, Z_JACKS]
             .into_iter()
             .zip(self.axis_speeds_m_per_s.iter_mut())
@@ -54,70 +56,34 @@ impl Controller {
             let Some(jacks) = self.jacks.get_mut(axis) else {
                 continue;
             };
-            let (mut distance, mut lag) = (Metres::ZERO, Metres::ZERO);
-            let (mut reversed, mut blocked) = (false, false);
-            let zero = Metres::ZERO;
+            let mut distance = Metres::ZERO;
             for j in jacks.iter_mut() {
                 j.loop_feed_forward_m_per_s = j.feed_forward_m_per_s;
-                let d = j.target_m - j.reference_m;
-                let last = core::mem::take(&mut j.reference_step_m);
-                distance = distance.max(d.abs());
-                reversed |= (d > zero && last < zero) || (d < zero && last > zero);
-                blocked |= (d > zero && j.inhibit.positive)
-                    || (d < zero && j.inhibit.negative)
-                    || (j.deadband.is_moving() && j.brake.holds_this_scan(&timing));
-                if j.valid {
-                    lag = lag.max(j.following_m().abs());
-                }
+                distance = distance.max((j.target_m - j.reference_m).abs());
             }
-            if reversed {
-                *speed = MetresPerSecond::ZERO;
-            }
-            let braking =
-                |v: MetresPerSecond| v.stops_within(accel, distance - self.period.travel(v));
-            let v_max = g.speed_limit_m_per_s;
-            let cap = (v_max + v_max - lag * g.kp_per_s)
-                .max(MetresPerSecond::ZERO)
-                .min(v_max);
-            let up = (*speed + g.speed_step_m_per_s).min(cap);
             // So near that the P loop alone neither saturates (`Kp·D ≤ v_max`: the jacks of
             // the axis then close their errors in proportion) nor asks more than it can stop
             // from within `D`: taken, at the speed it took (a tracking target, scan by scan).
             let p_demand = distance * g.kp_per_s;
-            if !blocked && p_demand <= v_max && p_demand.stops_within(accel, distance) {
+            if p_demand <= g.speed_limit_m_per_s && p_demand.stops_within(accel, distance) {
                 for j in jacks.iter_mut() {
                     j.reference_m = j.target_m;
+                    j.reference_step_m = Metres::ZERO;
                 }
-                *speed = (distance * g.scans_per_s).min(up);
+                *speed = (distance * g.scans_per_s).min(g.speed_limit_m_per_s);
                 continue;
             }
-            let v = if blocked {
-                MetresPerSecond::ZERO
-            } else if braking(up) {
-                up
-            } else if braking(*speed) {
-                (*speed).min(cap)
-            } else {
-                (*speed - g.speed_step_m_per_s)
-                    .max(g.speed_step_m_per_s)
-                    .min(cap)
+            stepped = true;
+            let profile = AxisProfile {
+                gains: &g,
+                accel,
+                period: self.period,
+                gain: self.settings.feed_forward.gain,
+                brakes: &self.brake_timing,
             };
-            let step = self.period.travel(v);
-            if step >= distance {
-                for j in jacks.iter_mut() {
-                    j.reference_m = j.target_m;
-                }
-                *speed = MetresPerSecond::ZERO;
-                continue;
-            }
-            *speed = v;
-            for j in jacks.iter_mut() {
-                if let Some(share) = (j.target_m - j.reference_m).ratio_to(distance) {
-                    j.reference_step_m = step * share;
-                    j.loop_feed_forward_m_per_s = v * share * gain;
-                }
-            }
+            profile.advance(jacks, speed, distance);
         }
+        self.references_stepped = stepped;
     }
 
     /// After the loops: each reference takes this scan's step (kept until the next scan, to
@@ -125,8 +91,83 @@ impl Controller {
     /// same instant, the start of the scan, and its feed-forward carries the jack along the
     /// step.
     pub(super) fn end_references(&mut self) {
+        if !self.references_stepped {
+            return;
+        }
         for j in self.jacks.iter_mut() {
             j.reference_m = j.reference_m + j.reference_step_m;
+        }
+    }
+}
+
+/// What one axis's profiled move needs of the settings.
+struct AxisProfile<'a> {
+    gains: &'a LoopGains,
+    accel: MetresPerSecondSquared,
+    period: ScanPeriod,
+    gain: Ratio,
+    brakes: &'a BrakeTiming,
+}
+
+impl AxisProfile<'_> {
+    /// One scan of a move `distance` (beyond the P loop's own range) long: the axis's speed,
+    /// and every jack's step and feed-forward (see the module docs).
+    fn advance(&self, jacks: &mut [JackState], speed: &mut MetresPerSecond, distance: Metres) {
+        let g = self.gains;
+        let (mut lag, mut reversed, mut blocked) = (Metres::ZERO, false, false);
+        let zero = Metres::ZERO;
+        for j in jacks.iter() {
+            let (d, last) = (j.target_m - j.reference_m, j.reference_step_m);
+            reversed |= (d > zero && last < zero) || (d < zero && last > zero);
+            blocked |= (d > zero && j.inhibit.positive)
+                || (d < zero && j.inhibit.negative)
+                || (j.deadband.is_moving() && j.brake.holds_this_scan(self.brakes));
+            if j.valid {
+                lag = lag.max(j.following_m().abs());
+            }
+        }
+        if reversed {
+            *speed = MetresPerSecond::ZERO;
+        }
+        let braking =
+            |v: MetresPerSecond| v.stops_within(self.accel, distance - self.period.travel(v));
+        let v_max = g.speed_limit_m_per_s;
+        let cap = (v_max + v_max - lag * g.kp_per_s)
+            .max(MetresPerSecond::ZERO)
+            .min(v_max);
+        let up = (*speed + g.speed_step_m_per_s).min(cap);
+        let v = if blocked {
+            MetresPerSecond::ZERO
+        } else if braking(up) {
+            up
+        } else {
+            (*speed - g.speed_step_m_per_s)
+                .max(g.speed_step_m_per_s)
+                .min(cap)
+        };
+        let step = self.period.travel(v);
+        if step >= distance {
+            for j in jacks.iter_mut() {
+                j.reference_m = j.target_m;
+                j.reference_step_m = zero;
+            }
+            *speed = MetresPerSecond::ZERO;
+            return;
+        }
+        *speed = v;
+        for j in jacks.iter_mut() {
+            let d = j.target_m - j.reference_m;
+            // Jacks that go the whole way (all of them when the axis moves as one, the usual
+            // case) need no quotient.
+            let share = if d == distance {
+                Ratio::ONE
+            } else if d == -distance {
+                -Ratio::ONE
+            } else {
+                d.ratio_to(distance).unwrap_or(Ratio::ZERO)
+            };
+            j.reference_step_m = step * share;
+            j.loop_feed_forward_m_per_s = v * share * self.gain;
         }
     }
 }

@@ -104,12 +104,12 @@ impl Metres {
 
 impl MetresPerSecond {
     /// `self² ≤ 2·a·d`: a motion at this speed can stop within `d` decelerating at `a` (the
-    /// braking curve). Exact: both sides in 64 bits with 2⁻⁴⁸ m²/s², saturating (no square
-    /// root, no division); false for a negative `d` or `a`.
+    /// braking curve), as `⌊self²/2⌋ ≤ a·d` on the raw bits: two `i32 × i32` products, exact
+    /// in 64 bits for every operand (each at most 2⁶² in magnitude), no square root, no
+    /// division; false for a negative `d` or `a`.
     pub fn stops_within(self, a: MetresPerSecondSquared, d: Metres) -> bool {
         let v = i64::from(self.to_bits());
-        let reach = i64::from(a.to_bits()).saturating_mul(i64::from(d.to_bits()));
-        v.saturating_mul(v) <= reach.saturating_mul(2)
+        (v * v) >> 1 <= i64::from(a.to_bits()) * i64::from(d.to_bits())
     }
 }
 
