@@ -30,20 +30,22 @@ def b(key):
     return f"{n(fig[key][0])} B"
 
 
-def t(key, note=""):
+def t(key, kib=False):
     lim = fig[key][1]
-    return "–" if lim is None else f"≤ {n(lim)} B{note}"
+    if lim is None:
+        return "–"
+    return f"≤ {n(lim)} B" + (f" ({lim / 1024:g} KiB)" if kib else "")
 
 
 rows = [
-    ("flash (`srdc`, PIL board)", b("flash_bytes"), t("flash_bytes", " (52 KiB)")),
+    ("flash (`srdc`, PIL board)", b("flash_bytes"), t("flash_bytes", True)),
     (f"static RAM (`srdc`, PIL board: {n(pil_sec)} B sections + {n(pil_frame)} B state in "
-     "`main`'s frame)", b("static_ram_bytes"), t("static_ram_bytes", " (8 KiB)")),
+     "`main`'s frame)", b("static_ram_bytes"), t("static_ram_bytes", True)),
     ("flash (`srdc`, STM32F4 board)", b("stm32f4_flash_bytes"), t("stm32f4_flash_bytes")),
     (f"static RAM (`srdc`, STM32F4 board: {n(f4_sec)} B sections + {n(f4_frame)} B in "
      "`main`'s frame)", b("stm32f4_static_ram_bytes"), t("stm32f4_static_ram_bytes")),
     (f"stack of a scan (`srdc` below its scan loop, PIL pass, {n(int(scans.group(1)))} scans)",
-     b("stack_scan_bytes"), t("stack_scan_bytes", " (2 KiB)")),
+     b("stack_scan_bytes"), t("stack_scan_bytes", True)),
     (f"stack of `Controller::step` (self-test, {n(int(replayed.group(1)))} recorded scans)",
      b("stack_step_bytes"),
      t("stack_step_bytes")),
