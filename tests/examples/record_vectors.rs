@@ -104,20 +104,27 @@ fn hil(schedule: Option<FaultSchedule>) -> Result<(Hil, Recording), String> {
     Ok((hil, rec))
 }
 
-fn startup_track() -> Result<Recording, String> {
-    let (mut hil, rec) = hil(None)?;
+/// Runs the HIL until `scans`: at `step_at_s` the SRC's command moves by `step_nm` (x, y, z),
+/// at `feed_at_s` it asks for feed cone 3.
+fn step_and_feed_change(
+    hil: &mut Hil,
+    scans: u64,
+    step_at_s: f64,
+    step_nm: [i32; 3],
+    feed_at_s: f64,
+) -> Result<(), String> {
     let (mut stepped, mut feed_changed) = (false, false);
-    while hil.scans() < 400 {
+    while hil.scans() < scans {
         let t = hil.time_s();
-        if !stepped && t >= 2.0 {
+        if !stepped && t >= step_at_s {
             stepped = true;
             let mut c = hil.src.command();
-            c.x_nm += 300_000;
-            c.y_nm += 1_000_000;
-            c.z_nm -= 500_000;
+            c.x_nm += step_nm[0];
+            c.y_nm += step_nm[1];
+            c.z_nm += step_nm[2];
             hil.src.set_command(c);
         }
-        if !feed_changed && t >= 5.0 {
+        if !feed_changed && t >= feed_at_s {
             feed_changed = true;
             let mut c = hil.src.command();
             c.rotation = Hil::feed_command(3);
@@ -125,6 +132,12 @@ fn startup_track() -> Result<Recording, String> {
         }
         hil.step().map_err(|e| e.to_string())?;
     }
+    Ok(())
+}
+
+fn startup_track() -> Result<Recording, String> {
+    let (mut hil, rec) = hil(None)?;
+    step_and_feed_change(&mut hil, 400, 2.0, [300_000, 1_000_000, -500_000], 5.0)?;
     Ok(rec)
 }
 
@@ -325,24 +338,7 @@ impl Tail {
 
 fn worst_case() -> Result<Recording, String> {
     let (mut hil, rec) = hil(None)?;
-    let (mut stepped, mut feed_changed) = (false, false);
-    while hil.scans() < 150 {
-        let t = hil.time_s();
-        if !stepped && t >= 1.0 {
-            stepped = true;
-            let mut c = hil.src.command();
-            c.x_nm += 200_000;
-            c.z_nm -= 300_000;
-            hil.src.set_command(c);
-        }
-        if !feed_changed && t >= 2.0 {
-            feed_changed = true;
-            let mut c = hil.src.command();
-            c.rotation = Hil::feed_command(3);
-            hil.src.set_command(c);
-        }
-        hil.step().map_err(|e| e.to_string())?;
-    }
+    step_and_feed_change(&mut hil, 150, 1.0, [200_000, 0, -300_000], 2.0)?;
     let command = hil.src.command();
     // The same controller again: replay the HIL's scans into a fresh one.
     let mut ctl = Controller::new(Settings::default()).map_err(|e| format!("{e:?}"))?;

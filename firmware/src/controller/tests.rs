@@ -409,7 +409,7 @@ fn test_transducer_fault_code_trips_at_once() {
 }
 
 #[test]
-fn test_jam_trips_following_or_stuck_and_skew_trips_on_slow_jack() {
+fn test_jam_trips_following_or_stuck_and_a_slow_jack_keeps_its_pair() {
     let mut b = Bench::new(Settings::default());
     b.track(3, 30.0, 0.0, 0.0, 0.0, 2);
     b.request_mode(Mode::Standby);
