@@ -167,7 +167,7 @@ where
         img.last_exec_us = self.last_exec_us;
         img.output_fault = self.output_fault;
 
-        // ADC: Write([0xA5]) then Read(21 bytes): seven big-endian 24-bit words.
+        // ADC: Write([0xA5]) then Read(39 bytes): thirteen big-endian 24-bit words.
         let mut buf = [0u8; ADC_CHANNELS * 3];
         let ok = self
             .adc

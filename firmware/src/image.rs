@@ -7,14 +7,18 @@
 //!
 //! # Channel order
 //! Jacks are numbered `x, y1, y2, z1, z2, z3` ([`Jack`]); index 6 of the ADC is the rotation
-//! encoder; DAC channels 6 and 7 are the two rotation drives (A, B) of the anti-backlash pair.
+//! encoder, indices 7-12 ([`ADC_RESOLVER`]) the six jack motors' resolver speed outputs in jack
+//! order; DAC channels 6 and 7 are the two rotation drives (A, B) of the anti-backlash pair.
 //!
 //! # SPI word formats
-//! - **ADC** ([`ADC_CMD_READ_ALL`]): one transaction, `Write([0xA5])` then `Read(21 bytes)`:
-//!   seven channels of 3 bytes, big-endian 24-bit two's complement. Jack channels: LSB =
+//! - **ADC** ([`ADC_CMD_READ_ALL`]): one transaction, `Write([0xA5])` then `Read(39 bytes)`:
+//!   thirteen channels of 3 bytes, big-endian 24-bit two's complement. Jack channels: LSB =
 //!   [`ADC_JACK_LSB_M`] (0.1 µm), range ±0.8388608 m. Rotation channel: LSB =
-//!   [`ADC_ROTATION_LSB_DEG`] (0.0001 deg), range ±838.8608 deg. The code
-//!   [`ADC_FAULT_CODE`] (`0x800000`) means "no valid reading" (broken wire, converter fault).
+//!   [`ADC_ROTATION_LSB_DEG`] (0.0001 deg), range ±838.8608 deg. Resolver channels: the drive's
+//!   speed monitor voltage, LSB = [`ADC_RESOLVER_LSB_V`] (10 V / 2²³ ≈ 1.19 µV, so 256 LSB are
+//!   one DAC count: the voltage the rate command of the same speed would be), range ±10 V.
+//!   The code [`ADC_FAULT_CODE`] (`0x800000`) means "no valid reading" (broken wire, converter
+//!   fault).
 //! - **DAC** ([`DAC_CMD_WRITE_ALL`]): one transaction, `Write([0x5A, 16 bytes])`: eight channels
 //!   of big-endian `i16`, full scale ±10 V ([`DAC_VOLTS_PER_LSB`] = 10/32768 V).
 //!
@@ -27,10 +31,13 @@ use core::ops::Range;
 
 /// Number of linear jacks (x; y1, y2; z1, z2, z3).
 pub const JACKS: usize = 6;
-/// ADC channels: six jack transducers and the rotation encoder.
-pub const ADC_CHANNELS: usize = 7;
+/// ADC channels: six jack transducers, the rotation encoder and six jack resolver speeds.
+pub const ADC_CHANNELS: usize = 13;
 /// ADC channel of the rotation encoder.
 pub const ADC_ROTATION: usize = 6;
+/// ADC channels of the six jack motors' resolver speed outputs, in jack order (the rate
+/// loop's tach feedback, which the article measures in Fig. 9).
+pub const ADC_RESOLVER: Range<usize> = 7..13;
 /// DAC channels: six jack rate commands and the two rotation drives.
 pub const DAC_CHANNELS: usize = 8;
 /// DAC channel of rotation drive A.
@@ -47,7 +54,7 @@ pub const DRIVES: usize = 8;
 /// Bytes drained from one serial link in one scan (the rest waits for the next scan).
 pub const LINK_BYTES: usize = 256;
 
-/// ADC command byte: read all seven channels.
+/// ADC command byte: read all thirteen channels.
 pub const ADC_CMD_READ_ALL: u8 = 0xA5;
 /// DAC command byte: write all eight channels.
 pub const DAC_CMD_WRITE_ALL: u8 = 0x5A;
@@ -57,6 +64,9 @@ pub const ADC_FAULT_CODE: i32 = -0x80_0000;
 pub const ADC_JACK_LSB_M: f64 = 1.0e-7;
 /// Degrees per LSB of the rotation encoder channel.
 pub const ADC_ROTATION_LSB_DEG: f64 = 1.0e-4;
+/// Volts per LSB of a resolver speed channel (±10 V full scale, 24 bit: 1/256 of a DAC
+/// count).
+pub const ADC_RESOLVER_LSB_V: f64 = 10.0 / 8_388_608.0;
 /// Volts per LSB of a DAC channel (±10 V full scale, 16 bit).
 pub const DAC_VOLTS_PER_LSB: f64 = 10.0 / 32768.0;
 

@@ -11,13 +11,14 @@
 //! |---|---|---|---|
 //! | 0 | `ESTOP` | e-stop loop open | safe state, latched |
 //! | 1 | `DRIVE_FAULT` | drive-ready lost (any mode but off), or a HAL write failed | safe, latched |
-//! | 2 | `XDCR_FAULT` | ADC fault code; reading beyond travel ± margin; reading frozen for `stuck_scans` while driven (jack: speed demand ≥ `driven_speed_m_per_s`; rotation: ≥ 1/40 of its speed limit, 0.1 deg/s); rotation encoder off its home window while the home switch is actuated | safe, latched |
+//! | 2 | `XDCR_FAULT` | ADC fault code (also on a resolver speed channel); reading beyond travel ± margin; reading frozen for `stuck_scans` while driven (jack: speed demand ≥ `driven_speed_m_per_s`; rotation: ≥ 1/40 of its speed limit, 0.1 deg/s); rotation encoder off its home window while the home switch is actuated | safe, latched |
 //! | 3 | `FINAL_LIMIT` | a final-limit switch trips: latched on its rising edge, active while it is held | safe, latched; acknowledgeable from the scan after the edge even while held; then motion away from the switch only |
 //! | 4 | `FOLLOWING_ERR` | jack: over a window of driven scans the travel is below a fraction of the commanded travel; rotation: \|profile − angle\| above tolerance | safe, latched |
 //! | 5 | `SKEW_Y` | \|(y1 − y2) − commanded (y1 − y2)\| above tolerance; in standby and auto also \|y1 − y2\| measured above `skew_abs_m` | safe, latched |
 //! | 6 | `SKEW_Z` | spread of z1..z3 errors above tolerance; in standby and auto also the measured spread above `skew_abs_m` | safe, latched |
 //! | 7 | `WATCHDOG` | gap between two scans longer than the watchdog time | safe, latched |
 //! | 8 | `SCAN_OVERRUN` | that many consecutive scans overran the period | safe, latched |
+//! | 9 | `RESOLVER_MISMATCH` | jack: while its drive is enabled, the transducer's travel over a window of `resolver_window_scans` disagrees with the travel its motor's resolver speed integrates to by more than `resolver_mismatch_m` + `resolver_mismatch_ratio` of the latter (broken coupling, slipping or detached transducer, a runaway the P loop cannot see) | safe, latched |
 //! | 16 | `PRE_LIMIT` | a pre-limit switch is tripped | no motion further in |
 //! | 17 | `SOFT_LIMIT` | a reading is at or beyond its soft travel limit | no motion further out |
 //! | 18 | `SRC_TIMEOUT` | no valid SRC position command (or jog) for the SRC timeout | hold position: jack targets frozen, jogs stopped; a rotation move already commanded completes |
@@ -35,7 +36,7 @@
 
 use crate::image::{Drives, Jack, LimitSwitches};
 use crate::position_loop::Inhibit;
-use crate::units::{Metres, Ratio};
+use crate::units::{Metres, MetresPerSecond, Ratio};
 
 bitflags::bitflags! {
     /// Interlock bits (see the module table), as the status frame carries them in
@@ -60,6 +61,8 @@ bitflags::bitflags! {
         const WATCHDOG = 1 << 7;
         /// Consecutive scan overruns.
         const SCAN_OVERRUN = 1 << 8;
+        /// A jack's transducer and its motor's resolver disagree.
+        const RESOLVER_MISMATCH = 1 << 9;
         /// Pre-limit switch tripped (directional inhibit).
         const PRE_LIMIT = 1 << 16;
         /// At or beyond a soft travel limit (directional inhibit).
@@ -314,6 +317,90 @@ impl ProgressMonitor {
         } else {
             made > wanted
         }
+    }
+}
+
+/// The limits of a [`ResolverCheck`], derived once from the settings
+/// ([`crate::settings::Tolerances`]) in its own units: twice the resolver's travel, as a sum
+/// of per-scan speeds (`I8F24` m/s bits), so that no scan divides or multiplies wide.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ResolverLimits {
+    /// Window length \[scans] (`tolerances.resolver_window_scans`, 1..=3000).
+    pub window: u16,
+    /// `2·resolver_mismatch_m / T` as a sum of speed bits.
+    pub abs_sum: i64,
+    /// `tolerances.resolver_mismatch_ratio` (`I8F24` bits, in (0, 1]).
+    pub ratio_bits: i32,
+    /// `1/T` (`I8F24` bits of 1/s): measured metres into speed·scan units.
+    pub rate_bits: i32,
+}
+
+impl ResolverLimits {
+    /// The limits for a window, an absolute and a relative tolerance, and the scan rate.
+    pub fn new(window: u16, abs_m: Metres, ratio: Ratio, rate: crate::units::PerSecond) -> Self {
+        Self {
+            window,
+            abs_sum: (i64::from(abs_m.to_bits()) * i64::from(rate.to_bits())) >> 23,
+            ratio_bits: ratio.to_bits(),
+            rate_bits: rate.to_bits(),
+        }
+    }
+}
+
+/// Cross-checks a jack's transducer against its motor's resolver (the tach feedback of the
+/// rate loop): the two see the same motion through the rigid gearing, so over each window of
+/// consecutive judged scans the measured travel must match the resolver's speed integrated by
+/// the trapezoid rule (both are sampled at the scan's instant). The tolerance is an absolute
+/// part (noise, quantisation, the screw's compliance under a changing load) and a part
+/// proportional to the resolver's travel (scale errors of resolver and transducer). A window
+/// restarts when it ends, so a mismatch slower than `abs / window` goes unseen (default:
+/// 0.1 mm in 5 s, 20 µm/s); the absolute skew limit bounds such a creep on the y and z axes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ResolverCheck {
+    count: u16,
+    start_m: Metres,
+    /// `Σ (v_prev + v_now)` over the window \[`I8F24` m/s bits]: twice the resolver travel / T.
+    sum: i64,
+    /// `Σ |v_prev + v_now|` over the window.
+    abs_sum: i64,
+    /// Last scan's resolver speed, `None` after a fault code.
+    prev_v: Option<MetresPerSecond>,
+}
+
+impl ResolverCheck {
+    /// Feed one scan: the positions before (`prev_m`) and now (`pos_m`), the resolver's speed
+    /// now (`None`: fault code), and whether the interval counts (drive enabled, both readings
+    /// valid). True when the travels disagree beyond the tolerance.
+    pub fn update(
+        &mut self,
+        prev_m: Metres,
+        pos_m: Metres,
+        speed: Option<MetresPerSecond>,
+        judged: bool,
+        lim: &ResolverLimits,
+    ) -> bool {
+        let prev = core::mem::replace(&mut self.prev_v, speed);
+        let (Some(v0), Some(v1), true) = (prev, speed, judged) else {
+            self.count = 0;
+            return false;
+        };
+        if self.count == 0 {
+            self.start_m = prev_m;
+            self.sum = 0;
+            self.abs_sum = 0;
+        }
+        self.count = self.count.saturating_add(1);
+        let step = i64::from(v0.to_bits()) + i64::from(v1.to_bits());
+        self.sum += step;
+        self.abs_sum += step.abs();
+        let made = i64::from((pos_m - self.start_m).to_bits());
+        let made_sum = (made * i64::from(lim.rate_bits)) >> 23;
+        // abs_sum ≤ 3000·2³², so (abs_sum >> 8)·ratio < 2⁶⁰.
+        let allowed = lim.abs_sum + (((self.abs_sum >> 8) * i64::from(lim.ratio_bits)) >> 16);
+        if self.count >= lim.window {
+            self.count = 0;
+        }
+        (made_sum - self.sum).abs() > allowed
     }
 }
 

@@ -16,7 +16,9 @@
 //! 0.054 µm/s): the speed is within 2 LSB (2·0.0596 µm/s ≈ 0.13 count), the rounding adds ½.
 
 use crate::settings::{DacScaling, LoopSettings};
-use crate::units::{CountsPerMetrePerSecond, Metres, MetresPerSecond, PerSecond, ScanPeriod};
+use crate::units::{
+    CountsPerMetrePerSecond, Metres, MetresPerSecond, PerSecond, ResolverScale, ScanPeriod,
+};
 
 /// Directions in which motion is forbidden this scan (limit switches, soft limits).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -41,19 +43,23 @@ pub struct LoopGains {
     /// `1/T` [1/s]: a step per scan times this is its speed (50 1/s at 20 ms; `I8F24`,
     /// truncated).
     pub scans_per_s: PerSecond,
+    /// The DAC chain read backwards: a resolver speed word into m/s.
+    pub resolver: ResolverScale,
 }
 
 impl LoopGains {
     /// Derive the constants; `None` if the DAC chain is degenerate or the acceleration step
     /// does not fit.
     pub fn new(l: &LoopSettings, dac: &DacScaling, period: ScanPeriod) -> Option<Self> {
+        let counts_per_m_per_s = dac.counts_per_m_per_s()?;
         Some(Self {
             kp_per_s: l.kp_per_s,
             speed_limit_m_per_s: l.speed_limit_m_per_s,
             // accel × T, rounded from the exact µs count (see `ScanPeriod`).
             speed_step_m_per_s: period.speed_step_exact(l.accel_limit_m_per_s2)?,
-            counts_per_m_per_s: dac.counts_per_m_per_s()?,
+            counts_per_m_per_s,
             scans_per_s: period.rate(),
+            resolver: ResolverScale::new(counts_per_m_per_s),
         })
     }
 

@@ -619,6 +619,12 @@ mod tests {
             1,
             -1,
             i as i32,
+            i as i32 * -256,
+            0,
+            0x7F_FFFF,
+            -0x80_0000,
+            1,
+            -(i as i32),
         ];
         let axis_switches = if i.is_multiple_of(3) {
             LimitSwitches::all()

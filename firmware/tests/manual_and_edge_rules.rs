@@ -16,7 +16,7 @@
 mod common;
 
 use firmware::controller::Controller;
-use firmware::image::{InputImage, LimitSwitches, ADC_CHANNELS, LIMIT_AXES};
+use firmware::image::{InputImage, LimitSwitches, ADC_CHANNELS, ADC_RESOLVER, LIMIT_AXES};
 use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
 use firmware::protocol::{
@@ -37,6 +37,8 @@ struct Bench {
     /// moved by its speed demand (else the readings stay where they are).
     follow: bool,
     jack_m: [f64; 6],
+    /// Each jack's speed over the last period [m/s], which its resolver reads.
+    jack_v: [f64; 6],
 }
 
 impl Bench {
@@ -49,6 +51,7 @@ impl Bench {
             elevation: false,
             follow: false,
             jack_m: [0.0; 6],
+            jack_v: [0.0; 6],
         }
     }
 
@@ -63,6 +66,11 @@ impl Bench {
         img.adc_raw[6] = self.rotation_word;
         for (w, m) in img.adc_raw.iter_mut().zip(self.jack_m) {
             *w = (m * 1e7).round() as i32;
+        }
+        // The resolvers read the speed each motor made over the last period.
+        let g = f64::from(self.c.settings().dac.counts_per_m_per_s().unwrap().get());
+        for (w, v) in img.adc_raw[ADC_RESOLVER].iter_mut().zip(self.jack_v) {
+            *w = (v * g * 256.0).round() as i32;
         }
         img.limits = [LimitSwitches::empty(); LIMIT_AXES];
         img.drive_ready = firmware::image::Drives::all();
@@ -83,8 +91,14 @@ impl Bench {
         let out = self.c.step(&img).clone();
         if self.follow {
             self.rotation_word = (self.c.rotation().profile_deg().to_f64() * 1e4).round() as i32;
-            for (m, j) in self.jack_m.iter_mut().zip(self.c.jacks()) {
-                *m += j.speed_m_per_s().to_f64() * 0.02;
+            for ((m, v), j) in self
+                .jack_m
+                .iter_mut()
+                .zip(self.jack_v.iter_mut())
+                .zip(self.c.jacks())
+            {
+                *v = j.speed_m_per_s().to_f64();
+                *m += *v * 0.02;
             }
         }
         common::decode_tx(&out)

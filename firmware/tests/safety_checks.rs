@@ -8,11 +8,13 @@
 
 mod common;
 
-use common::{immediate_start, is_safe, jack_word, raw_deadband, rot_word, Bench, T_US};
+use common::{
+    immediate_start, is_safe, jack_word, open_resolver_check, raw_deadband, rot_word, Bench, T_US,
+};
 use firmware::brake::BrakePhase;
 use firmware::image::{
-    Drives, Jack, LimitSwitches, ADC_CHANNELS, ADC_FAULT_CODE, ADC_ROTATION, DAC_ROTATION_A,
-    DAC_ROTATION_B, JACKS, LIMIT_ROTATION,
+    Drives, Jack, LimitSwitches, ADC_CHANNELS, ADC_FAULT_CODE, ADC_RESOLVER, ADC_ROTATION,
+    DAC_ROTATION_A, DAC_ROTATION_B, JACKS, LIMIT_ROTATION,
 };
 use firmware::interlocks::{Axes, Interlocks};
 use firmware::mode::Mode;
@@ -35,6 +37,13 @@ const CHANNEL_AXES: [Axes; ADC_CHANNELS] = [
     Axes::Z2,
     Axes::Z3,
     Axes::ROTATION,
+    // The six resolver speed channels, in jack order.
+    Axes::X,
+    Axes::Y1,
+    Axes::Y2,
+    Axes::Z1,
+    Axes::Z2,
+    Axes::Z3,
 ];
 
 fn axis_of_channel(ch: usize) -> Axes {
@@ -204,14 +213,14 @@ fn xdcr_fault_trips_on_a_jack_reading_beyond_travel_plus_margin() {
             };
             set_axis_limits(&mut s, jack, snapped);
             let mut b = Bench::new(s);
-            b.request_mode(Mode::Standby);
-            b.scans(2);
-            // The whole axis to the edge (no skew), the plant stops moving.
+            // The whole axis at the edge (no skew) before the drives are enabled (a jump
+            // there with the drives on would be a resolver mismatch), the plant stands still.
             b.frozen = [true; ADC_CHANNELS];
             for k in jack.axis_jacks() {
                 b.img.adc_raw[k] = raw;
             }
-            b.scan();
+            b.request_mode(Mode::Standby);
+            b.scans(2);
             b.assert_no_trip(&format!("{jack:?} at travel ± margin"));
             assert!(b.c.interlocks().active().contains(Interlocks::SOFT_LIMIT));
             b.img.adc_raw[jack.index()] = if upper { raw + 1 } else { raw - 1 };
@@ -256,6 +265,8 @@ fn xdcr_fault_trips_on_a_jack_transducer_stuck_for_stuck_scans_driven_scans() {
     let mut s = Settings::default();
     // The following-error window made longer, so that only the stuck detector can trip.
     s.tolerances.following_window_scans = s.tolerances.stuck_scans * 4;
+    // The resolver cross-check opened: it sees a frozen reading of a turning motor first.
+    open_resolver_check(&mut s);
     let n = s.tolerances.stuck_scans;
     let mut b = Bench::new(s);
     b.go_manual();
@@ -522,6 +533,7 @@ fn skew_y_trips_when_the_y1_y2_errors_differ_by_more_than_the_skew_tolerance() {
     let mut s = Settings::default();
     let (raw, snapped) = jack_word(s.tolerances.skew_m);
     s.tolerances.skew_m = snapped;
+    open_resolver_check(&mut s);
     for (jack, sign) in [(Jack::Y1, 1), (Jack::Y2, 1), (Jack::Y1, -1), (Jack::Y2, -1)] {
         let mut b = Bench::new(s);
         b.request_mode(Mode::Standby);
@@ -538,7 +550,8 @@ fn skew_y_trips_when_the_y1_y2_errors_differ_by_more_than_the_skew_tolerance() {
 
 #[test]
 fn skew_y_ignores_an_equal_error_of_both_y_jacks() {
-    let s = Settings::default();
+    let mut s = Settings::default();
+    open_resolver_check(&mut s);
     let (raw, _) = jack_word(s.tolerances.skew_m);
     let mut b = Bench::new(s);
     b.request_mode(Mode::Standby);
@@ -556,6 +569,7 @@ fn skew_z_trips_when_the_spread_of_the_z_errors_exceeds_the_skew_tolerance() {
     // The tolerance as the spread of two words ±half of it.
     let (half_raw, half) = jack_word(s.tolerances.skew_m / 2);
     s.tolerances.skew_m = half + half;
+    open_resolver_check(&mut s);
     for (hi, lo) in [
         (Jack::Z1, Jack::Z3),
         (Jack::Z2, Jack::Z1),
@@ -577,7 +591,8 @@ fn skew_z_trips_when_the_spread_of_the_z_errors_exceeds_the_skew_tolerance() {
 
 #[test]
 fn skew_z_ignores_an_equal_error_of_all_z_jacks() {
-    let s = Settings::default();
+    let mut s = Settings::default();
+    open_resolver_check(&mut s);
     let (raw, _) = jack_word(s.tolerances.skew_m);
     let mut b = Bench::new(s);
     b.request_mode(Mode::Standby);
@@ -745,6 +760,145 @@ fn a_jog_may_take_back_a_skew_beyond_the_tolerance_but_never_widen_it() {
     }
 }
 
+// ---- RESOLVER_MISMATCH ----------------------------------------------------------------------
+
+/// A bench with x moving towards +20 mm at full speed in manual.
+fn x_at_full_speed(s: Settings) -> Bench {
+    let v_max = s.position_loop.speed_limit_m_per_s.to_f64();
+    let mut b = Bench::new(s);
+    b.go_manual();
+    b.keep_sending(0.02, 0.0, 0.0, 2);
+    b.scans(20);
+    assert!((b.motor_m_per_s[0] - v_max).abs() < 1e-6, "x at full speed");
+    b.assert_no_trip("a healthy move");
+    b
+}
+
+/// The resolver word of a motor making `m_per_s` of jack travel (256 LSB per DAC count).
+fn resolver_word(s: &Settings, m_per_s: f64) -> i32 {
+    let g = f64::from(s.dac.counts_per_m_per_s().unwrap().get());
+    (m_per_s * g * 256.0).round() as i32
+}
+
+#[test]
+fn resolver_mismatch_trips_on_a_broken_coupling_before_the_following_error() {
+    let s = Settings::default();
+    let t = s.tolerances;
+    let mut b = x_at_full_speed(s);
+    // The coupling breaks: the jackscrew stands, the motor spins on at the command.
+    b.gain[0] = 0.0;
+    b.motor_gain[0] = Some(1.0);
+    let mut scans = 0;
+    while b.c.interlocks().latched().is_empty() {
+        b.scan();
+        scans += 1;
+        assert!(
+            scans < usize::from(t.following_window_scans),
+            "not seen in {scans} scans"
+        );
+    }
+    b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::X);
+    // 25.4 µm a scan against 0.1 mm + 5 % of the ~0.5 mm the window had seen: the 7th scan.
+    assert!(scans <= 7, "tripped after {scans} scans");
+}
+
+#[test]
+fn resolver_mismatch_trips_on_a_transducer_reading_short_beyond_the_ratio_only() {
+    // The transducer sees 97 % (inside the 5 %) or 90 % (beyond it) of the motion the motor
+    // makes over a 20 mm move: the loop closes on the reading, so the following check, which
+    // compares the reading with the command, never notices.
+    for (seen, trips) in [(0.97, false), (0.90, true)] {
+        let mut b = x_at_full_speed(Settings::default());
+        b.gain[0] = seen;
+        b.motor_gain[0] = Some(1.0);
+        let mut tripped = false;
+        for _ in 0..600 {
+            b.scan();
+            if !b.c.interlocks().latched().is_empty() {
+                tripped = true;
+                break;
+            }
+        }
+        assert_eq!(tripped, trips, "reading {seen} of the motion");
+        if trips {
+            b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::X);
+        } else {
+            b.assert_no_trip("within the ratio");
+        }
+    }
+}
+
+#[test]
+fn resolver_mismatch_trips_at_the_scan_its_tolerance_predicts() {
+    // A standing jack (standby, drive enabled) whose motor reports a constant speed: the
+    // mismatch grows v·T a scan (the first scan by the trapezoid's half), the allowance by
+    // ratio·v·T. The speed is chosen so that no scan is near the threshold and the trapezoid's
+    // half first scan decides the scan (without it the trip would come one scan earlier).
+    let s = Settings::default();
+    let t = s.tolerances;
+    let v = 0.38e-3;
+    let (abs, ratio) = (
+        t.resolver_mismatch_m.to_f64(),
+        t.resolver_mismatch_ratio.to_f64(),
+    );
+    let step = v * f64::from(T_US) * 1e-6;
+    // After n scans: made 0, resolver (n − ½)·step, allowed abs + ratio·(n − ½)·step.
+    let x = abs / (step * (1.0 - ratio));
+    let n = (x + 0.5).ceil() as usize;
+    assert!(n > 2 && (0.6..0.9).contains(&x.fract()), "{x}");
+    let mut b = Bench::new(s);
+    b.request_mode(Mode::Standby);
+    b.scans(3);
+    b.frozen[ADC_RESOLVER.start] = true;
+    b.img.adc_raw[ADC_RESOLVER.start] = resolver_word(&s, v);
+    for k in 1..n {
+        b.scan();
+        b.assert_no_trip(&format!("{k} scans"));
+    }
+    b.scan();
+    b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::X);
+}
+
+#[test]
+fn resolver_mismatch_forgives_a_creep_too_slow_for_one_window() {
+    // A mismatch that stays below the tolerance over one window is forgiven when the window
+    // restarts: over three windows, nothing trips (with the restart deleted it would).
+    let mut s = Settings::default();
+    s.tolerances.resolver_window_scans = 50;
+    let t = s.tolerances;
+    let step = t.resolver_mismatch_m.to_f64() * 0.8 / f64::from(t.resolver_window_scans);
+    let v = step / (f64::from(T_US) * 1e-6);
+    let mut b = Bench::new(s);
+    b.request_mode(Mode::Standby);
+    b.scans(3);
+    b.frozen[ADC_RESOLVER.start] = true;
+    b.img.adc_raw[ADC_RESOLVER.start] = resolver_word(&s, v);
+    for k in 0..3 * usize::from(t.resolver_window_scans) {
+        b.scan();
+        b.assert_no_trip(&format!("{k} scans"));
+    }
+}
+
+#[test]
+fn resolver_mismatch_is_judged_only_while_the_drive_is_enabled() {
+    // Off: the drives are disabled, a motor turned by hand moves nothing the loop asked.
+    let s = Settings::default();
+    let mut b = Bench::new(s);
+    b.frozen[ADC_RESOLVER.start + 2] = true;
+    b.img.adc_raw[ADC_RESOLVER.start + 2] = resolver_word(&s, 1.0e-3);
+    b.scans(300);
+    b.assert_no_trip("off");
+    // Enabled: the same reading trips on the y2 jack.
+    b.request_mode(Mode::Standby);
+    let mut scans = 0;
+    while b.c.interlocks().latched().is_empty() {
+        b.scan();
+        scans += 1;
+        assert!(scans < 50);
+    }
+    b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::Y2);
+}
+
 // ---- WATCHDOG, SCAN_OVERRUN, OVERRUN --------------------------------------------------------
 
 #[test]
@@ -874,7 +1028,8 @@ fn pre_limit_inhibits_rotation_motion_further_in() {
 
 #[test]
 fn soft_limit_flags_a_reading_at_its_limit_and_cuts_motion_further_out() {
-    let s0 = Settings::default();
+    let mut s0 = Settings::default();
+    open_resolver_check(&mut s0);
     for upper in [true, false] {
         let l = s0.travel.x;
         let (raw, read) = jack_word(if upper { l.max_m } else { l.min_m });
@@ -887,8 +1042,9 @@ fn soft_limit_flags_a_reading_at_its_limit_and_cuts_motion_further_out() {
         let dir = if upper { 1 } else { -1 };
         for at_limit in [false, true] {
             let mut b = Bench::new(s);
+            // From 3 mm short of the limit towards 1 mm short of it, at full speed.
+            b.set_jack(0, read - Metres::lit("0.003") * dir);
             b.go_manual();
-            // Towards the limit, 1 mm short of it, at full speed.
             let goal = read.to_f64() - f64::from(dir) * 0.001;
             b.keep_sending(goal, 0.0, 0.0, 2);
             let out = b.scans(10);
@@ -1420,6 +1576,8 @@ fn fault_acknowledge_refused_interlock_active_while_a_named_condition_persists()
 /// Settles a stopped jack x at error `e0`, then feeds the errors `es` (as x readings −e with
 /// the target held at 0 in standby); the deadband's state after each.
 fn deadband_run(s: Settings, e0: i32, es: &[i32]) -> Vec<bool> {
+    let mut s = s;
+    open_resolver_check(&mut s);
     let mut b = Bench::new(s);
     b.request_mode(Mode::Standby);
     b.scans(2);
@@ -1655,7 +1813,8 @@ fn rotation_home_window_is_centred_on_the_home_angle() {
 
 #[test]
 fn skew_is_not_judged_on_a_faulty_transducer() {
-    let s = Settings::default();
+    let mut s = Settings::default();
+    open_resolver_check(&mut s);
     let (raw, _) = jack_word(s.tolerances.skew_m);
     for (bad, moved) in [
         (Jack::Y2, Jack::Y1),

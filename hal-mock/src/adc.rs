@@ -1,9 +1,10 @@
 //! The transducer ADC: an SPI device answering the read-all transaction of `firmware::image`.
 //!
 //! Modelled as the byte stream a real converter sees while chip-select is low: the first byte
-//! clocked in is the command; for [`ADC_CMD_READ_ALL`] the next 21 bytes clocked out are the
-//! seven channels, each a big-endian 24-bit two's-complement word. So `Write([0xA5])` then
-//! `Read(21)`, or one 22-byte `Transfer`, both work, as on the wire. A wrong command byte makes
+//! clocked in is the command; for [`ADC_CMD_READ_ALL`] the next 39 bytes clocked out are the
+//! thirteen channels (six transducers, the rotation encoder, six resolver speeds), each a
+//! big-endian 24-bit two's-complement word. So `Write([0xA5])` then `Read(39)`, or one
+//! 40-byte `Transfer`, both work, as on the wire. A wrong command byte makes
 //! the converter shift out `0xFF` (the line idles high), which reads as −1 LSB per channel; the
 //! mock counts it as a bad transaction so tests can see it. Channels are sampled at the start
 //! of the transaction (the converter's simultaneous sample-and-hold).
@@ -12,8 +13,8 @@ use core::fmt;
 
 use embedded_hal::spi::{self, ErrorKind, Operation, SpiDevice};
 use firmware::image::{
-    ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, ADC_JACK_LSB_M, ADC_ROTATION,
-    ADC_ROTATION_LSB_DEG,
+    ADC_CHANNELS, ADC_CMD_READ_ALL, ADC_FAULT_CODE, ADC_JACK_LSB_M, ADC_RESOLVER,
+    ADC_RESOLVER_LSB_V, ADC_ROTATION, ADC_ROTATION_LSB_DEG,
 };
 
 use crate::harness::{AnalogInput, SharedHarness};
@@ -45,6 +46,8 @@ impl spi::Error for SpiBusError {
 pub fn quantize(channel: usize, input: AnalogInput) -> i32 {
     let lsb = if channel == ADC_ROTATION {
         ADC_ROTATION_LSB_DEG
+    } else if ADC_RESOLVER.contains(&channel) {
+        ADC_RESOLVER_LSB_V
     } else {
         ADC_JACK_LSB_M
     };
@@ -71,7 +74,7 @@ impl MockAdc {
         Self { harness }
     }
 
-    /// The 21 bytes the converter would shift out now.
+    /// The 39 bytes the converter would shift out now.
     fn sample(&self) -> [u8; ADC_FRAME_BYTES] {
         let h = self.harness.borrow();
         let mut frame = [0u8; ADC_FRAME_BYTES];

@@ -22,7 +22,7 @@
 
 use firmware::cabinet::{Cabinet, CabinetPins, ScanReport};
 use firmware::controller::Controller;
-use firmware::image::{InputImage, OutputImage, ADC_ROTATION, DAC_CHANNELS};
+use firmware::image::{InputImage, OutputImage, ADC_RESOLVER, ADC_ROTATION, DAC_CHANNELS};
 use firmware::interlocks::Interlocks;
 use firmware::protocol::{Mode, PositionCommand, RotationCommand, Status};
 use firmware::settings::{Settings, SettingsError};
@@ -191,6 +191,11 @@ pub fn sample_to_harness(s: &SensorSample, h: &mut Harness) {
         *inp = s
             .rotation_deg
             .map_or(AnalogInput::Fault, AnalogInput::Value);
+    }
+    if let Some(inputs) = h.adc_inputs.get_mut(ADC_RESOLVER) {
+        for (inp, &v) in inputs.iter_mut().zip(&s.resolver_v) {
+            *inp = AnalogInput::Value(v);
+        }
     }
     for (open, read) in h.limits_open.iter_mut().zip(s.limits) {
         *open = crate::wiring::limit_bits(read).bits();

@@ -178,6 +178,12 @@ pub const KEYS: [Key; SETTINGS_WORDS] = [
         "a jack at rest this long after a move has its brake set; 0..=6e7"),
     key("tolerances.skew_abs_m", Q24, "m", E::SkewTolerance,
         "largest measured skew of an axis, whatever was commanded: trips in standby and auto, refuses those modes, manual jogs may only reduce it; skew_m..=0.05"),
+    key("tolerances.resolver_window_scans", Int, "scans", E::ResolverCheck,
+        "window of the resolver cross-check: while a jack's drive is enabled, its transducer's travel over this many scans must match what its motor's resolver speed integrates to; 1..=3000"),
+    key("tolerances.resolver_mismatch_m", Q24, "m", E::ResolverCheck,
+        "absolute part of the resolver cross-check's tolerance (noise, screw compliance): RESOLVER_MISMATCH beyond it plus the ratio part; 0 < it <= 0.01"),
+    key("tolerances.resolver_mismatch_ratio", Q24, "", E::ResolverCheck,
+        "relative part of the resolver cross-check's tolerance, a fraction of the resolver's travel over the window (scale errors of resolver and transducer); 0 < it <= 1"),
 ];
 
 const STRUT_DOC: &str = "strut length pin to pin at zero travel, for the lean correction; \

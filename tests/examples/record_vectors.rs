@@ -43,7 +43,9 @@
 
 use firmware::controller::Controller;
 use firmware::image::Jack;
-use firmware::image::{Drives, InputImage, LimitSwitches, OutputImage, ADC_FAULT_CODE};
+use firmware::image::{
+    Drives, InputImage, LimitSwitches, OutputImage, ADC_FAULT_CODE, ADC_RESOLVER,
+};
 use firmware::interlocks::Interlocks;
 use firmware::protocol::{
     AscMessage, FaultAck, Jog, JogAxis, Message, Mode, PositionCommand, SettingsMessage,
@@ -51,6 +53,7 @@ use firmware::protocol::{
 };
 use firmware::replay::VectorWriter;
 use firmware::settings::download::download_messages;
+use firmware::settings::wire::SETTINGS_WORDS;
 use firmware::settings::Settings;
 use firmware::table::{table_crc, TablePoint};
 use hal_mock::faults::{CabinetFault, FaultSchedule, PlantFault};
@@ -199,22 +202,31 @@ enum Tx {
 
 /// The toy plant of the tail: each enabled, brake-released jack moves by its DAC word
 /// (18,643,681 counts per m/s, 0.1 µm per ADC LSB: 0.010727 LSB per count and scan), the
-/// rotation by the mean of its pair (4854.5 counts per deg/s, 1e-4 deg per LSB).
+/// rotation by the mean of its pair (4854.5 counts per deg/s, 1e-4 deg per LSB); each jack
+/// motor's resolver reads the speed it made, 256 LSB per DAC count (a jammed one stalls).
 struct ToyPlant {
     jack_lsb: [f64; 6],
+    resolver: [i32; 6],
     rot_lsb: f64,
     jammed: Option<usize>,
 }
 
 impl ToyPlant {
     fn step(&mut self, out: &OutputImage) {
-        for (j, p) in self.jack_lsb.iter_mut().enumerate() {
+        for (j, (p, r)) in self
+            .jack_lsb
+            .iter_mut()
+            .zip(self.resolver.iter_mut())
+            .enumerate()
+        {
             let bit = Drives::from_bits_retain(1 << j);
+            *r = 0;
             if out.enables.contains(bit)
                 && out.brakes_released.contains(bit)
                 && self.jammed != Some(j)
             {
                 *p += f64::from(out.dac_words[j]) * 0.02 / 18_643_681.0 / 1e-7;
+                *r = i32::from(out.dac_words[j]) * 256;
             }
         }
         if out.enables.contains(Drives::ROTATION) {
@@ -254,6 +266,7 @@ impl Tail {
             i.adc_raw[j] = p.round() as i32;
         }
         i.adc_raw[6] = self.plant.rot_lsb.round() as i32;
+        i.adc_raw[ADC_RESOLVER].copy_from_slice(&self.plant.resolver);
         edit(&mut i, &mut self.plant);
         if self.src_on {
             self.src_seq = self.src_seq.wrapping_add(1);
@@ -363,6 +376,9 @@ fn worst_case() -> Result<Recording, String> {
         ctl,
         plant: ToyPlant {
             jack_lsb,
+            resolver: last.adc_raw[ADC_RESOLVER]
+                .try_into()
+                .map_err(|_| "resolver words")?,
             rot_lsb: f64::from(last.adc_raw[6]),
             jammed: None,
         },
@@ -456,9 +472,25 @@ fn worst_case() -> Result<Recording, String> {
     t.recover()?;
     for _ in 0..2 {
         t.scan(None, |i, _| {
-            i.adc_raw[1] += 15_000; // y1 +1.5 mm: SKEW_Y
+            i.adc_raw[1] += 15_000; // y1 +1.5 mm: SKEW_Y (and a resolver mismatch)
             i.adc_raw[3] += 15_000; // z1 +1.5 mm: SKEW_Z
         })?;
+    }
+    t.recover()?;
+    // The z2 motor's resolver reads 1 V (~0.18 mm/s) while the jack stands: RESOLVER_MISMATCH
+    // alone, within the window.
+    let mut n = 0;
+    while !t
+        .ctl
+        .interlocks()
+        .latched()
+        .contains(Interlocks::RESOLVER_MISMATCH)
+    {
+        t.scan(None, |i, _| i.adc_raw[ADC_RESOLVER.start + 4] = 838_861)?;
+        n += 1;
+        if n > 100 {
+            return Err("no resolver mismatch".into());
+        }
     }
     t.recover()?;
     // A jammed x jack asked to move 0.5 mm: its reading stays (stuck transducer) and it falls
@@ -565,13 +597,16 @@ fn worst_case() -> Result<Recording, String> {
     t.scans(1)?;
     t.msg(sm(SettingsMessage::Commit))?; // SettingsIncomplete
     t.scans(1)?;
-    for c in 0..7 {
-        t.msg(sm(words(c * 8, 8)))?;
+    // Whole chunks of 8 up to the last one, which is sent too long first.
+    let full = SETTINGS_WORDS / 8;
+    let last = u16::try_from(full * 8).map_err(|_| "settings words")?;
+    for c in 0..full {
+        t.msg(sm(words(u16::try_from(c * 8).map_err(|_| "chunk")?, 8)))?;
         t.scans(1)?;
     }
-    t.msg(sm(words(56, 8)))?; // SettingsChunkBeyondCount (62 words)
+    t.msg(sm(words(last, 8)))?; // SettingsChunkBeyondCount
     t.scans(1)?;
-    t.msg(sm(words(56, 6)))?;
+    t.msg(sm(words(last, SETTINGS_WORDS - full * 8)))?;
     t.scans(1)?;
     t.msg(sm(SettingsMessage::Commit))?; // SettingsCrcMismatch
     t.scans(1)?;

@@ -8,7 +8,7 @@
 //!
 //! What each device does:
 //! - **ADC**: serves the read-all transaction of `firmware::image` (`Write([0xA5])`, then
-//!   21 bytes read) from the frame's ADC bytes; any other transaction, or a frame whose ADC
+//!   39 bytes read) from the frame's ADC bytes; any other transaction, or a frame whose ADC
 //!   failed, is an SPI error (the cabinet then reads the fault code).
 //! - **DAC**: records the bytes clocked out (MOSI) of each transaction; reads clock zeros.
 //! - **pins**: an input reads its level bit (or fails with its error bit); an output records

@@ -3,7 +3,10 @@
 //! faults) and the skew between the jacks of an axis.
 
 use super::Controller;
-use crate::image::{InputImage, Jack, LimitSwitches, ADC_FAULT_CODE, ADC_ROTATION, LIMIT_ROTATION};
+use crate::image::{
+    Drives, InputImage, Jack, LimitSwitches, ADC_FAULT_CODE, ADC_RESOLVER, ADC_ROTATION,
+    LIMIT_ROTATION,
+};
 use crate::interlocks::{
     either, final_limit_edges, switch_inhibit, Axes, InterlockState, Interlocks,
 };
@@ -43,20 +46,25 @@ impl Controller {
         self.prev_now_us = input.now_us;
     }
 
-    /// Step 2, each jack: transducer word → position (range, stuck and following checks),
-    /// limit switches and soft limits → directional inhibit.
+    /// Step 2, each jack: transducer word → position (range, stuck, following and resolver
+    /// checks), limit switches and soft limits → directional inhibit.
     pub(super) fn read_jacks(&mut self, input: &InputImage) {
         let tol = self.settings.tolerances;
         let travel = self.settings.travel;
-        for (((j, &raw), &lim), &jack) in self
+        let resolver_words = input.adc_raw.get(ADC_RESOLVER).unwrap_or(&[]);
+        // The drives enabled over the interval since the last sample: last scan's outputs.
+        let enabled = self.out.enables;
+        for ((((j, &raw), &lim), &jack), drive) in self
             .jacks
             .iter_mut()
             .zip(input.adc_raw.iter())
             .zip(input.limits.iter())
             .zip(Jack::ALL.iter())
+            .zip(Drives::JACKS.iter())
         {
             let axis = Axes::jack(jack);
             let limits = travel.for_jack(jack);
+            let was_valid = j.valid;
             j.prev_measured_m = j.measured_m;
             let reading = Metres::from_transducer_word(raw).filter(|p| {
                 *p >= limits.min_m - tol.transducer_margin_m
@@ -86,6 +94,21 @@ impl Controller {
                 tol.following_min_progress,
             ) {
                 self.interlocks.raise(Interlocks::FOLLOWING_ERR, axis);
+            }
+            let speed = resolver_words
+                .get(jack.index())
+                .and_then(|&w| self.gains.resolver.speed(w));
+            if speed.is_none() {
+                self.interlocks.raise(Interlocks::XDCR_FAULT, axis);
+            }
+            if j.resolver.update(
+                j.prev_measured_m,
+                j.measured_m,
+                speed,
+                enabled.contains(drive) && j.valid && was_valid,
+                &self.resolver_limits,
+            ) {
+                self.interlocks.raise(Interlocks::RESOLVER_MISMATCH, axis);
             }
             j.inhibit = limit_checks(&mut self.interlocks, lim, &mut j.prev_limits, axis);
             let soft = soft_inhibit(j.measured_m, &limits);

@@ -5,7 +5,7 @@ use super::Controller;
 use crate::brake::{Brake, BrakePhase};
 use crate::deadband::Deadband;
 use crate::image::LimitSwitches;
-use crate::interlocks::{ProgressMonitor, StuckDetector};
+use crate::interlocks::{ProgressMonitor, ResolverCheck, StuckDetector};
 use crate::position_loop::{Inhibit, PositionLoop};
 use crate::units::{Metres, MetresPerSecond};
 
@@ -42,6 +42,7 @@ pub struct JackState {
     pub(super) pos_loop: PositionLoop,
     pub(super) stuck: StuckDetector,
     pub(super) progress: ProgressMonitor,
+    pub(super) resolver: ResolverCheck,
     pub(super) prev_limits: LimitSwitches,
 }
 

@@ -236,6 +236,7 @@ impl Controller {
         }
         self.gains = d.gains;
         self.brake_timing = d.brake_timing;
+        self.resolver_limits = d.resolver_limits;
         self.kin = d.kin;
         self.offset_limits = d.offset_limits;
         self.period = d.period;

@@ -7,8 +7,8 @@
 //!
 //! Order within a scan, one room (file) per step:
 //! 1. `inputs`: timing (watchdog gap, a stalled clock, overrun, cycle statistics);
-//! 2. `inputs`: transducers and switches → positions; transducer, following, limit, drive,
-//!    e-stop and skew checks;
+//! 2. `inputs`: transducers and switches → positions; transducer, resolver, following,
+//!    limit, drive, e-stop and skew checks;
 //! 3. `links`: the elevation link, then the SRC link: every frame validated and answered (an
 //!    accepted position command by the status, every other frame by an acknowledgement); a
 //!    refused frame changes nothing; the SRC timeout;
@@ -38,7 +38,7 @@ pub use links::MAX_ACKS_PER_SCAN;
 use crate::brake::BrakeTiming;
 use crate::elevation::{ElevationEstimate, ElevationTracker};
 use crate::image::{InputImage, OutputImage, JACKS};
-use crate::interlocks::InterlockState;
+use crate::interlocks::{InterlockState, ResolverLimits};
 use crate::kinematics::{Kinematics, Pose};
 use crate::mode::{self, Mode};
 use crate::position_loop::LoopGains;
@@ -59,6 +59,7 @@ pub struct Controller {
     settings: Settings,
     gains: LoopGains,
     brake_timing: BrakeTiming,
+    resolver_limits: ResolverLimits,
     kin: Kinematics,
     offset_limits: OffsetLimits,
     period: ScanPeriod,
@@ -117,6 +118,7 @@ impl Controller {
         let Derived {
             gains,
             brake_timing,
+            resolver_limits,
             rot_gains,
             kin,
             offset_limits,
@@ -125,6 +127,7 @@ impl Controller {
         Ok(Self {
             gains,
             brake_timing,
+            resolver_limits,
             kin,
             offset_limits,
             period,
@@ -212,6 +215,7 @@ impl Controller {
 struct Derived {
     gains: LoopGains,
     brake_timing: BrakeTiming,
+    resolver_limits: ResolverLimits,
     rot_gains: RotationGains,
     kin: Kinematics,
     offset_limits: OffsetLimits,
@@ -238,7 +242,14 @@ impl Derived {
             .ok_or(SettingsError::RotationPreload)?;
         let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
         let t = &settings.travel;
+        let tol = &settings.tolerances;
         Ok(Self {
+            resolver_limits: ResolverLimits::new(
+                tol.resolver_window_scans,
+                tol.resolver_mismatch_m,
+                tol.resolver_mismatch_ratio,
+                gains.scans_per_s,
+            ),
             gains,
             brake_timing: BrakeTiming::new(&settings.brakes, period),
             rot_gains,

@@ -50,6 +50,9 @@ impl Bench {
             last_status: None,
         };
         b.fill_adc();
+        for i in 0..JACKS {
+            b.set_resolver(i, 0.0);
+        }
         b
     }
 
@@ -58,6 +61,19 @@ impl Bench {
             *w = (p * 1e7).round() as i32;
         }
         self.img.adc_raw[6] = (self.rot_deg * 1e4).round() as i32;
+    }
+
+    /// Jack `i`'s resolver word for a motor making `m_per_s` of jack travel (256 LSB per DAC
+    /// count).
+    fn set_resolver(&mut self, i: usize, m_per_s: f64) {
+        let g = f64::from(self.c.gains.counts_per_m_per_s.get());
+        if let Some(w) = self
+            .img
+            .adc_raw
+            .get_mut(crate::image::ADC_RESOLVER.start + i)
+        {
+            *w = (m_per_s * g * 256.0).round() as i32;
+        }
     }
 
     fn send(&mut self, m: SrcMessage) {
@@ -94,9 +110,13 @@ impl Bench {
         self.img.last_exec_us = 150;
         let g = f64::from(self.c.gains.counts_per_m_per_s.get());
         for i in 0..JACKS {
+            let mut v = 0.0;
             if out.enables.contains(Drives::from_bits_retain(1 << i)) {
-                self.pos_m[i] += f64::from(out.dac_words[i]) / g * 0.02 * self.gain[i];
+                v = f64::from(out.dac_words[i]) / g * self.gain[i];
             }
+            self.pos_m[i] += v * 0.02;
+            // The motor turns with its jack (a jam stalls both).
+            self.set_resolver(i, v);
         }
         if out.enables.contains(Drives::ROTATION) {
             let w = (f64::from(out.dac_words[6]) + f64::from(out.dac_words[7])) / 2.0;

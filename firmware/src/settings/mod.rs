@@ -355,6 +355,21 @@ pub struct Tolerances {
     /// Least fraction of the commanded travel a driven jack must make over one window.
     /// *Illustrative*: 0.25 (the measured rate loop of §V.B has −7 dB gain: 0.45).
     pub following_min_progress: Ratio,
+    /// Resolver cross-check window \[scans] (1..=3000): while a jack's drive is enabled, its
+    /// transducer's travel over this many scans must match the travel its motor's resolver
+    /// speed integrates to (`RESOLVER_MISMATCH`). *Illustrative*: 250 (5 s at 20 ms): long
+    /// enough to see a creep of 20 µm/s, the window restarts when it ends.
+    pub resolver_window_scans: u16,
+    /// Absolute part of the resolver cross-check's tolerance \[m] (0 < it ≤ 10 mm).
+    /// *Illustrative*: 0.1 mm: 60 σ of the realistic plant's 1.5 µm transducer noise, room for
+    /// a screw's compression under a changing load (~5 µm per kN at ~200 N/µm), and 4 scans of
+    /// a coupling broken at full speed (25.4 µm a scan).
+    pub resolver_mismatch_m: Metres,
+    /// Relative part of the resolver cross-check's tolerance, a fraction of the resolver's
+    /// travel over the window (0 < it ≤ 1). *Illustrative*: 0.05, 2.5 times a drive's
+    /// speed-monitor scale tolerance of ±2 % (an assumption: the article gives none) plus the
+    /// transducer's ±0.05 %; a transducer reading 5 % short or long is beyond it.
+    pub resolver_mismatch_ratio: Ratio,
 }
 
 /// Time limits.
@@ -485,6 +500,9 @@ impl Default for Settings {
                 stuck_scans: 25,
                 following_window_scans: 25,
                 following_min_progress: const { Ratio::lit("0.25") },
+                resolver_window_scans: 250,
+                resolver_mismatch_m: const { Metres::lit("0.0001") },
+                resolver_mismatch_ratio: const { Ratio::lit("0.05") },
             },
             timeouts: Timeouts {
                 src_command_us: 100_000,
@@ -603,11 +621,14 @@ pub enum SettingsError {
     FeedForward = 32,
     /// `brakes`: release delay above 1 s or settle time above 60 s.
     Brakes = 33,
+    /// `tolerances.resolver_window_scans` not in 1..=3000, `resolver_mismatch_m` not in
+    /// (0, 10 mm] or `resolver_mismatch_ratio` not in (0, 1].
+    ResolverCheck = 34,
 }
 
 impl SettingsError {
     /// Every code, in order (for tests and the wire's code table).
-    pub const ALL: [SettingsError; 33] = [
+    pub const ALL: [SettingsError; 34] = [
         Self::TorusRadius,
         Self::YJackBaseline,
         Self::TravelX,
@@ -641,9 +662,10 @@ impl SettingsError {
         Self::StrutLength,
         Self::FeedForward,
         Self::Brakes,
+        Self::ResolverCheck,
     ];
 
-    /// The code (1..=33).
+    /// The code (1..=34).
     pub const fn code(self) -> u8 {
         self as u8
     }
@@ -768,6 +790,14 @@ impl Settings {
                 && t.following_min_progress > Ratio::ZERO
                 && t.following_min_progress < Ratio::ONE,
             E::Following,
+        )?;
+        check(
+            (1..=3000).contains(&t.resolver_window_scans)
+                && t.resolver_mismatch_m > Metres::ZERO
+                && t.resolver_mismatch_m <= const { Metres::lit("0.01") }
+                && t.resolver_mismatch_ratio > Ratio::ZERO
+                && t.resolver_mismatch_ratio <= Ratio::ONE,
+            E::ResolverCheck,
         )?;
 
         let o = &self.timeouts;
@@ -1001,6 +1031,36 @@ mod tests {
         assert_eq!(s.validate(), Ok(()));
         s.tolerances.skew_abs_m = Metres::lit("0.05") + Metres::from_bits(1);
         assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
+
+        // the resolver cross-check: each bound, inside and just outside
+        let ok = Settings::default();
+        type Edit = fn(&mut Tolerances);
+        let cases: [(Edit, bool); 8] = [
+            (|t| t.resolver_window_scans = 1, true),
+            (|t| t.resolver_window_scans = 0, false),
+            (|t| t.resolver_window_scans = 3000, true),
+            (|t| t.resolver_window_scans = 3001, false),
+            (|t| t.resolver_mismatch_m = Metres::ZERO, false),
+            (
+                |t| t.resolver_mismatch_m = Metres::lit("0.01") + Metres::from_bits(1),
+                false,
+            ),
+            (|t| t.resolver_mismatch_ratio = Ratio::ZERO, false),
+            (
+                |t| t.resolver_mismatch_ratio = Ratio::ONE + Ratio::from_bits(1),
+                false,
+            ),
+        ];
+        for (i, (edit, valid)) in cases.iter().enumerate() {
+            let mut s = ok;
+            edit(&mut s.tolerances);
+            let want = if *valid {
+                Ok(())
+            } else {
+                Err(SettingsError::ResolverCheck)
+            };
+            assert_eq!(s.validate(), want, "case {i}");
+        }
 
         let mut s = Settings::default();
         s.timeouts.src_command_us = 10_000;

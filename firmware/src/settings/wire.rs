@@ -14,13 +14,13 @@ use crate::units::{
 };
 
 /// Words in a settings download.
-pub const SETTINGS_WORDS: usize = 62;
+pub const SETTINGS_WORDS: usize = 65;
 /// The layout of [`SETTINGS_WORDS`] this firmware reads (the settings begin message names the
 /// layout it carries; any other is refused). Layout 2 appended the strut lengths and the
 /// feed-forward (words 50-54) to layout 1's 50 words; layout 3 the deadband's filter,
 /// persistence and noise, the tracking filter and the brakes (words 55-60); layout 4 the
-/// absolute skew limit (word 61).
-pub const SETTINGS_LAYOUT: u16 = 4;
+/// absolute skew limit (word 61); layout 5 the resolver cross-check (words 62-64).
+pub const SETTINGS_LAYOUT: u16 = 5;
 
 /// The CRC of a download: the table's CRC-32/ISO-HDLC over the words' little-endian bytes in
 /// index order.
@@ -108,6 +108,9 @@ pub fn to_words(s: &Settings) -> [i32; SETTINGS_WORDS] {
         u(b.release_delay_us),
         u(b.settle_us),
         tol.skew_abs_m.to_bits(),
+        i32::from(tol.resolver_window_scans),
+        tol.resolver_mismatch_m.to_bits(),
+        tol.resolver_mismatch_ratio.to_bits(),
     ]
 }
 
@@ -120,7 +123,7 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     let m = Metres::from_bits;
     let deg = Degrees::from_bits;
     let dps = DegreesPerSecond::from_bits;
-    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv, db_k, db_n, db_sigma, ff_k, br_rel, br_set, skew_abs] =
+    let [g0, g1, tx0, tx1, ty0, ty1, tz0, tz1, kp, v, a, scan, db0, db1, ng, nj, rpm, mv, dmv, skew, margin, driven, stuck, window, progress, src_to, wd, overrun, f1, f2, f3, rmin, rmax, rv, ra, rin, rkp, rng, pre, pre_full, pre_zero, rfol, rmargin, home, home_w, el_rate, el_hor, el_stale, el_min, el_max, sx, sy, sz, ffg, ffv, db_k, db_n, db_sigma, ff_k, br_rel, br_set, skew_abs, res_window, res_m, res_ratio] =
         *w;
     let mut s = Settings::default();
     s.geometry.torus_radius_m = m(g0);
@@ -152,6 +155,9 @@ pub fn decode(w: &[i32; SETTINGS_WORDS]) -> Result<Settings, SettingsError> {
     t.stuck_scans = u16_(stuck, E::StuckScans)?;
     t.following_window_scans = u16_(window, E::Following)?;
     t.following_min_progress = Ratio::from_bits(progress);
+    t.resolver_window_scans = u16_(res_window, E::ResolverCheck)?;
+    t.resolver_mismatch_m = m(res_m);
+    t.resolver_mismatch_ratio = Ratio::from_bits(res_ratio);
     let o = &mut s.timeouts;
     o.src_command_us = u32_(src_to, E::SrcTimeout)?;
     o.watchdog_us = u32_(wd, E::WatchdogTimeout)?;
@@ -244,6 +250,7 @@ mod tests {
             (58, 300, SettingsError::FeedForward),
             (59, -1, SettingsError::Brakes),
             (60, -5, SettingsError::Brakes),
+            (62, 65_536, SettingsError::ResolverCheck),
         ];
         for (i, v, e) in cases {
             let mut w = base;

@@ -48,7 +48,7 @@ mod products;
 pub mod wire;
 
 pub use period::ScanPeriod;
-pub use wire::{CountsPerDegreePerSecond, CountsPerMetrePerSecond};
+pub use wire::{CountsPerDegreePerSecond, CountsPerMetrePerSecond, ResolverScale};
 
 use fixed::types::{I16F16, I8F24};
 

@@ -179,6 +179,46 @@ impl CountsPerMetrePerSecond {
     }
 }
 
+/// The reading of a jack motor's resolver speed channel ([`crate::image::ADC_RESOLVER`]):
+/// `v = raw / (256·G)` m/s for the DAC gain `G` ([`CountsPerMetrePerSecond`]), since 256 ADC LSB
+/// are one DAC count, the voltage the rate command of that speed would be. As `I8F24` bits
+/// that is `raw·2¹⁶ / G`, evaluated as `raw·q >> s` with `q = round(2^(16+s) / G)` and the
+/// largest `s ≤ 32` that keeps `q < 2³¹`: one `i32 × i32 → i64` multiply a scan, the only
+/// division at settings commit. Error: below 1 LSB (0.06 µm/s) over the 24-bit words with
+/// the default `G` (`q` = 15 097 911, relative error < 4·10⁻⁸; tested against f64).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ResolverScale {
+    q: i32,
+    shift: u32,
+}
+
+impl ResolverScale {
+    /// The scale of a jack drive with DAC gain `gain`.
+    pub fn new(gain: CountsPerMetrePerSecond) -> Self {
+        let g = gain.get().max(1);
+        // q < 2^(17+s) / 2^⌊log2 G⌋ < 2³¹ for s = 14 + ⌊log2 G⌋.
+        let log2 = 31 - g.leading_zeros();
+        let shift = (14 + log2).min(32);
+        let q = ((1_u64 << (16 + shift)) + u64::from(g / 2)) / u64::from(g);
+        Self {
+            q: i32::try_from(q).unwrap_or(i32::MAX),
+            shift,
+        }
+    }
+
+    /// The speed a resolver word reads (rounded half up, saturated to the speed range);
+    /// `None` for the fault code or a word beyond 24 bits.
+    pub fn speed(self, raw: i32) -> Option<MetresPerSecond> {
+        if raw == ADC_FAULT_CODE || raw.unsigned_abs() > RAW_MAX {
+            return None;
+        }
+        let half = (1_i64 << self.shift) >> 1;
+        let bits = (i64::from(raw) * i64::from(self.q) + half) >> self.shift;
+        let bits = bits.clamp(i64::from(i32::MIN), i64::from(i32::MAX));
+        Some(MetresPerSecond::from_bits(i32::try_from(bits).unwrap_or(0)))
+    }
+}
+
 /// The DAC gain of a rotation drive [counts per deg/s] (`I16F16`; 4854.5 by default).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CountsPerDegreePerSecond(I16F16);
@@ -375,5 +415,32 @@ mod tests {
             Some(4854)
         );
         assert_eq!(r.checked_counts_floor(DegreesPerSecond::MAX), None);
+    }
+
+    #[test]
+    fn resolver_speed_matches_the_exact_quotient_within_one_lsb() {
+        // raw·2¹⁶ / G against f64 over a sweep of 24-bit words, for the default gain and
+        // gains across the range the shift adapts to.
+        for g in [18_643_681_u32, 1, 255, 65_537, 131_072, 4_000_000, u32::MAX] {
+            let scale = ResolverScale::new(CountsPerMetrePerSecond::new(g));
+            for raw in (-0x7F_FFFF..=0x7F_FFFF)
+                .step_by(4099)
+                .chain([0x7F_FFFF, -0x7F_FFFF, 256])
+            {
+                let exact = f64::from(raw) * 65_536.0 / f64::from(g);
+                let exact = exact.clamp(f64::from(i32::MIN), f64::from(i32::MAX));
+                let got = f64::from(scale.speed(raw).unwrap().to_bits());
+                assert!(
+                    (got - exact).abs() <= 1.0,
+                    "G {g}, raw {raw}: {got} vs {exact}"
+                );
+            }
+            assert_eq!(scale.speed(ADC_FAULT_CODE), None);
+            assert_eq!(scale.speed(0x80_0000), None);
+        }
+        // 256 LSB are one DAC count: the word of a count reads back the count's speed.
+        let g = CountsPerMetrePerSecond::new(18_643_681);
+        let v = ResolverScale::new(g).speed(23_677 * 256).unwrap();
+        assert_eq!(g.dac_word(v), 23_677);
     }
 }

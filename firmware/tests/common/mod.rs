@@ -10,8 +10,8 @@
 
 use firmware::controller::Controller;
 use firmware::image::{
-    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, ADC_ROTATION, DAC_CHANNELS,
-    DAC_ROTATION_A, DAC_ROTATION_B, JACKS, LIMIT_AXES,
+    Drives, InputImage, LimitSwitches, OutputImage, ADC_CHANNELS, ADC_RESOLVER, ADC_ROTATION,
+    DAC_CHANNELS, DAC_ROTATION_A, DAC_ROTATION_B, JACKS, LIMIT_AXES,
 };
 use firmware::interlocks::Interlocks;
 use firmware::mode::Mode;
@@ -61,6 +61,16 @@ pub fn rot_word(a: Degrees) -> (i32, Degrees) {
     (raw, Degrees::from_encoder_word(raw).unwrap())
 }
 
+/// The resolver cross-check opened as wide as the settings allow (a window of one scan, 10 mm
+/// plus the whole resolver travel), for the tests of other checks that make a reading jump
+/// in one scan with the drives on: a jump the motor did not make, which the cross-check would
+/// rightly call a mismatch (`RESOLVER_MISMATCH`, tested on its own in `safety_checks`).
+pub fn open_resolver_check(s: &mut Settings) {
+    s.tolerances.resolver_window_scans = 1;
+    s.tolerances.resolver_mismatch_m = Metres::lit("0.01");
+    s.tolerances.resolver_mismatch_ratio = firmware::units::Ratio::ONE;
+}
+
 /// True when every output is in the safe state: rate 0, every drive disabled, every brake set.
 pub fn is_safe(out: &OutputImage) -> bool {
     out.enables.is_empty() && out.brakes_released.is_empty() && out.dac_words == [0; DAC_CHANNELS]
@@ -80,6 +90,13 @@ pub struct Bench {
     pub rot_gain: f64,
     /// ADC channels whose word the plant no longer updates (a stuck transducer).
     pub frozen: [bool; ADC_CHANNELS],
+    /// The speed each jack's motor makes per commanded speed when it is not the jack's own
+    /// (`None`: the motor turns with the jack, as through a healthy coupling; `Some(g)`: a
+    /// broken coupling or a slipping transducer, the resolver shows `g` × the command).
+    pub motor_gain: [Option<f64>; JACKS],
+    /// Each jack motor's speed over the last period \[m/s of jack travel], which its resolver
+    /// word reads.
+    pub motor_m_per_s: [f64; JACKS],
     pub src_seq: u16,
     pub asc_seq: u16,
     status_rx: SrdcDecoder,
@@ -118,6 +135,8 @@ impl Bench {
             gain: [1.0; JACKS],
             rot_gain: 1.0,
             frozen: [false; ADC_CHANNELS],
+            motor_gain: [None; JACKS],
+            motor_m_per_s: [0.0; JACKS],
             src_seq: 1,
             asc_seq: 1,
             status_rx: SrdcDecoder::new(DEFAULT_RESYNC_AFTER_US),
@@ -145,6 +164,13 @@ impl Bench {
         }
         if !self.frozen[ADC_ROTATION] {
             self.img.adc_raw[ADC_ROTATION] = (self.rot_deg / ROT_LSB_DEG).round() as i32;
+        }
+        for (i, ch) in ADC_RESOLVER.enumerate() {
+            if !self.frozen[ch] {
+                // 256 resolver LSB per DAC count (firmware::image).
+                self.img.adc_raw[ch] =
+                    (self.motor_m_per_s[i] * self.jack_counts_per_m_per_s * 256.0).round() as i32;
+            }
         }
     }
 
@@ -216,10 +242,14 @@ impl Bench {
         self.img.now_us = self.img.now_us.wrapping_add(T_US);
         let dt = f64::from(T_US) * 1e-6;
         for i in 0..JACKS {
+            let (mut jack, mut motor) = (0.0, 0.0);
             if out.enables.contains(Drives::from_bits_retain(1 << i)) {
-                self.pos_m[i] +=
-                    f64::from(out.dac_words[i]) / self.jack_counts_per_m_per_s * dt * self.gain[i];
+                let command = f64::from(out.dac_words[i]) / self.jack_counts_per_m_per_s;
+                jack = command * self.gain[i];
+                motor = self.motor_gain[i].map_or(jack, |g| command * g);
             }
+            self.pos_m[i] += jack * dt;
+            self.motor_m_per_s[i] = motor;
         }
         if out.enables.contains(Drives::ROTATION) {
             let w = (f64::from(out.dac_words[DAC_ROTATION_A])

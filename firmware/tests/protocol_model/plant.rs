@@ -166,6 +166,16 @@ impl Cabinet {
             }
             img.adc_raw[ch] = w;
         }
+        // Each motor's resolver reads the speed its drive made since the last image: the DAC
+        // word's, 256 resolver LSB per count (firmware::image), while enabled and released.
+        let on = self.last_enables & self.last_brakes;
+        for j in 0..6 {
+            img.adc_raw[7 + j] = if on.contains(drive(j)) {
+                i32::from(self.last_dac[j]) * 256
+            } else {
+                0
+            };
+        }
         for ax in 0..7 {
             img.limits[ax] = self.limits[ax].get().unwrap_or_default();
         }

@@ -686,13 +686,16 @@ fn plan_download(r: &mut Pcg64Mcg, tables: &mut HashMap<u32, Vec<Point>>) -> Pla
             }
         })
         .collect();
-    // An offset outside the travel (6) reaches a commit only if the whole download gets
-    // through, about 3 times in 40,000 scans at one share in eleven: it has two shares.
+    // An offset outside the travel (6) and elevations not increasing (4) reach a commit only
+    // if the whole download gets through, a few times in 40,000 scans at one share in eleven
+    // (fewer since the resolver cross-check trips on the plant's frozen readings): they have
+    // two shares each.
     let defect = if r.random_bool(0.5) {
         0
     } else {
-        match r.random_range(1..=12) {
+        match r.random_range(1..=13) {
             12 => 6,
+            13 => 4,
             d => d,
         }
     };

@@ -159,10 +159,15 @@ pub fn cases() -> Vec<FaultCase> {
             },
         },
         FaultCase {
+            // A frozen reading of a turning motor: the resolver cross-check sees it first
+            // when the jack moves fast enough, the stuck detector or the skew otherwise.
             name: "fault-transducer-stuck",
             fault: HilFault::Plant(PlantFault::TransducerStuck { channel: y1 }),
             expect: Latch {
-                any_of: Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR | Interlocks::SKEW_Y,
+                any_of: Interlocks::XDCR_FAULT
+                    | Interlocks::FOLLOWING_ERR
+                    | Interlocks::SKEW_Y
+                    | Interlocks::RESOLVER_MISMATCH,
                 within_s: 2.0,
             },
         },
@@ -177,10 +182,12 @@ pub fn cases() -> Vec<FaultCase> {
             },
         },
         FaultCase {
+            // The motor spins free while the jackscrew stands or runs on: what the resolver
+            // cross-check is for.
             name: "fault-broken-coupling",
             fault: HilFault::Plant(PlantFault::BrokenCoupling { jack: y1 }),
             expect: Latch {
-                any_of: Interlocks::XDCR_FAULT | Interlocks::FOLLOWING_ERR | Interlocks::SKEW_Y,
+                any_of: Interlocks::RESOLVER_MISMATCH,
                 within_s: 2.0,
             },
         },

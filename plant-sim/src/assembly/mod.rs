@@ -134,6 +134,10 @@ pub struct SensorSample {
     pub jack_m: [Option<f64>; JACKS],
     /// Rotation encoder reading \[deg\] (`None` = no valid reading).
     pub rotation_deg: Option<f64>,
+    /// Each jack motor's resolver speed output \[V\] (`Kr·ωm`, the rate loop's feedback; the
+    /// cabinet's ADC reads it beside the transducers). Noise-free: its ripple is far below the
+    /// transducer's noise in the controller's cross-check of the two.
+    pub resolver_v: [f64; JACKS],
     /// Limit switches per axis as their wires read (tripped, or an open wire).
     pub limits: [LimitSwitches; LIMIT_AXES],
     /// Drive ready per drive (bit i set = ready).
@@ -655,6 +659,11 @@ impl Assembly {
         {
             *l = l.as_read(open, broken);
         }
+        let kr = self.article.resolver_v_per_rad_per_s();
+        let mut resolver_v = [0.0; JACKS];
+        for (v, j) in resolver_v.iter_mut().zip(&self.jacks) {
+            *v = kr * j.motor_speed_rad_per_s();
+        }
         let cut = f.estop && self.params.load.estop_cuts_power;
         let drive_ready = f
             .drive_fault
@@ -665,6 +674,7 @@ impl Assembly {
         SensorSample {
             jack_m,
             rotation_deg,
+            resolver_v,
             limits,
             drive_ready,
             estop_ok: !f.estop,

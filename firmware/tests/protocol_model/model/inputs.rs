@@ -85,7 +85,7 @@ impl Model {
             ));
         }
         let active_safety = must | (seen & may);
-        const NAMES: [&str; 9] = [
+        const NAMES: [&str; 10] = [
             "ESTOP",
             "DRIVE_FAULT",
             "XDCR_FAULT",
@@ -95,6 +95,7 @@ impl Model {
             "SKEW_Z",
             "WATCHDOG",
             "SCAN_OVERRUN",
+            "RESOLVER_MISMATCH",
         ];
         for (b, name) in NAMES.iter().enumerate() {
             if (active_safety & !must) & (1 << b) != 0 {
@@ -124,7 +125,11 @@ impl Model {
         obs: &Observed,
     ) -> (bool, bool) {
         let (mut must, mut may) = (false, false);
-        for (ch, &w) in img.adc_raw.iter().enumerate() {
+        // A resolver speed channel (7..13) has no range of its own: only its fault code counts.
+        for &w in img.adc_raw.iter().skip(7) {
+            must |= !valid_word(w);
+        }
+        for (ch, &w) in img.adc_raw.iter().enumerate().take(7) {
             if !valid_word(w) {
                 must = true;
                 continue;

@@ -21,6 +21,8 @@ pub mod bit {
     pub const WATCHDOG: u32 = 1 << 7;
     /// Consecutive overruns.
     pub const SCAN_OVERRUN: u32 = 1 << 8;
+    /// A jack's transducer travel disagrees with its motor's resolver speed.
+    pub const RESOLVER_MISMATCH: u32 = 1 << 9;
     /// Pre-limit switch tripped.
     pub const PRE_LIMIT: u32 = 1 << 16;
     /// Reading at or beyond its soft travel limit.
@@ -36,10 +38,10 @@ pub mod bit {
     /// Bits 0-15: safety interlocks (latch, safe state, fault).
     pub const SAFETY: u32 = 0xFFFF;
     /// The bits the model cannot predict from the spec: they depend on the plant's motion.
-    pub const PHYSICS: u32 = FOLLOWING_ERR | SKEW_Y | SKEW_Z;
+    pub const PHYSICS: u32 = FOLLOWING_ERR | SKEW_Y | SKEW_Z | RESOLVER_MISMATCH;
 
     /// §5's names, by bit.
-    const NAMES: [(u32, &str); 15] = [
+    const NAMES: [(u32, &str); 16] = [
         (ESTOP, "ESTOP"),
         (DRIVE_FAULT, "DRIVE_FAULT"),
         (XDCR_FAULT, "XDCR_FAULT"),
@@ -49,6 +51,7 @@ pub mod bit {
         (SKEW_Z, "SKEW_Z"),
         (WATCHDOG, "WATCHDOG"),
         (SCAN_OVERRUN, "SCAN_OVERRUN"),
+        (RESOLVER_MISMATCH, "RESOLVER_MISMATCH"),
         (PRE_LIMIT, "PRE_LIMIT"),
         (SOFT_LIMIT, "SOFT_LIMIT"),
         (SRC_TIMEOUT, "SRC_TIMEOUT"),
