@@ -1,7 +1,7 @@
 //! Framing shared by every link: `0x00, COBS(payload), 0x00`, payload
 //! `[type u8][seq u16 LE][body][CRC-16 LE]`.
 //!
-//! COBS (stuffed by [`Writer`] in one pass with the CRC, un-stuffed by `FrameDecoder`; the
+//! COBS (stuffed in place by [`Writer`] after the CRC, un-stuffed by `FrameDecoder`; the
 //! tests check both against the `cobs` crate and a reference) removes every 0x00 from the
 //! payload, so 0x00 marks frame boundaries only: after line noise, a lost byte or an oversized
 //! frame the decoder is back in step at the next delimiter. The leading delimiter costs a byte
@@ -35,7 +35,7 @@ pub static FRAME_CRC: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);
 /// Zeros to open a frame's room at the end of a transmit buffer (one copy per frame).
 static ROOM: [u8; MAX_FRAME] = [0; MAX_FRAME];
 
-/// Appends one frame (header, body from `write_body`, CRC) to `out` in a single pass (see
+/// Appends one frame (header, body from `write_body`, CRC) to `out`, built in its place (see
 /// [`Writer`]). Returns the frame length; on [`ErrorCode::BufferFull`] `out` is unchanged.
 pub(crate) fn encode_frame(
     msg_type: u8,
@@ -103,9 +103,74 @@ impl FrameDecoder {
     }
 
     /// Feeds bytes until a frame ends: returns how many were used and, if a frame ended with
-    /// the last of them, what [`Self::push`] would have returned for it. The state lives in
-    /// locals (registers) through the loop, so a data byte costs a handful of instructions.
+    /// the last of them, what [`Self::push`] would have returned for it.
     pub(crate) fn feed(&mut self, bytes: &[u8]) -> (usize, Option<Result<(), ErrorCode>>) {
+        if self.idle {
+            let start = bytes.iter().position(|&b| b != 0).unwrap_or(bytes.len());
+            if let Some(frame) = bytes.get(start..) {
+                if let Some((n, ended)) = self.whole_frame(frame) {
+                    return (start.saturating_add(n), Some(ended));
+                }
+            }
+        }
+        self.feed_bytes(bytes)
+    }
+
+    /// The fast path of [`Self::feed`]: a frame that starts at `bytes[0]` (a code byte) and
+    /// whose closing delimiter is in `bytes` (the usual case: a scan drains whole frames).
+    /// Returns the bytes used (the delimiter included) and the frame's result, the same as
+    /// byte by byte; `None`, with nothing changed but the buffer's contents, when the frame
+    /// is not whole here.
+    ///
+    /// For a frame of fewer than 254 data bytes (every frame that fits), COBS decodes in
+    /// place: the bytes after the first code byte are the payload, except that each further
+    /// code byte stands for a 0x00. So one tight loop copies up to the delimiter (beyond the
+    /// buffer only the delimiter is looked for), and a walk along the code bytes, one step per
+    /// block, puts the zeros in and finds broken stuffing.
+    fn whole_frame(&mut self, bytes: &[u8]) -> Option<(usize, Result<(), ErrorCode>)> {
+        let (&first, data) = bytes.split_first()?;
+        let mut n = 0usize;
+        for (slot, &b) in self.buf.iter_mut().zip(data) {
+            if b == 0 {
+                break;
+            }
+            *slot = b;
+            n = n.wrapping_add(1);
+        }
+        let rest = data.get(n..).unwrap_or(&[]);
+        // `data[n]` is the delimiter, or the buffer is full and the frame over-long.
+        let end = if rest.first() == Some(&0) {
+            n
+        } else {
+            n.saturating_add(rest.iter().position(|&b| b == 0)?)
+        };
+        // Code bytes: `first` at -1, then each at the index the previous one points to.
+        let mut at = usize::from(first).wrapping_sub(1);
+        while at < end {
+            let code = data.get(at).copied().unwrap_or(1);
+            if let Some(slot) = self.buf.get_mut(at) {
+                *slot = 0;
+            }
+            at = at.saturating_add(usize::from(code));
+        }
+        self.idle = true;
+        self.left = 0;
+        self.chain = false;
+        let ended = if at > end {
+            // The delimiter came inside a block.
+            self.len = 0;
+            Err(ErrorCode::BadFraming)
+        } else {
+            self.overflow = end > MAX_PAYLOAD;
+            self.len = end.min(MAX_PAYLOAD);
+            self.check()
+        };
+        Some((end.saturating_add(2), ended))
+    }
+
+    /// Byte by byte, [`Self::feed`] for a frame split over feeds: the state lives in locals
+    /// (registers) through the loop.
+    fn feed_bytes(&mut self, bytes: &[u8]) -> (usize, Option<Result<(), ErrorCode>>) {
         let mut idle = self.idle;
         let mut left = self.left;
         let mut chain = self.chain;

@@ -99,7 +99,8 @@ pub trait Message: Sized {
         Ok(len)
     }
 
-    /// Appends a whole frame to `out` in one pass (no intermediate buffer); returns its length.
+    /// Appends a whole frame to `out`, built in its place (no intermediate buffer); returns its
+    /// length.
     /// On [`ErrorCode::BufferFull`] `out` is unchanged.
     fn encode_into<const N: usize>(
         &self,

@@ -886,3 +886,80 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    /// Fed in chunks of any size (the fast path takes the frames that are whole in a chunk),
+    /// the decoder gives what it gives fed byte by byte: same results, same payloads.
+    #[test]
+    fn frame_decoder_in_chunks_is_the_decoder_byte_by_byte(
+        stream in proptest::collection::vec(
+            prop_oneof![Just(0u8), Just(1u8), Just(0xFFu8), any::<u8>()], 0..700),
+        frames in proptest::collection::vec(
+            proptest::collection::vec(prop_oneof![Just(0u8), any::<u8>()], 0..140), 0..4),
+        chunks in proptest::collection::vec(1usize..300, 1..20),
+    ) {
+        // Garbage, then well-formed frames (short, long and over-long bodies), then garbage.
+        let mut all = stream.clone();
+        for body in &frames {
+            if body.len() + 5 <= MAX_PAYLOAD {
+                all.extend(raw_frame(0x02, 7, body));
+            } else {
+                all.push(0);
+                all.extend(cobs_encode(body));
+                all.push(0);
+            }
+        }
+        all.extend(&stream);
+        let mut one = frame::FrameDecoder::new();
+        let mut expected = Vec::new();
+        for &b in &all {
+            if let Some(r) = one.push(b) {
+                expected.push((r, one.payload().to_vec()));
+            }
+        }
+        let mut d = frame::FrameDecoder::new();
+        let mut ours = Vec::new();
+        let mut rest = &all[..];
+        let mut sizes = chunks.iter().cycle();
+        while !rest.is_empty() {
+            let (mut chunk, tail) = rest.split_at((*sizes.next().unwrap()).min(rest.len()));
+            rest = tail;
+            while !chunk.is_empty() {
+                let (used, r) = d.feed(chunk);
+                prop_assert!(used >= 1 && used <= chunk.len());
+                if let Some(r) = r {
+                    ours.push((r, d.payload().to_vec()));
+                }
+                chunk = &chunk[used..];
+            }
+        }
+        prop_assert_eq!(ours, expected);
+    }
+
+    /// The in-place stuffing is the `cobs` crate's encoding, for payloads of every length the
+    /// writer takes, zero bytes anywhere (runs of them, at the start and at the end).
+    #[test]
+    fn frame_encoder_stuffs_like_the_cobs_crate(
+        body in proptest::collection::vec(prop_oneof![Just(0u8), Just(1u8), any::<u8>()], 0..=MAX_BODY),
+        msg_type in prop_oneof![Just(0u8), any::<u8>()],
+        seq in prop_oneof![Just(0u16), Just(0x0100u16), any::<u16>()],
+    ) {
+        let frame = raw_frame(msg_type, seq, &body);
+        let mut payload = vec![msg_type];
+        payload.extend(seq.to_le_bytes());
+        payload.extend(&body);
+        payload.extend(ref_crc16(&payload).to_le_bytes());
+        let mut expected = vec![0u8];
+        expected.extend(cobs_encode(&payload));
+        expected.push(0);
+        prop_assert_eq!(frame, expected);
+    }
+}
+
+/// The `cobs` crate's encoding of `data` (no delimiters).
+fn cobs_encode(data: &[u8]) -> Vec<u8> {
+    let mut out = vec![0u8; cobs::max_encoding_length(data.len())];
+    let n = cobs::encode(data, &mut out);
+    out.truncate(n);
+    out
+}

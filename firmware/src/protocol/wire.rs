@@ -1,7 +1,7 @@
 //! Little-endian field readers and writers over byte slices, without panics.
 //!
 //! Every multi-byte integer of the protocol is little-endian; these two types are the only
-//! place that knows it. The writer also frames (CRC and COBS) as it goes: see [`Writer`].
+//! place that knows it. The writer also frames (CRC and COBS) when it finishes: see [`Writer`].
 
 use super::ErrorCode;
 
@@ -64,25 +64,26 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Writes one whole frame, `0x00 | COBS(type | seq | body | CRC-16) | 0x00`, in a single pass:
-/// each field is added to the CRC and stuffed straight into its place in the caller's buffer
-/// (no payload buffer, no second copy). Running out of room is [`ErrorCode::BufferFull`],
-/// reported by `Writer::finish` (field methods return `Ok` and only count).
+/// Writes one whole frame, `0x00 | COBS(type | seq | body | CRC-16) | 0x00`, into the
+/// caller's buffer: the fields go in raw, each a plain store at its place after the leading
+/// delimiter and the first code byte; `Writer::finish` appends the CRC, computed over the
+/// payload four bytes at a time, and stuffs the payload in place. Running out of room is
+/// [`ErrorCode::BufferFull`], reported by `finish` (field methods return `Ok` and only count).
 ///
-/// COBS here: the code byte of each block is reserved where the block begins and patched when
-/// it ends (at a 0x00 of the payload, or at the end). A 4-byte field without a zero byte is
-/// copied whole (one word store) — most of the status. Blocks never reach the 254-byte COBS
-/// limit because the buffer is at most [`MAX_FRAME`](super::MAX_FRAME) bytes.
+/// In place, because a payload shorter than 254 bytes stuffs without moving: COBS puts one
+/// code byte before the payload and replaces each 0x00 by the distance to the next one (or to
+/// the end), so one backward pass over the bytes does it. Per field there is no CRC step and
+/// no test for zero bytes, which is what made a frame of small numbers (many zero bytes)
+/// costly when the two were done field by field. The buffer is at most
+/// [`MAX_FRAME`](super::MAX_FRAME) bytes, so a block never reaches the 254-byte COBS limit.
 pub struct Writer<'a> {
     buf: &'a mut [u8],
     /// Next byte to write (may run past `buf`: then the frame did not fit).
     pos: usize,
-    /// Index of the current block's code byte.
-    code_at: usize,
-    /// The current block's code: 1 + its non-zero bytes so far.
-    code: u8,
-    crc: u16,
 }
+
+/// Payload bytes start after the leading delimiter and the first code byte.
+const PAYLOAD_AT: usize = 2;
 
 impl<'a> Writer<'a> {
     /// Starts a frame at the start of `buf` (at most [`MAX_FRAME`](super::MAX_FRAME) bytes
@@ -95,109 +96,102 @@ impl<'a> Writer<'a> {
         }
         Self {
             buf,
-            pos: 2,
-            code_at: 1,
-            code: 1,
-            crc: CRC16_INIT,
+            pos: PAYLOAD_AT,
         }
     }
 
-    /// Stuffs one payload byte without adding it to the CRC.
+    /// Appends `N` raw bytes (one store when they fit).
     #[inline(always)]
-    fn stuff(&mut self, b: u8) {
-        if b == 0 {
-            self.close_block();
-            self.code_at = self.pos;
-        } else {
-            if let Some(s) = self.buf.get_mut(self.pos) {
-                *s = b;
-            }
-            self.code = self.code.wrapping_add(1);
+    fn put<const N: usize>(&mut self, b: [u8; N]) {
+        let end = self.pos.wrapping_add(N);
+        if let Some(d) = self.buf.get_mut(self.pos..end) {
+            d.copy_from_slice(&b);
         }
-        self.pos = self.pos.wrapping_add(1);
-    }
-
-    #[inline(always)]
-    fn close_block(&mut self) {
-        if let Some(c) = self.buf.get_mut(self.code_at) {
-            *c = self.code;
-        }
-        self.code = 1;
-    }
-
-    #[inline(always)]
-    fn byte(&mut self, b: u8) {
-        self.crc = crc16_update(self.crc, b);
-        self.stuff(b);
+        self.pos = end;
     }
 
     /// Appends raw bytes.
     pub fn bytes(&mut self, data: &[u8]) -> Result<(), ErrorCode> {
-        for &b in data {
-            self.byte(b);
+        let end = self.pos.wrapping_add(data.len());
+        if let Some(d) = self.buf.get_mut(self.pos..end) {
+            d.copy_from_slice(data);
         }
+        self.pos = end;
         Ok(())
     }
 
     /// Appends a `u8`.
     #[inline(always)]
     pub fn u8(&mut self, v: u8) -> Result<(), ErrorCode> {
-        self.byte(v);
+        self.put([v]);
         Ok(())
     }
 
     /// Appends a little-endian `u16`.
     #[inline(always)]
     pub fn u16(&mut self, v: u16) -> Result<(), ErrorCode> {
-        for b in v.to_le_bytes() {
-            self.byte(b);
-        }
+        self.put(v.to_le_bytes());
         Ok(())
     }
 
     /// Appends a little-endian `i16`.
     #[inline(always)]
     pub fn i16(&mut self, v: i16) -> Result<(), ErrorCode> {
-        self.u16(u16::from_le_bytes(v.to_le_bytes()))
+        self.put(v.to_le_bytes());
+        Ok(())
     }
 
     /// Appends a little-endian `u32`.
     #[inline(always)]
     pub fn u32(&mut self, v: u32) -> Result<(), ErrorCode> {
-        let bytes = v.to_le_bytes();
-        self.crc = crc16_update4(self.crc, bytes);
-        // Some byte is zero iff this is non-zero (the classic bit trick, exact for "any").
-        if v.wrapping_sub(0x0101_0101) & !v & 0x8080_8080 != 0 {
-            for b in bytes {
-                self.stuff(b);
-            }
-        } else {
-            let end = self.pos.wrapping_add(4);
-            if let Some(d) = self.buf.get_mut(self.pos..end) {
-                d.copy_from_slice(&bytes);
-            }
-            self.pos = end;
-            self.code = self.code.wrapping_add(4);
-        }
+        self.put(v.to_le_bytes());
         Ok(())
     }
 
     /// Appends a little-endian `i32`.
     #[inline(always)]
     pub fn i32(&mut self, v: i32) -> Result<(), ErrorCode> {
-        self.u32(u32::from_le_bytes(v.to_le_bytes()))
+        self.put(v.to_le_bytes());
+        Ok(())
     }
 
-    /// Appends the CRC of everything written, closes the last block and the frame; returns the
-    /// frame's length on the wire, or [`ErrorCode::BufferFull`] if it did not fit.
-    pub(crate) fn finish(mut self) -> Result<usize, ErrorCode> {
-        for b in self.crc.to_le_bytes() {
-            self.stuff(b);
+    /// Appends the CRC of everything written, stuffs the payload and closes the frame;
+    /// returns the frame's length on the wire, or [`ErrorCode::BufferFull`] if it did not
+    /// fit.
+    pub(crate) fn finish(self) -> Result<usize, ErrorCode> {
+        let crc_at = self.pos;
+        let end = crc_at.saturating_add(2);
+        let frame = self.buf.get_mut(..=end).ok_or(ErrorCode::BufferFull)?;
+        let (head, tail) = frame
+            .split_at_mut_checked(crc_at)
+            .ok_or(ErrorCode::BufferFull)?;
+        let crc = crc16(head.get(PAYLOAD_AT..).unwrap_or(&[]));
+        if let [c0, c1, delimiter] = tail {
+            [*c0, *c1] = crc.to_le_bytes();
+            *delimiter = 0;
         }
-        self.close_block();
-        let slot = self.buf.get_mut(self.pos).ok_or(ErrorCode::BufferFull)?;
-        *slot = 0;
-        Ok(self.pos.wrapping_add(1))
+        stuff_in_place(frame.get_mut(1..end).unwrap_or(&mut []));
+        Ok(end.saturating_add(1))
+    }
+}
+
+/// COBS in place: `block[0]` is the room for the first code byte, `block[1..]` the payload
+/// (shorter than 254 bytes). Each 0x00 becomes the distance to the next 0x00 or to the end,
+/// and `block[0]` the distance to the first: one backward pass, ~6 instructions a byte
+/// without a branch (a word-at-a-time pass with zero-byte masks measured slower: the status
+/// has a zero in about every third byte).
+fn stuff_in_place(block: &mut [u8]) {
+    if let Some(first) = block.first_mut() {
+        *first = 0;
+    }
+    // Distance from the current byte to the next zero (or the end) as the walk goes back.
+    let mut next: u8 = 0;
+    for b in block.iter_mut().rev() {
+        next = next.wrapping_add(1);
+        if *b == 0 {
+            *b = next;
+            next = 0;
+        }
     }
 }
 
@@ -208,7 +202,7 @@ const CRC16_INIT: u16 = 0xFFFF;
 /// classic byte-wise table, `[k]` the same for a byte followed by k zero bytes, so that four
 /// bytes take four independent look-ups ("slicing by 4", 2 KiB of flash) instead of a chain of
 /// four. The `crc` crate computes the same CRC (its `Crc::checksum` is checked against these
-/// tables in the tests); the codec needs the CRC a field at a time, inside its one pass.
+/// tables in the tests); the codec uses these tables directly, four bytes a step.
 static CRC16_TABLES: [[u16; 256]; 4] = crc16_tables();
 
 // Evaluated at compile time only (the static above): an index out of range would fail the build.
