@@ -57,13 +57,21 @@ update=0
 # copy over a slice came out larger, 3.9 KB, its loops unrolled) and ~300 instructions in the
 # mean scan (3,359 -> ~3,670; the worst scan 4,876 -> ~5,170). A size and speed pass over it
 # is open, like <= 4,000 above.
+# Issue 14 item 8, a second part: the frame codec. The writer stores fields raw and finishes
+# with the CRC and COBS in place; a frame whole in a scan's bytes decodes in place, so the
+# over-long frame costs ~1 instruction a byte beyond the buffer. Step max 5,155 -> ~4,890,
+# mean 3,664 -> ~3,560, flash 53,760 -> ~51,950 B (PIL) and 50,080 -> ~48,270 B (STM32F4):
+# the step maximum is lowered to 5,120 and the flash targets to 52 and 48 KiB. <= 4,000 stays open: the settings commit's two scans
+# (~4,630 and, in worst_case, ~4,890: 64-bit divisions and Settings copies) and tracking scans
+# up to ~4,540 (the status frame ~1,100 of them: ~39 zero bytes to stuff, the CRC).
+# scripts/scan-profile.py shows where a scan's instructions go.
 declare -A target=(
-    [flash_bytes]=55296
+    [flash_bytes]=53248
     [static_ram_bytes]=10240
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=5632
-    [stm32f4_flash_bytes]=51200
+    [instructions_per_scan_max]=5120
+    [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )
 # Percent, for figures measured with the same compiler as the file (with another one, e.g.
