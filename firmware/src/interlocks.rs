@@ -370,7 +370,9 @@ pub struct ResolverCheck {
 impl ResolverCheck {
     /// Feed one scan: the positions before (`prev_m`) and now (`pos_m`), the resolver's speed
     /// now (`None`: fault code), and whether the interval counts (drive enabled, both readings
-    /// valid). True when the travels disagree beyond the tolerance.
+    /// valid). True when the travels disagree beyond the tolerance. Not inlined: LTO would
+    /// copy it into each of the six unrolled jacks of `read_jacks` (+1.7 KB of flash).
+    #[inline(never)]
     pub fn update(
         &mut self,
         prev_m: Metres,
@@ -395,8 +397,9 @@ impl ResolverCheck {
         self.abs_sum += step.abs();
         let made = i64::from((pos_m - self.start_m).to_bits());
         let made_sum = (made * i64::from(lim.rate_bits)) >> 23;
-        // abs_sum ≤ 3000·2³², so (abs_sum >> 8)·ratio < 2⁶⁰.
-        let allowed = lim.abs_sum + (((self.abs_sum >> 8) * i64::from(lim.ratio_bits)) >> 16);
+        // A reading is below 2²¹ bits (`ResolverScale`) and a window at most 3000 scans, so
+        // abs_sum < 2³⁴ and its product with a ratio ≤ 1 (2²⁴) < 2⁵⁸: exact.
+        let allowed = lim.abs_sum + ((self.abs_sum * i64::from(lim.ratio_bits)) >> 24);
         if self.count >= lim.window {
             self.count = 0;
         }
@@ -477,6 +480,53 @@ mod tests {
                 assert!(s.safe_state_required());
             }
         }
+    }
+
+    #[test]
+    fn test_resolver_check_trips_beyond_its_allowance_not_at_it() {
+        // Raw limits, so that the sums are plain integers: the measured travel counts one speed
+        // bit per metre bit (rate 2²³ bits = 0.5 1/s, so 2·made·rate >> 24 = made), no ratio.
+        let lim = ResolverLimits {
+            window: 100,
+            abs_sum: 1000,
+            ratio_bits: 0,
+            rate_bits: 1 << 23,
+        };
+        let v = Some(MetresPerSecond::from_bits(500));
+        let (zero, mut c) = (Metres::ZERO, ResolverCheck::default());
+        // The first scan only primes the previous speed (none yet): not judged.
+        assert!(!c.update(zero, zero, v, true, &lim));
+        // The jack stands, the resolver says 500 + 500: a mismatch of exactly the allowance.
+        assert!(!c.update(zero, zero, v, true, &lim), "at the allowance");
+        assert!(c.update(zero, zero, v, true, &lim), "beyond it");
+        // The measured travel counts the other way: a jack that made the resolver's travel
+        // (2000 bits over the two scans) agrees.
+        let mut c = ResolverCheck::default();
+        c.update(zero, zero, v, true, &lim);
+        c.update(zero, Metres::from_bits(1000), v, true, &lim);
+        assert!(!c.update(
+            Metres::from_bits(1000),
+            Metres::from_bits(2000),
+            v,
+            true,
+            &lim
+        ));
+        // The ratio part: 1/2 of the resolver's |travel| (2000) widens the allowance to 2000.
+        let half = ResolverLimits {
+            ratio_bits: 1 << 23,
+            ..lim
+        };
+        let mut c = ResolverCheck::default();
+        c.update(zero, zero, v, true, &half);
+        c.update(zero, zero, v, true, &half);
+        assert!(
+            !c.update(zero, zero, v, true, &half),
+            "2000 within 1000 + 1000"
+        );
+        assert!(
+            c.update(zero, zero, v, true, &half),
+            "3000 beyond 1000 + 1500"
+        );
     }
 
     #[test]

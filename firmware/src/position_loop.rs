@@ -59,7 +59,7 @@ impl LoopGains {
             speed_step_m_per_s: period.speed_step_exact(l.accel_limit_m_per_s2)?,
             counts_per_m_per_s,
             scans_per_s: period.rate(),
-            resolver: ResolverScale::new(counts_per_m_per_s),
+            resolver: ResolverScale::new(counts_per_m_per_s)?,
         })
     }
 

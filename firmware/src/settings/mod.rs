@@ -23,7 +23,7 @@ use crate::image::Jack;
 use crate::units::{
     CountsPerDegreePerSecond, CountsPerMetrePerSecond, Degrees, DegreesPerSecond,
     DegreesPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerSecond, Ratio,
-    ScanPeriod,
+    ResolverScale, ScanPeriod,
 };
 
 // ---- Table 1 of the article -------------------------------------------------------------
@@ -570,7 +570,8 @@ pub enum SettingsError {
     ScanPeriod = 9,
     /// `deadband`: negative, stop above start, or start above 10 mm.
     Deadband = 10,
-    /// `dac`: a zero factor, or full speed does not fit ±32767 counts.
+    /// `dac`: a zero factor, full speed does not fit ±32767 counts, or fewer than 2¹⁸ counts
+    /// per m/s.
     DacScaling = 11,
     /// `tolerances.skew_m` not in (0, 50 mm], or not above twice the deadband start (jacks
     /// of one axis stopping at opposite edges of the deadband would trip it); or
@@ -756,12 +757,17 @@ impl Settings {
             E::Deadband,
         )?;
 
-        // The speed limit is positive here: its count is the largest the loop can write.
-        let full_counts = self
-            .dac
-            .counts_per_m_per_s()
-            .map(|g| g.counts(p.speed_limit_m_per_s));
-        check(matches!(full_counts, Some(c) if c <= 32_767), E::DacScaling)?;
+        // The speed limit is positive here: its count is the largest the loop can write. A
+        // chain coarser than 2¹⁸ counts per m/s (3.8 µm/s a count, 333 counts at Table 1's
+        // speed) is refused: it cannot command 1 % of full speed, and the resolver reading's
+        // fixed-point form (`ResolverScale`) needs it.
+        let gain = self.dac.counts_per_m_per_s();
+        let full_counts = gain.map(|g| g.counts(p.speed_limit_m_per_s));
+        check(
+            matches!(full_counts, Some(c) if c <= 32_767)
+                && gain.and_then(ResolverScale::new).is_some(),
+            E::DacScaling,
+        )?;
 
         let t = &self.tolerances;
         check(
@@ -1031,6 +1037,13 @@ mod tests {
         assert_eq!(s.validate(), Ok(()));
         s.tolerances.skew_abs_m = Metres::lit("0.05") + Metres::from_bits(1);
         assert_eq!(s.validate(), Err(SettingsError::SkewTolerance));
+
+        // a DAC chain coarser than 2¹⁸ counts per m/s (Nj 37: 258 650; 38: 265 640)
+        let mut s = Settings::default();
+        s.dac.jackscrew_rev_per_m = 38;
+        assert_eq!(s.validate(), Ok(()));
+        s.dac.jackscrew_rev_per_m = 37;
+        assert_eq!(s.validate(), Err(SettingsError::DacScaling));
 
         // the resolver cross-check: each bound, inside and just outside
         let ok = Settings::default();

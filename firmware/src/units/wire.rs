@@ -182,40 +182,39 @@ impl CountsPerMetrePerSecond {
 /// The reading of a jack motor's resolver speed channel ([`crate::image::ADC_RESOLVER`]):
 /// `v = raw / (256·G)` m/s for the DAC gain `G` ([`CountsPerMetrePerSecond`]), since 256 ADC LSB
 /// are one DAC count, the voltage the rate command of that speed would be. As `I8F24` bits
-/// that is `raw·2¹⁶ / G`, evaluated as `raw·q >> s` with `q = round(2^(16+s) / G)` and the
-/// largest `s ≤ 32` that keeps `q < 2³¹`: one `i32 × i32 → i64` multiply a scan, the only
-/// division at settings commit. Error: below 1 LSB (0.06 µm/s) over the 24-bit words with
-/// the default `G` (`q` = 15 097 911, relative error < 4·10⁻⁸; tested against f64).
+/// that is `raw·2¹⁶ / G`, evaluated as `(raw·q + 2³¹) >> 32` with `q = round(2⁴⁸ / G)`: one
+/// `i32 × i32 → i64` multiply a scan, the only division at settings commit. `G ≥ 2¹⁸` (the
+/// settings refuse a coarser chain), so `q ≤ 2³⁰` and a reading is at most 2²¹ bits (the
+/// ±10 V of the channel, 0.125 m/s). Error: below 1 LSB (0.06 µm/s) against the exact quotient
+/// (tested against f64 over the 24-bit words).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ResolverScale {
     q: i32,
-    shift: u32,
 }
 
 impl ResolverScale {
-    /// The scale of a jack drive with DAC gain `gain`.
-    pub fn new(gain: CountsPerMetrePerSecond) -> Self {
-        let g = gain.get().max(1);
-        // q < 2^(17+s) / 2^⌊log2 G⌋ < 2³¹ for s = 14 + ⌊log2 G⌋.
-        let log2 = 31 - g.leading_zeros();
-        let shift = (14 + log2).min(32);
-        let q = ((1_u64 << (16 + shift)) + u64::from(g / 2)) / u64::from(g);
-        Self {
-            q: i32::try_from(q).unwrap_or(i32::MAX),
-            shift,
+    /// The least DAC gain the fixed-point form allows \[counts per m/s].
+    pub const GAIN_MIN: u32 = 1 << 18;
+
+    /// The scale of a jack drive with DAC gain `gain`; `None` below [`Self::GAIN_MIN`].
+    pub fn new(gain: CountsPerMetrePerSecond) -> Option<Self> {
+        let g = gain.get();
+        if g < Self::GAIN_MIN {
+            return None;
         }
+        let q = ((1_u64 << 48) + u64::from(g / 2)) / u64::from(g);
+        i32::try_from(q).ok().map(|q| Self { q })
     }
 
-    /// The speed a resolver word reads (rounded half up, saturated to the speed range);
-    /// `None` for the fault code or a word beyond 24 bits.
+    /// The speed a resolver word reads (rounded half up); `None` for the fault code or a word
+    /// beyond 24 bits.
     pub fn speed(self, raw: i32) -> Option<MetresPerSecond> {
         if raw == ADC_FAULT_CODE || raw.unsigned_abs() > RAW_MAX {
             return None;
         }
-        let half = (1_i64 << self.shift) >> 1;
-        let bits = (i64::from(raw) * i64::from(self.q) + half) >> self.shift;
-        let bits = bits.clamp(i64::from(i32::MIN), i64::from(i32::MAX));
-        Some(MetresPerSecond::from_bits(i32::try_from(bits).unwrap_or(0)))
+        // |raw·q| < 2⁵³: the shifted value is below 2²¹, so it fits.
+        let bits = (i64::from(raw) * i64::from(self.q) + (1 << 31)) >> 32;
+        i32::try_from(bits).ok().map(MetresPerSecond::from_bits)
     }
 }
 
@@ -419,16 +418,15 @@ mod tests {
 
     #[test]
     fn resolver_speed_matches_the_exact_quotient_within_one_lsb() {
-        // raw·2¹⁶ / G against f64 over a sweep of 24-bit words, for the default gain and
-        // gains across the range the shift adapts to.
-        for g in [18_643_681_u32, 1, 255, 65_537, 131_072, 4_000_000, u32::MAX] {
-            let scale = ResolverScale::new(CountsPerMetrePerSecond::new(g));
+        // raw·2¹⁶ / G against f64 over a sweep of 24-bit words, for the default gain and gains
+        // across the allowed range.
+        for g in [18_643_681_u32, 1 << 18, (1 << 18) + 1, 4_000_000, u32::MAX] {
+            let scale = ResolverScale::new(CountsPerMetrePerSecond::new(g)).unwrap();
             for raw in (-0x7F_FFFF..=0x7F_FFFF)
                 .step_by(4099)
                 .chain([0x7F_FFFF, -0x7F_FFFF, 256])
             {
                 let exact = f64::from(raw) * 65_536.0 / f64::from(g);
-                let exact = exact.clamp(f64::from(i32::MIN), f64::from(i32::MAX));
                 let got = f64::from(scale.speed(raw).unwrap().to_bits());
                 assert!(
                     (got - exact).abs() <= 1.0,
@@ -438,9 +436,13 @@ mod tests {
             assert_eq!(scale.speed(ADC_FAULT_CODE), None);
             assert_eq!(scale.speed(0x80_0000), None);
         }
+        assert_eq!(
+            ResolverScale::new(CountsPerMetrePerSecond::new((1 << 18) - 1)),
+            None
+        );
         // 256 LSB are one DAC count: the word of a count reads back the count's speed.
         let g = CountsPerMetrePerSecond::new(18_643_681);
-        let v = ResolverScale::new(g).speed(23_677 * 256).unwrap();
+        let v = ResolverScale::new(g).unwrap().speed(23_677 * 256).unwrap();
         assert_eq!(g.dac_word(v), 23_677);
     }
 }
