@@ -65,13 +65,28 @@ update=0
 # (~4,630 and, in worst_case, ~4,890: 64-bit divisions and Settings copies) and tracking scans
 # up to ~4,540 (the status frame ~1,100 of them: ~39 zero bytes to stuff, the CRC).
 # scripts/scan-profile.py shows where a scan's instructions go.
+# Every instruction figure above is HALF the executed count: the self-test and the PIL board
+# calibrated SysTick ticks with cortex_m::asm::delay(n) taken as 2*(1 + n/2) instructions, an
+# older release's loop; cortex-m 0.7.10 loops n + 1 times (2*(n + 1) instructions). Fixed
+# 2026-12-17; the check below now ties the calibration to QEMU's clock (-icount shift=5:
+# 32 ns an instruction; the mps2-an386 SysTick: 25 MHz, 40 ns a tick; so 0.8 ticks an
+# instruction). In true counts the step's worst scan is ~10,370 and its mean ~7,610 (with the
+# resolver cross-check, ~+500 in the mean: issue 14 item 4); issue 14 item 8's "<= 4,000" was
+# written in the halved units, so it means <= 8,000 executed, still open. The step maximum
+# target is restated in true counts, 10,752 (the halved 5,120 doubled plus the cross-check),
+# and the flash targets go back to 54 KiB (PIL) and 50 KiB (STM32F4): the cross-check costs
+# ~1.4 KB (six resolver channels and their check in the unrolled jack loop, three settings
+# words) of the 1.8 KB the codec pass freed. Static RAM of the PIL board from 10 to 11 KiB:
+# main's frame grew 848 B (8,368 -> 9,216 B) for ~350 B of new state (six ResolverChecks of
+# 40 B, the derived limits, six more ADC words in each input image it holds); the rest is the
+# growth of main's frame noted above, cause still not found (STM32F4: 9,152 B, inside 10 KiB).
 declare -A target=(
-    [flash_bytes]=53248
-    [static_ram_bytes]=10240
+    [flash_bytes]=55296
+    [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=5120
-    [stm32f4_flash_bytes]=49152
+    [instructions_per_scan_max]=10752
+    [stm32f4_flash_bytes]=51200
     [stm32f4_static_ram_bytes]=10240
 )
 # Percent, for figures measured with the same compiler as the file (with another one, e.g.
@@ -132,6 +147,15 @@ if ! timeout 120 "${qemu[@]}" -kernel "$selftest" >"$log" 2>&1; then
 fi
 cat "$log"
 grep -q '^selftest: PASS' "$log" || { cat "$log"; echo "budgets: no PASS line" >&2; exit 1; }
+# The meter's calibration against QEMU's clock (see the targets' note): 0.8 ticks an
+# instruction, to 0.1 %.
+cal="$(grep '^selftest: calibration' "$log")" || { echo "budgets: no calibration line" >&2; exit 1; }
+cal_ticks="$(sed -E 's/.*calibration ([0-9]+) SysTick ticks per ([0-9]+) instructions.*/\1/' <<<"$cal")"
+cal_instr="$(sed -E 's/.*calibration ([0-9]+) SysTick ticks per ([0-9]+) instructions.*/\2/' <<<"$cal")"
+if (( cal_ticks * 1000 < cal_instr * 799 || cal_ticks * 1000 > cal_instr * 801 )); then
+    echo "budgets: the calibration ($cal_ticks ticks per $cal_instr instructions) is not QEMU's 0.8 ticks an instruction: the meter miscounts" >&2
+    exit 1
+fi
 line="$(grep '^selftest: instructions per scan' "$log")"
 got[instructions_per_scan_max]="$(sed -E 's/.* max ([0-9]+) .*/\1/' <<<"$line")"
 got[instructions_per_scan_mean]="$(sed -E 's/.* mean ([0-9]+) .*/\1/' <<<"$line")"

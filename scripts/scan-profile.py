@@ -17,10 +17,10 @@ Usage: scripts/scan-profile.py [--image ELF] [--top N] [--scan VECTOR:INDEX ...]
                `Controller::step` itself), file:line, file, or the whole inline chain
   --csv FILE   write every scan's count (vector,scan,instructions)
 
-Counts are QEMU's executed instructions, the call into `step` and its return included. They
-are twice the self-test's figures (and the budgets'): the self-test calibrates with
-`cortex_m::asm::delay(n)`, which since cortex-m 0.7.7 loops n+1 times (2 instructions each),
-not the 1 + n/2 its CALIB_INSTRUCTIONS assumes. Halve these to compare with the budgets. Needs
+Counts are QEMU's executed instructions, the call into `step` and its return included: the
+self-test's figures (and the budgets') within its meter's few instructions of overhead, now
+that its calibration counts cortex_m::asm::delay(n) as the 2*(n + 1) instructions cortex-m
+0.7.10 executes (before 2026-12-17 it assumed 2*(1 + n/2) and reported half). Needs
 qemu-system-arm, arm-none-eabi-nm and arm-none-eabi-addr2line; the trace (~250 MB) goes to a
 temporary file. Build first: scripts/cargo-target.sh build -p srdc --bins --release
 """

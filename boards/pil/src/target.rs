@@ -26,10 +26,11 @@ use crate::stack::StackMeter;
 /// SysTick clock of QEMU's mps2-an386 [Hz] (the 25 MHz FPGA system clock).
 pub const CORE_CLOCK_HZ: u32 = 25_000_000;
 
-/// `cortex_m::asm::delay(CALIB_CYCLES)` runs `1 + CALIB_CYCLES / 2` iterations of a
-/// two-instruction loop.
+/// `cortex_m::asm::delay(CALIB_CYCLES)` runs `CALIB_CYCLES + 1` iterations of a
+/// two-instruction loop (cortex-m 0.7.10; an older release's `1 + CALIB_CYCLES / 2` was assumed
+/// here until 2026-12, which halved every count).
 const CALIB_CYCLES: u32 = 20_000;
-const CALIB_INSTRUCTIONS: u32 = 2 * (1 + CALIB_CYCLES / 2);
+const CALIB_INSTRUCTIONS: u32 = 2 * (CALIB_CYCLES + 1);
 
 /// The one exchange of the board, reached by the devices through [`TheExchange`].
 static EXCHANGE: Mutex<RefCell<Exchange>> = Mutex::new(RefCell::new(Exchange::new()));

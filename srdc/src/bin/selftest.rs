@@ -48,11 +48,16 @@ mod target {
     use firmware::replay::{self, ReplayFailure, ScanLogic};
     use firmware::settings::Settings;
 
-    /// Instructions executed by `cortex_m::asm::delay(CALIB_CYCLES)`: 2 × (1 + cycles/2).
+    /// Instructions executed by `cortex_m::asm::delay(CALIB_CYCLES)`: cortex-m 0.7.10 loops
+    /// `cycles + 1` times over two instructions (`subs`, `bne`). Until 2026-12 this said
+    /// `2 × (1 + cycles/2)`, an older release's loop, and every count was half the truth;
+    /// `scripts/budgets.sh` now checks the calibration against QEMU's `-icount` clock.
     const CALIB_CYCLES: u32 = 100_000;
-    const CALIB_INSTRUCTIONS: u32 = 2 * (1 + CALIB_CYCLES / 2);
-    /// The scan budget of issue 5 [instructions].
-    const BUDGET_INSTRUCTIONS: u32 = 4_000;
+    const CALIB_INSTRUCTIONS: u32 = 2 * (CALIB_CYCLES + 1);
+    /// The scan budget of issues 5 and 14 [instructions]: their 4,000 was measured with the
+    /// calibration that counted half of every instruction (see `CALIB_INSTRUCTIONS`), so in
+    /// executed instructions it is 8,000.
+    const BUDGET_INSTRUCTIONS: u32 = 8_000;
 
     struct Logic(Controller);
 

@@ -133,7 +133,7 @@ impl InstructionMeter {
     }
 
     /// Ticks taken by `cortex_m::asm::delay(cycles)`, a two-instruction loop that executes
-    /// `2 * (1 + cycles / 2)` instructions (plus a call overhead of a few).
+    /// `2 * (cycles + 1)` instructions with cortex-m 0.7.10 (plus a call overhead of a few).
     pub fn calibrate(&self, cycles: u32) -> u32 {
         let start = SYST::get_current();
         cortex_m::asm::delay(cycles);
