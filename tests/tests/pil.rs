@@ -222,5 +222,7 @@ fn hil_and_pil_write_the_same_outputs_scan_for_scan() {
     };
     assert_eq!(fig("target_restarts"), 1);
     let max = fig("instructions_per_scan_max").as_u64().unwrap();
-    assert!((1_000..20_000).contains(&max), "{max} instructions");
+    // Executed instructions of a whole scan (twice the band of before the meter's calibration
+    // was fixed, which counted half: scripts/budgets.sh).
+    assert!((2_000..40_000).contains(&max), "{max} instructions");
 }
