@@ -322,7 +322,7 @@ impl ProgressMonitor {
 
 /// The limits of a [`ResolverCheck`], derived once from the settings
 /// ([`crate::settings::Tolerances`]) in its own units: twice the resolver's travel, as a sum
-/// of per-scan speeds (`I8F24` m/s bits), so that no scan divides or multiplies wide.
+/// of per-scan speeds (`I8F24` m/s bits), so that no scan divides.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ResolverLimits {
     /// Window length \[scans] (`tolerances.resolver_window_scans`, 1..=3000).
@@ -370,8 +370,9 @@ pub struct ResolverCheck {
 impl ResolverCheck {
     /// Feed one scan: the positions before (`prev_m`) and now (`pos_m`), the resolver's speed
     /// now (`None`: fault code), and whether the interval counts (drive enabled, both readings
-    /// valid). True when the travels disagree beyond the tolerance. Not inlined: LTO would
-    /// copy it into each of the six unrolled jacks of `read_jacks` (+1.7 KB of flash).
+    /// valid). True when the travels disagree beyond the tolerance. Not inlined: LTO copied
+    /// it into each of the six unrolled jacks of `read_jacks` (out of line: −284 B of flash,
+    /// ~170 fewer instructions in the mean scan, measured with `scripts/budgets.sh`).
     #[inline(never)]
     pub fn update(
         &mut self,

@@ -788,15 +788,8 @@ fn resolver_mismatch_trips_on_a_broken_coupling_before_the_following_error() {
     // The coupling breaks: the jackscrew stands, the motor spins on at the command.
     b.gain[0] = 0.0;
     b.motor_gain[0] = Some(1.0);
-    let mut scans = 0;
-    while b.c.interlocks().latched().is_empty() {
-        b.scan();
-        scans += 1;
-        assert!(
-            scans < usize::from(t.following_window_scans),
-            "not seen in {scans} scans"
-        );
-    }
+    // Within the following-error window (its check would trip at its end).
+    let scans = b.scans_until_a_trip(usize::from(t.following_window_scans) - 1);
     b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::X);
     // 25.4 µm a scan against 0.1 mm + 5 % of the ~0.5 mm the window had seen: the 7th scan.
     assert!(scans <= 7, "tripped after {scans} scans");
@@ -890,12 +883,7 @@ fn resolver_mismatch_is_judged_only_while_the_drive_is_enabled() {
     b.assert_no_trip("off");
     // Enabled: the same reading trips on the y2 jack.
     b.request_mode(Mode::Standby);
-    let mut scans = 0;
-    while b.c.interlocks().latched().is_empty() {
-        b.scan();
-        scans += 1;
-        assert!(scans < 50);
-    }
+    b.scans_until_a_trip(49);
     b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::Y2);
 }
 

@@ -329,6 +329,21 @@ impl Tail {
         self.ctl.mode()
     }
 
+    /// Runs `scan` until `bit` is latched; an error after 100 of them.
+    fn until_latched(
+        &mut self,
+        bit: Interlocks,
+        mut scan: impl FnMut(&mut Self) -> Result<(), String>,
+    ) -> Result<(), String> {
+        for _ in 0..=100 {
+            if self.ctl.interlocks().latched().contains(bit) {
+                return Ok(());
+            }
+            scan(self)?;
+        }
+        Err(format!("no {bit:?} in 100 scans"))
+    }
+
     /// Acknowledge everything, then off → standby → auto (each after a command scan).
     fn recover(&mut self) -> Result<(), String> {
         self.scans(2)?;
@@ -479,37 +494,15 @@ fn worst_case() -> Result<Recording, String> {
     t.recover()?;
     // The z2 motor's resolver reads 1 V (~0.18 mm/s) while the jack stands: RESOLVER_MISMATCH
     // alone, within the window.
-    let mut n = 0;
-    while !t
-        .ctl
-        .interlocks()
-        .latched()
-        .contains(Interlocks::RESOLVER_MISMATCH)
-    {
-        t.scan(None, |i, _| i.adc_raw[ADC_RESOLVER.start + 4] = 838_861)?;
-        n += 1;
-        if n > 100 {
-            return Err("no resolver mismatch".into());
-        }
-    }
+    t.until_latched(Interlocks::RESOLVER_MISMATCH, |t| {
+        t.scan(None, |i, _| i.adc_raw[ADC_RESOLVER.start + 4] = 838_861)
+    })?;
     t.recover()?;
     // A jammed x jack asked to move 0.5 mm: its reading stays (stuck transducer) and it falls
     // behind (following error).
     t.plant.jammed = Some(0);
     t.command.x_nm += 500_000;
-    let mut n = 0;
-    while !t
-        .ctl
-        .interlocks()
-        .latched()
-        .contains(Interlocks::FOLLOWING_ERR)
-    {
-        t.scans(1)?;
-        n += 1;
-        if n > 100 {
-            return Err("no following error".into());
-        }
-    }
+    t.until_latched(Interlocks::FOLLOWING_ERR, |t| t.scans(1))?;
     t.scans(30)?;
     t.plant.jammed = None;
     t.command.x_nm -= 500_000;

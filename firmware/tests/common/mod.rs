@@ -273,6 +273,18 @@ impl Bench {
         out
     }
 
+    /// Scans until a safety interlock latches; panics after `limit` scans. Returns how many
+    /// it took.
+    pub fn scans_until_a_trip(&mut self, limit: usize) -> usize {
+        let mut n = 0;
+        while self.c.interlocks().latched().is_empty() {
+            assert!(n < limit, "no trip in {limit} scans");
+            self.scan();
+            n += 1;
+        }
+        n
+    }
+
     pub fn scans(&mut self, n: usize) -> OutputImage {
         let mut out = OutputImage::safe();
         for _ in 0..n {
