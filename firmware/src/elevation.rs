@@ -26,6 +26,7 @@
 //! good sample arrives, however long the silence.
 
 use crate::protocol::{ErrorCode, ELEVATION_MAX_UDEG};
+use crate::units::divide::div_i64_u32;
 use crate::units::{wire::div_million_floor, Degrees};
 
 /// Samples kept for the rate measurement.
@@ -173,7 +174,7 @@ impl ElevationTracker {
             return 0;
         }
         let delta = i64::from(new.udeg) - i64::from(old.udeg);
-        let rate = delta.saturating_mul(1_000_000) / i64::from(span_us.max(1));
+        let rate = div_i64_u32(delta.saturating_mul(1_000_000), span_us.max(1)).unwrap_or(0);
         let max = i64::from(self.cfg.max_rate_udeg_per_s.max(0));
         i32::try_from(rate.clamp(-max, max)).unwrap_or(0)
     }

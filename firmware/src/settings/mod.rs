@@ -20,6 +20,7 @@ pub mod wire;
 
 use crate::elevation::ElevationConfig;
 use crate::image::Jack;
+use crate::units::divide::div_rem_u64_u32;
 use crate::units::{
     CountsPerDegreePerSecond, CountsPerMetrePerSecond, Degrees, DegreesPerSecond,
     DegreesPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerSecond, Ratio,
@@ -270,21 +271,21 @@ impl DacScaling {
     /// (`I16F16`, rounded down): `N·60·resolver_mV·32768 / (360·resolver_rpm·dac_mV)`.
     /// `None` when a factor is zero or it does not fit.
     pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<CountsPerDegreePerSecond> {
-        // In u64 when the factors fit it (the defaults: 4.1e18 over 1e11), which costs a
-        // 64-bit division instead of a 128-bit one (~3,000 target instructions, twice per
-        // settings commit); the u128 form otherwise. Both give the same quotient.
-        let fast = u64::from(gear_ratio)
+        // In u64 when the numerator fits it (the defaults: 4.1e18), as two quotients on the
+        // 32-bit divider (`⌊⌊n/a⌋/b⌋ = ⌊n/(a·b)⌋`): ~100 target instructions where a 128-bit
+        // division cost ~3,000 and a 64-bit one ~250, twice per settings commit; the u128
+        // form otherwise. All give the same quotient.
+        let num = u64::from(gear_ratio)
             .checked_mul(60)
             .and_then(|n| n.checked_mul(u64::from(self.resolver_mv)))
-            .and_then(|n| n.checked_mul(32768 << 16))
-            .zip(
-                u64::from(self.resolver_rpm)
-                    .checked_mul(360)
-                    .and_then(|d| d.checked_mul(u64::from(self.dac_full_scale_mv))),
-            );
-        let bits = match fast {
-            Some((num, den)) => u128::from(num.checked_div(den)?),
-            None => self.counts_per_deg_per_s_wide(gear_ratio)?,
+            .and_then(|n| n.checked_mul(32768 << 16));
+        let bits = match (num, self.resolver_rpm.checked_mul(360)) {
+            (Some(num), Some(rpm_360)) => {
+                let (per_rpm, _) = div_rem_u64_u32(num, rpm_360)?;
+                let (q, _) = div_rem_u64_u32(per_rpm, self.dac_full_scale_mv)?;
+                u128::from(q)
+            }
+            _ => self.counts_per_deg_per_s_wide(gear_ratio)?,
         };
         i32::try_from(bits)
             .ok()
@@ -318,7 +319,12 @@ impl DacScaling {
         if den == 0 {
             return None;
         }
-        let q = num.checked_add(den / 2)? / den;
+        let num = num.checked_add(den / 2)?;
+        // On the 32-bit divider when the divisor fits it (the defaults: 3.6e7).
+        let q = match u32::try_from(den) {
+            Ok(den) => div_rem_u64_u32(num, den)?.0,
+            Err(_) => num / den,
+        };
         u32::try_from(q)
             .ok()
             .filter(|&q| q > 0)

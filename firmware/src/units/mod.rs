@@ -43,6 +43,7 @@
 //! acceleration step is rounded to nearest from the exact µs count when the settings are turned
 //! into gains.
 
+pub(crate) mod divide;
 mod period;
 mod products;
 pub mod wire;
@@ -51,6 +52,20 @@ pub use period::ScanPeriod;
 pub use wire::{CountsPerDegreePerSecond, CountsPerMetrePerSecond, ResolverScale};
 
 use fixed::types::{I16F16, I8F24};
+
+/// `v` saturated to the `i32` range. Written on the halves: `v` fits when its high word is the
+/// sign extension of its low one, else the bound of `v`'s sign is `MAX ^ (hi >> 31)` (a
+/// compare and a conditional `eor` on the target, where `try_from` took about three times as
+/// many instructions, and the scan saturates a few dozen products).
+#[inline(always)]
+pub(crate) fn saturate_i32(v: i64) -> i32 {
+    let (hi, lo) = ((v >> 32) as i32, v as i32);
+    if hi == lo >> 31 {
+        lo
+    } else {
+        i32::MAX ^ (hi >> 31)
+    }
+}
 
 /// Defines a quantity: the newtype, its constants and conversions, and the arithmetic within
 /// its own unit (see the module docs for the rule).
@@ -241,6 +256,29 @@ impl Degrees {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn test_saturate_i32_is_try_from_or_the_bound_of_the_sign() {
+        let edges = [
+            i64::MIN,
+            i64::MIN + 1,
+            -(1 << 32),
+            i64::from(i32::MIN) - 1,
+            i64::from(i32::MIN),
+            -1,
+            0,
+            1,
+            i64::from(i32::MAX),
+            i64::from(i32::MAX) + 1,
+            (1 << 32) - 1,
+            1 << 32,
+            i64::MAX,
+        ];
+        for v in edges {
+            let want = i32::try_from(v).unwrap_or(if v < 0 { i32::MIN } else { i32::MAX });
+            assert_eq!(saturate_i32(v), want, "{v}");
+        }
+    }
 
     #[test]
     fn test_same_unit_arithmetic_saturates() {

@@ -1,5 +1,6 @@
 //! The scan period, and the products of a quantity with it.
 
+use super::divide::{div_i64_i32, div_rem_u64_u32};
 use super::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
     MetresPerSecondSquared, PerSecond,
@@ -20,7 +21,7 @@ const US_PER_S: u64 = 1_000_000;
 ///   shift, for the products the scan makes every cycle (and the rotation's acceleration step,
 ///   derived once the same way);
 /// - **exact, rounded** ([`speed_step_exact`](Self::speed_step_exact)): `round(x·T_µs / 10⁶)`
-///   with a 64-bit division, for the jack's acceleration step, derived once from the settings.
+///   with a 64-bit quotient, for the jack's acceleration step, derived once from the settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ScanPeriod {
     us: u32,
@@ -34,8 +35,13 @@ impl ScanPeriod {
             return None;
         }
         // < 2³² because us < 10⁶: (us·2³² + 10⁶/2) / 10⁶ ≤ (999 999·2³² + 500 000) / 10⁶.
-        let q32 = ((((us as u64) << 32) + US_PER_S / 2) / US_PER_S) as u32;
-        Some(Self { us, q32 })
+        let Some((q32, _)) = div_rem_u64_u32(((us as u64) << 32) + US_PER_S / 2, 1_000_000) else {
+            return None;
+        };
+        Some(Self {
+            us,
+            q32: q32 as u32,
+        })
     }
 
     /// The period \[µs].
@@ -54,7 +60,11 @@ impl ScanPeriod {
     /// `T < 1 s`, at most 128 as the format saturates, i.e. periods from 7.8 ms up are exact to
     /// the format's resolution).
     pub const fn rate(self) -> PerSecond {
-        let bits = (US_PER_S << 24) / self.us as u64;
+        // us > 0 (`from_us`): the quotient exists.
+        let bits = match div_rem_u64_u32(US_PER_S << 24, self.us) {
+            Some((q, _)) => q,
+            None => 0,
+        };
         PerSecond::from_bits(if bits > i32::MAX as u64 {
             i32::MAX
         } else {
@@ -88,10 +98,10 @@ impl ScanPeriod {
     /// The change of a linear speed over one scan at acceleration `a`, `a·T`, exact from the µs
     /// count and rounded to nearest (ties up); `None` if it does not fit.
     pub fn speed_step_exact(self, a: MetresPerSecondSquared) -> Option<MetresPerSecond> {
-        let bits = i64::from(a.to_bits())
+        let n = i64::from(a.to_bits())
             .checked_mul(i64::from(self.us))?
-            .checked_add(500_000)?
-            / 1_000_000;
+            .checked_add(500_000)?;
+        let bits = div_i64_i32(n, 1_000_000)?;
         Some(MetresPerSecond::from_bits(i32::try_from(bits).ok()?))
     }
 
@@ -99,7 +109,8 @@ impl ScanPeriod {
     /// rate `⌊2¹⁶·10⁶ / T_µs⌋·2⁻¹⁶` 1/s, truncated toward −∞ (`I16F16`); `None` if it does not
     /// fit.
     pub fn rate_of(self, step: DegreesPerSecond) -> Option<DegreesPerSecondSquared> {
-        let per_s_bits = i32::try_from((1_i64 << 16) * 1_000_000 / i64::from(self.us)).ok()?;
+        let (per_s, _) = div_rem_u64_u32((1_u64 << 16) * 1_000_000, self.us)?;
+        let per_s_bits = i32::try_from(per_s).ok()?;
         let p = (i64::from(step.to_bits()) * i64::from(per_s_bits)) >> 16;
         i32::try_from(p)
             .ok()

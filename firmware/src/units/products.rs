@@ -8,7 +8,7 @@ use fixed::types::{I16F16, I8F24};
 use fixed::FixedI32;
 
 use super::{
-    Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
+    saturate_i32, Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
     MetresPerSecond, MetresPerSecondSquared, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
 };
 
@@ -85,7 +85,8 @@ impl Mul<SecondsPerDegree> for DegreesPerSecond {
 impl Metres {
     /// `1 / self` [1/m], or `None` for zero or a length too short for the format.
     pub fn checked_recip(self) -> Option<PerMetre> {
-        I8F24::ONE.checked_div(self.0).map(PerMetre)
+        checked_quotient::<{ I8F24::FRAC_NBITS }>(I8F24::ONE.to_bits(), self.to_bits())
+            .map(PerMetre::from_bits)
     }
 }
 
@@ -93,7 +94,8 @@ impl Metres {
     /// `self / whole`, a pure number (`I8F24` quotient, truncated toward zero); `None` for a
     /// zero `whole` or a quotient beyond ±128. A share `|self| ≤ |whole|` always fits.
     pub fn ratio_to(self, whole: Metres) -> Option<Ratio> {
-        self.0.checked_div(whole.0).map(Ratio)
+        checked_quotient::<{ I8F24::FRAC_NBITS }>(self.to_bits(), whole.to_bits())
+            .map(Ratio::from_bits)
     }
 
     /// The speed of a change by `self` over one second [m/s].
@@ -116,7 +118,8 @@ impl MetresPerSecond {
 impl DegreesPerSecond {
     /// `1 / self` [s/deg], or `None` for zero or a rate too slow for the format.
     pub fn checked_recip(self) -> Option<SecondsPerDegree> {
-        I16F16::ONE.checked_div(self.0).map(SecondsPerDegree)
+        checked_quotient::<{ I16F16::FRAC_NBITS }>(I16F16::ONE.to_bits(), self.to_bits())
+            .map(SecondsPerDegree::from_bits)
     }
 
     /// `self²` [deg²/s²], or `None` if it does not fit.
@@ -149,19 +152,24 @@ impl Ratio {
     }
 }
 
-/// `v` saturated to the `i32` range.
-fn saturate_i32(v: i64) -> i32 {
-    i32::try_from(v).unwrap_or(if v < 0 { i32::MIN } else { i32::MAX })
+/// The `fixed` crate's `checked_div` of two formats with `F` fraction bits, bit for bit
+/// (`a·2^F / b` truncated toward zero; `None` for `b = 0` or a quotient beyond the format), on
+/// the 32-bit hardware divider ([`super::divide`]) instead of a 64-bit software division.
+fn checked_quotient<const F: u32>(a: i32, b: i32) -> Option<i32> {
+    let q = super::divide::div_i64_i32(i64::from(a) << F, b)?;
+    i32::try_from(q).ok()
 }
+
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The one-multiply product is the `fixed` crate's, for both formats, at the edges and
-    /// over a spread of values (signs, saturation both ways, products that round).
+    /// The one-multiply product and the quotient on the 32-bit divider are the `fixed`
+    /// crate's, for both formats, at the edges and over a spread of values (signs, saturation
+    /// and overflow both ways, products and quotients that round).
     #[test]
-    fn test_saturating_mul_is_the_fixed_crates() {
+    fn test_saturating_mul_and_checked_quotient_are_the_fixed_crates() {
         let edges = [
             i32::MIN,
             i32::MIN + 1,
@@ -204,6 +212,16 @@ mod tests {
                     saturating_mul(ga, gb),
                     ga.saturating_mul(gb),
                     "{a} * {b} Q16"
+                );
+                assert_eq!(
+                    checked_quotient::<24>(a, b),
+                    fa.checked_div(fb).map(I8F24::to_bits),
+                    "{a} / {b} Q24"
+                );
+                assert_eq!(
+                    checked_quotient::<16>(a, b),
+                    ga.checked_div(gb).map(I16F16::to_bits),
+                    "{a} / {b} Q16"
                 );
             }
         }

@@ -32,7 +32,8 @@
 
 use fixed::types::{I16F16, I8F24};
 
-use super::{Degrees, DegreesPerSecond, Metres, MetresPerSecond};
+use super::divide::div_rem_u64_u32;
+use super::{saturate_i32, Degrees, DegreesPerSecond, Metres, MetresPerSecond};
 use crate::image::ADC_FAULT_CODE;
 
 /// The largest DAC word magnitude written (±10 V; −32768 is not used, so the range is
@@ -68,7 +69,7 @@ fn scale_signed(v: i32, shift: u32, d: u64, m: u64) -> i32 {
     let q = div_round_odd(u64::from(v.unsigned_abs()) << shift, d, m);
     let q = i64::try_from(q).unwrap_or(i64::MAX);
     let signed = if v < 0 { -q } else { q };
-    i32::try_from(signed).unwrap_or(if v < 0 { i32::MIN } else { i32::MAX })
+    saturate_i32(signed)
 }
 
 /// `⌊n / 10⁶⌋` without a 64-bit division (same method as [`div_round_odd`]): µs products to
@@ -95,7 +96,7 @@ impl Metres {
         // nm = bits · 10⁹ / 2²⁴; |bits · 10⁹| < 2⁶¹ fits i64. Adding 2²³ then an arithmetic
         // shift rounds half up.
         let nm = (i64::from(self.to_bits()) * 1_000_000_000 + (1 << 23)) >> 24;
-        i32::try_from(nm).unwrap_or(if nm < 0 { i32::MIN } else { i32::MAX })
+        saturate_i32(nm)
     }
 }
 
@@ -108,7 +109,7 @@ impl Degrees {
     /// In micro-degrees, rounded half up; saturates at the `i32` range (±2147 deg).
     pub fn to_udeg(self) -> i32 {
         let udeg = (i64::from(self.to_bits()) * 1_000_000 + (1 << 15)) >> 16;
-        i32::try_from(udeg).unwrap_or(if udeg < 0 { i32::MIN } else { i32::MAX })
+        saturate_i32(udeg)
     }
 }
 
@@ -202,7 +203,7 @@ impl ResolverScale {
         if g < Self::GAIN_MIN {
             return None;
         }
-        let q = ((1_u64 << 48) + u64::from(g / 2)) / u64::from(g);
+        let (q, _) = div_rem_u64_u32((1_u64 << 48) + u64::from(g / 2), g)?;
         i32::try_from(q).ok().map(|q| Self { q })
     }
 
