@@ -221,7 +221,7 @@ impl Controller {
             return Err(ErrorCode::InvalidSetting(SettingsError::ScanPeriod));
         }
         // `s` passed validation in the download's commit.
-        let d = Derived::derive(s).map_err(ErrorCode::InvalidSetting)?;
+        let d = Derived::derive(s, self.period).map_err(ErrorCode::InvalidSetting)?;
         // The active table lies within the limits in force (a table commit checks its points
         // against them, and so does every settings commit): new limits that contain those
         // hold it too, without a look at its up to 91 points.

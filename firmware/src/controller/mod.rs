@@ -226,16 +226,18 @@ impl Derived {
     /// Validates `settings`, then derives.
     fn new(settings: &Settings) -> Result<Self, SettingsError> {
         settings.validate()?;
-        Self::derive(settings)
-    }
-
-    /// The constants of settings already validated (a settings download validates them when
-    /// it is committed, [`crate::settings::download`]): validation is not repeated.
-    fn derive(settings: &Settings) -> Result<Self, SettingsError> {
         let period = settings
             .position_loop
             .scan_period()
             .ok_or(SettingsError::ScanPeriod)?;
+        Self::derive(settings, period)
+    }
+
+    /// The constants of settings already validated (a settings download validates them when
+    /// it is committed, [`crate::settings::download`]): validation is not repeated. `period`
+    /// is the settings' scan period (a download must keep the board's, so it passes the one
+    /// in force and its quotients are not taken again).
+    fn derive(settings: &Settings, period: ScanPeriod) -> Result<Self, SettingsError> {
         let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
             .ok_or(SettingsError::DacScaling)?;
         let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)

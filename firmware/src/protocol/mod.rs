@@ -88,6 +88,12 @@ pub trait Message: Sized {
     /// Writes the body (little-endian fields).
     fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode>;
 
+    /// The most body bytes this message writes: the room a frame opens for it in a transmit
+    /// buffer (zeros copied in, [`frame`]); a short message opens a short room.
+    fn max_body(&self) -> usize {
+        MAX_BODY
+    }
+
     /// Encodes a whole frame (both delimiters) with sequence number `seq` into `out`; returns
     /// its length. [`MAX_FRAME`] bytes always suffice.
     fn encode(&self, seq: u16, out: &mut [u8]) -> Result<usize, ErrorCode> {
@@ -110,6 +116,7 @@ pub trait Message: Sized {
         frame::encode_frame(
             self.msg_type(),
             seq,
+            self.max_body(),
             |w| self.write_body(w),
             out.as_mut_view(),
         )

@@ -225,6 +225,15 @@ impl Message for SrdcMessage {
         }
     }
 
+    fn max_body(&self) -> usize {
+        match self {
+            // The fields of `write_body`, PROTOCOL.md's status table.
+            SrdcMessage::Status(_) => 113,
+            // acked seq u16, acked type u8, result u8.
+            SrdcMessage::Ack(_) => 4,
+        }
+    }
+
     fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode> {
         match self {
             SrdcMessage::Status(s) => {

@@ -26,10 +26,16 @@ const US_PER_S: u64 = 1_000_000;
 pub struct ScanPeriod {
     us: u32,
     q32: u32,
+    /// `⌊2²⁴·10⁶ / us⌋`: the rate `1/T` in `I8F24` bits, unsaturated ([`Self::rate`]).
+    rate_q24: u64,
+    /// `⌊2¹⁶·10⁶ / us⌋`: the rate in `I16F16` bits ([`Self::rate_of`]).
+    rate_q16: u64,
 }
 
 impl ScanPeriod {
-    /// A period of `us` µs; `None` unless `0 < us < 10⁶` (the settings allow 1-100 ms).
+    /// A period of `us` µs; `None` unless `0 < us < 10⁶` (the settings allow 1-100 ms). The
+    /// quotients by `us` are taken here, once: a settings download keeps the board's period
+    /// and derives its gains without a division by it.
     pub const fn from_us(us: u32) -> Option<Self> {
         if us == 0 || us as u64 >= US_PER_S {
             return None;
@@ -38,9 +44,17 @@ impl ScanPeriod {
         let Some((q32, _)) = div_rem_u64_u32(((us as u64) << 32) + US_PER_S / 2, 1_000_000) else {
             return None;
         };
+        let Some((rate_q24, _)) = div_rem_u64_u32(US_PER_S << 24, us) else {
+            return None;
+        };
+        let Some((rate_q16, _)) = div_rem_u64_u32(US_PER_S << 16, us) else {
+            return None;
+        };
         Some(Self {
             us,
             q32: q32 as u32,
+            rate_q24,
+            rate_q16,
         })
     }
 
@@ -60,11 +74,7 @@ impl ScanPeriod {
     /// `T < 1 s`, at most 128 as the format saturates, i.e. periods from 7.8 ms up are exact to
     /// the format's resolution).
     pub const fn rate(self) -> PerSecond {
-        // us > 0 (`from_us`): the quotient exists.
-        let bits = match div_rem_u64_u32(US_PER_S << 24, self.us) {
-            Some((q, _)) => q,
-            None => 0,
-        };
+        let bits = self.rate_q24;
         PerSecond::from_bits(if bits > i32::MAX as u64 {
             i32::MAX
         } else {
@@ -109,8 +119,7 @@ impl ScanPeriod {
     /// rate `⌊2¹⁶·10⁶ / T_µs⌋·2⁻¹⁶` 1/s, truncated toward −∞ (`I16F16`); `None` if it does not
     /// fit.
     pub fn rate_of(self, step: DegreesPerSecond) -> Option<DegreesPerSecondSquared> {
-        let (per_s, _) = div_rem_u64_u32((1_u64 << 16) * 1_000_000, self.us)?;
-        let per_s_bits = i32::try_from(per_s).ok()?;
+        let per_s_bits = i32::try_from(self.rate_q16).ok()?;
         let p = (i64::from(step.to_bits()) * i64::from(per_s_bits)) >> 16;
         i32::try_from(p)
             .ok()
