@@ -158,16 +158,18 @@ impl AxisProfile<'_> {
         for j in jacks.iter_mut() {
             let d = j.target_m - j.reference_m;
             // Jacks that go the whole way (all of them when the axis moves as one, the usual
-            // case) need no quotient.
-            let share = if d == distance {
-                Ratio::ONE
+            // case) need no quotient and no product: a share of ±1 gives ±step and ±v bit
+            // for bit.
+            let (step_j, v_j) = if d == distance {
+                (step, v)
             } else if d == -distance {
-                -Ratio::ONE
+                (-step, -v)
             } else {
-                d.ratio_to(distance).unwrap_or(Ratio::ZERO)
+                let share = d.ratio_to(distance).unwrap_or(Ratio::ZERO);
+                (step * share, v * share)
             };
-            j.reference_step_m = step * share;
-            j.loop_feed_forward_m_per_s = v * share * self.gain;
+            j.reference_step_m = step_j;
+            j.loop_feed_forward_m_per_s = v_j * self.gain;
         }
     }
 }

@@ -97,7 +97,14 @@ fn decode_one<M: Message + core::fmt::Debug>(bytes: &[u8]) -> Result<Received<M>
 /// A frame with a valid CRC around an arbitrary payload (type, seq, body).
 fn raw_frame(msg_type: u8, seq: u16, body: &[u8]) -> Vec<u8> {
     let mut buf = heapless::Vec::<u8, MAX_FRAME>::new();
-    frame::encode_frame(msg_type, seq, body.len(), |w| w.bytes(body), buf.as_mut_view()).unwrap();
+    frame::encode_frame(
+        msg_type,
+        seq,
+        body.len(),
+        |w| w.bytes(body),
+        buf.as_mut_view(),
+    )
+    .unwrap();
     buf.to_vec()
 }
 

@@ -117,9 +117,13 @@ macro_rules! quantity {
                 self.0.to_num()
             }
 
-            /// The absolute value, saturating (`|MIN|` is `MAX`).
+            /// The absolute value, saturating (`|MIN|` is `MAX`): `(x ^ m) − m` with `m` the
+            /// sign mask, then `MIN` (the one value it leaves negative) to `MAX`.
             pub const fn abs(self) -> Self {
-                Self(self.0.saturating_abs())
+                let x = self.0.to_bits();
+                let m = x >> 31;
+                let a = (x ^ m).wrapping_sub(m);
+                Self::from_bits(if a < 0 { i32::MAX } else { a })
             }
 
             /// `self − rhs`, or `None` if it does not fit.

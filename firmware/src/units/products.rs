@@ -8,8 +8,9 @@ use fixed::types::{I16F16, I8F24};
 use fixed::FixedI32;
 
 use super::{
-    saturate_i32, Degrees, DegreesPerSecond, DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Metres,
-    MetresPerSecond, MetresPerSecondSquared, PerMetre, PerSecond, Radians, Ratio, SecondsPerDegree,
+    saturate_i32, Degrees, DegreesPerSecond, DegreesPerSecondSquared,
+    DegreesSquaredPerSecondSquared, Metres, MetresPerSecond, MetresPerSecondSquared, PerMetre,
+    PerSecond, Radians, Ratio, SecondsPerDegree,
 };
 
 /// `lhs · rhs` for operands of one format: the `fixed` product, saturating
@@ -159,7 +160,6 @@ fn checked_quotient<const F: u32>(a: i32, b: i32) -> Option<i32> {
     let q = super::divide::div_i64_i32(i64::from(a) << F, b)?;
     i32::try_from(q).ok()
 }
-
 
 #[cfg(test)]
 mod tests {
