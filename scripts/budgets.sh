@@ -80,12 +80,19 @@ update=0
 # main's frame grew 848 B (8,368 -> 9,216 B) for ~350 B of new state (six ResolverChecks of
 # 40 B, the derived limits, six more ADC words in each input image it holds); the rest is the
 # growth of main's frame noted above, cause still not found (STM32F4: 9,152 B, inside 10 KiB).
+# Issue 14 item 8, a third part (true counts): 64-bit quotients on the 32-bit divider
+# (units::divide), i64-to-i32 saturation on the halves, the period's quotients taken once, a
+# frame's room sized by its message, no product for a jack that goes its axis's whole way.
+# Step max 10,369 -> ~9,270, mean 7,614 -> ~7,230: the target is lowered to 9,728 (9.5 Ki).
+# <= 8,000 stays open: ~220 of the 1,441 scans are over it, the worst being the profiled moves
+# (~9,270: the status frame ~1,900, the jacks' inputs ~1,800 with the resolver cross-check,
+# the references ~1,100) and the settings apply (~9,150: its derive ~1,700, copies ~900).
 declare -A target=(
     [flash_bytes]=55296
     [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=10752
+    [instructions_per_scan_max]=9728
     [stm32f4_flash_bytes]=51200
     [stm32f4_static_ram_bytes]=10240
 )

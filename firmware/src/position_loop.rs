@@ -4,7 +4,7 @@
 //! the table's feed-forward, [`crate::settings::FeedForwardSettings`]), clamped to the
 //! speed limit, its change slew-limited to `accel·T` (Table 1: 0.025 m/s² × 0.02 s = 0.5 mm/s
 //! per scan), then converted to a DAC word with the exact integer gain of
-//! [`DacScaling::counts_per_m_per_s`] (18 643 681 counts per m/s; one count = 0.0536 µm/s;
+//! [`crate::settings::DacScaling::counts_per_m_per_s`] (18 643 681 counts per m/s; one count = 0.0536 µm/s;
 //! [`CountsPerMetrePerSecond::dac_word`]).
 //!
 //! Formats: error and position `I8F24` m (±128 m, 0.0596 µm), speed `I8F24` m/s (±128 m/s,
@@ -15,7 +15,7 @@
 //! tests): the DAC word differs from `round(v_f64·G_exact)` by at most 1 count (0.3 mV,
 //! 0.054 µm/s): the speed is within 2 LSB (2·0.0596 µm/s ≈ 0.13 count), the rounding adds ½.
 
-use crate::settings::{DacScaling, LoopSettings};
+use crate::settings::{DacGains, LoopSettings};
 use crate::units::{
     CountsPerMetrePerSecond, Metres, MetresPerSecond, PerSecond, ResolverScale, ScanPeriod,
 };
@@ -48,18 +48,18 @@ pub struct LoopGains {
 }
 
 impl LoopGains {
-    /// Derive the constants; `None` if the DAC chain is degenerate or the acceleration step
-    /// does not fit.
-    pub fn new(l: &LoopSettings, dac: &DacScaling, period: ScanPeriod) -> Option<Self> {
-        let counts_per_m_per_s = dac.counts_per_m_per_s()?;
+    /// Derive the constants from the loop settings and the DAC chain's gains (as validation
+    /// computed them, [`crate::settings::Settings::validated_gains`]); `None` if the
+    /// acceleration step does not fit.
+    pub fn new(l: &LoopSettings, dac: &DacGains, period: ScanPeriod) -> Option<Self> {
         Some(Self {
             kp_per_s: l.kp_per_s,
             speed_limit_m_per_s: l.speed_limit_m_per_s,
             // accel × T, rounded from the exact µs count (see `ScanPeriod`).
             speed_step_m_per_s: period.speed_step_exact(l.accel_limit_m_per_s2)?,
-            counts_per_m_per_s,
+            counts_per_m_per_s: dac.jack,
             scans_per_s: period.rate(),
-            resolver: ResolverScale::new(counts_per_m_per_s)?,
+            resolver: dac.resolver,
         })
     }
 
@@ -126,7 +126,7 @@ mod tests {
     fn gains() -> LoopGains {
         let s = Settings::default();
         let period = s.position_loop.scan_period().unwrap();
-        LoopGains::new(&s.position_loop, &s.dac, period).unwrap()
+        LoopGains::new(&s.position_loop, &s.validated_gains().unwrap(), period).unwrap()
     }
 
     /// The same loop in f64 with the exact (unquantised) constants.

@@ -66,7 +66,7 @@
 //! square root is `fixed`'s exact integer square root.
 
 use crate::position_loop::Inhibit;
-use crate::settings::{DacScaling, RotationSettings};
+use crate::settings::{DacGains, RotationSettings};
 use crate::units::{
     wire::saturate_dac, CountsPerDegreePerSecond, Degrees, DegreesPerSecond,
     DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Ratio, ScanPeriod, SecondsPerDegree,
@@ -95,8 +95,9 @@ pub struct RotationGains {
 }
 
 impl RotationGains {
-    /// Derive the constants; `None` if the fade span is empty or the DAC chain degenerate.
-    pub fn new(s: &RotationSettings, dac: &DacScaling, period: ScanPeriod) -> Option<Self> {
+    /// Derive the constants (the DAC chain's gains as validation computed them,
+    /// [`crate::settings::Settings::validated_gains`]); `None` if the fade span is empty.
+    pub fn new(s: &RotationSettings, dac: &DacGains, period: ScanPeriod) -> Option<Self> {
         let accel_step = period.speed_step(s.accel_deg_per_s2);
         let half_at = accel_step / 2;
         let span = s
@@ -112,7 +113,7 @@ impl RotationGains {
             half_at,
             half_at_sq: half_at.checked_squared()?,
             inv_fade_span: span.checked_recip()?,
-            counts_per_deg_per_s: dac.counts_per_deg_per_s(s.gear_ratio)?,
+            counts_per_deg_per_s: dac.rotation,
         })
     }
 
@@ -345,7 +346,12 @@ mod tests {
     fn gains() -> RotationGains {
         let s = Settings::default();
         let period = s.position_loop.scan_period().unwrap();
-        RotationGains::new(&s.rotation, &s.dac, period).unwrap()
+        RotationGains::new(
+            &s.rotation,
+            &Settings::default().validated_gains().unwrap(),
+            period,
+        )
+        .unwrap()
     }
 
     fn deg(v: f64) -> Degrees {
@@ -471,7 +477,12 @@ mod tests {
         s.rotation.preload_full_below_deg_per_s = DegreesPerSecond::from_f64(0.5);
         s.rotation.preload_zero_above_deg_per_s = DegreesPerSecond::from_f64(1.0);
         let period = s.position_loop.scan_period().unwrap();
-        let g = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        let g = RotationGains::new(
+            &s.rotation,
+            &Settings::default().validated_gains().unwrap(),
+            period,
+        )
+        .unwrap();
         assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(0.4)), 1638);
         assert_eq!(g.preload_counts(DegreesPerSecond::from_f64(1.2)), 0);
         // No jump larger than the fade slope allows between neighbouring speeds.
@@ -572,21 +583,36 @@ mod tests {
         let mut s = Settings::default();
         s.rotation.max_deg = r.profile_deg() + deg(0.5);
         let period = s.position_loop.scan_period().unwrap();
-        let narrow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        let narrow = RotationGains::new(
+            &s.rotation,
+            &Settings::default().validated_gains().unwrap(),
+            period,
+        )
+        .unwrap();
         let mut c = r;
         c.stop(&narrow);
         assert_eq!(c.target_deg(), s.rotation.max_deg);
         let mut c = r;
         c.profile_speed = -c.profile_speed;
         s.rotation.min_deg = r.profile_deg() - deg(0.5);
-        let narrow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        let narrow = RotationGains::new(
+            &s.rotation,
+            &Settings::default().validated_gains().unwrap(),
+            period,
+        )
+        .unwrap();
         c.stop(&narrow);
         assert_eq!(c.target_deg(), s.rotation.min_deg);
         // A small acceleration: a stop longer than STOP_SCANS_EXACT scans, the tail in closed
         // form, within one LSB of travel per scan of the exact sum.
         let mut s = Settings::default();
         s.rotation.accel_deg_per_s2 = DegreesPerSecondSquared::from_f64(0.02);
-        let slow = RotationGains::new(&s.rotation, &s.dac, period).unwrap();
+        let slow = RotationGains::new(
+            &s.rotation,
+            &Settings::default().validated_gains().unwrap(),
+            period,
+        )
+        .unwrap();
         for v in [0.5, -0.5] {
             let mut r = Rotation {
                 profile_speed: DegreesPerSecond::from_f64(v),

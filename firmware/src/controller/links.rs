@@ -12,7 +12,7 @@ use crate::protocol::{
     Ack, AscMessage, ErrorCode, Jog, JogAxis, Message, PositionCommand, SettingsMessage,
     SrcMessage, TableMessage, TYPE_POSITION, TYPE_SETTINGS_COMMIT,
 };
-use crate::settings::{Settings, SettingsError};
+use crate::settings::{DacGains, Settings, SettingsError};
 use crate::units::Metres;
 
 /// Acknowledgements sent in one scan: the 256-byte transmit buffer holds the status frame
@@ -123,7 +123,7 @@ impl Controller {
         };
         let result = match self.settings_download.take_validated() {
             Some(_) if self.mode != Mode::Off => Err(ErrorCode::NotAllowedInMode),
-            Some(s) => self.apply_settings(&s),
+            Some((s, dac)) => self.apply_settings(&s, &dac),
             // Validated words decode again; never reached.
             None => Err(ErrorCode::SettingsNotBegun),
         };
@@ -215,13 +215,13 @@ impl Controller {
     /// Not inlined: its frame (a whole `Settings` and the constants derived from it) is then
     /// on the stack only in the scan that completes a commit, not in every scan.
     #[inline(never)]
-    fn apply_settings(&mut self, s: &Settings) -> Result<(), ErrorCode> {
+    fn apply_settings(&mut self, s: &Settings, dac: &DacGains) -> Result<(), ErrorCode> {
         // The scan period is the board's timer, fixed when it is built: a download must agree.
         if s.position_loop.scan_period_us != self.settings.position_loop.scan_period_us {
             return Err(ErrorCode::InvalidSetting(SettingsError::ScanPeriod));
         }
-        // `s` passed validation in the download's commit.
-        let d = Derived::derive(s, self.period).map_err(ErrorCode::InvalidSetting)?;
+        // `s` passed validation in the download's commit, which computed `dac`.
+        let d = Derived::derive(s, dac, self.period).map_err(ErrorCode::InvalidSetting)?;
         // The active table lies within the limits in force (a table commit checks its points
         // against them, and so does every settings commit): new limits that contain those
         // hold it too, without a look at its up to 91 points.

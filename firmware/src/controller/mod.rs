@@ -47,7 +47,7 @@ use crate::protocol::{
 };
 use crate::rotation::RotationGains;
 use crate::settings::download::SettingsDownload;
-use crate::settings::{Settings, SettingsError};
+use crate::settings::{DacGains, Settings, SettingsError};
 use crate::stats::CycleStats;
 use crate::table::{OffsetLimits, OffsetTable, Offsets, TableStore};
 use crate::units::{Metres, MetresPerSecond, ScanPeriod};
@@ -225,22 +225,27 @@ struct Derived {
 impl Derived {
     /// Validates `settings`, then derives.
     fn new(settings: &Settings) -> Result<Self, SettingsError> {
-        settings.validate()?;
+        let dac = settings.validated_gains()?;
         let period = settings
             .position_loop
             .scan_period()
             .ok_or(SettingsError::ScanPeriod)?;
-        Self::derive(settings, period)
+        Self::derive(settings, &dac, period)
     }
 
-    /// The constants of settings already validated (a settings download validates them when
-    /// it is committed, [`crate::settings::download`]): validation is not repeated. `period`
-    /// is the settings' scan period (a download must keep the board's, so it passes the one
-    /// in force and its quotients are not taken again).
-    fn derive(settings: &Settings, period: ScanPeriod) -> Result<Self, SettingsError> {
-        let gains = LoopGains::new(&settings.position_loop, &settings.dac, period)
-            .ok_or(SettingsError::DacScaling)?;
-        let rot_gains = RotationGains::new(&settings.rotation, &settings.dac, period)
+    /// The constants of settings already validated, from the DAC gains their validation
+    /// computed (a settings download validates them when it is committed,
+    /// [`crate::settings::download`]): validation is not repeated. `period` is the settings'
+    /// scan period (a download must keep the board's, so it passes the one in force and its
+    /// quotients are not taken again).
+    fn derive(
+        settings: &Settings,
+        dac: &DacGains,
+        period: ScanPeriod,
+    ) -> Result<Self, SettingsError> {
+        let gains = LoopGains::new(&settings.position_loop, dac, period)
+            .ok_or(SettingsError::AccelLimit)?;
+        let rot_gains = RotationGains::new(&settings.rotation, dac, period)
             .ok_or(SettingsError::RotationPreload)?;
         let kin = Kinematics::new(&settings.geometry).ok_or(SettingsError::TorusRadius)?;
         let t = &settings.travel;

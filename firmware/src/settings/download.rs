@@ -7,7 +7,7 @@
 //! next frame) and decides whether the set may be applied (PROTOCOL.md §10).
 
 use super::wire::{decode, settings_crc, to_words, SETTINGS_WORDS};
-use super::Settings;
+use super::{DacGains, Settings};
 use crate::protocol::{ErrorCode, SettingsMessage, SETTINGS_CHUNK_WORDS};
 use crate::table::crc32_resume;
 
@@ -20,8 +20,9 @@ pub struct SettingsDownload {
     /// pay for all 200 bytes at once).
     crc_so_far: u32,
     crc_expected: Option<u32>,
-    /// A commit validated `words`; the controller has not taken them yet.
-    validated: bool,
+    /// The DAC gains of the words a commit validated (`None`: none validated, or the
+    /// controller took them).
+    validated: Option<DacGains>,
 }
 
 impl Default for SettingsDownload {
@@ -31,7 +32,7 @@ impl Default for SettingsDownload {
             received: 0,
             crc_so_far: 0,
             crc_expected: None,
-            validated: false,
+            validated: None,
         }
     }
 }
@@ -40,7 +41,7 @@ impl SettingsDownload {
     /// True between an accepted begin and the commit that ends it, and while a validated
     /// commit waits to be taken.
     pub fn in_progress(&self) -> bool {
-        self.crc_expected.is_some() || self.validated
+        self.crc_expected.is_some() || self.validated.is_some()
     }
 
     /// Applies a begin, a chunk or a commit. `Ok(true)`: a commit whose set is converted and
@@ -48,7 +49,7 @@ impl SettingsDownload {
     pub fn apply(&mut self, msg: &SettingsMessage) -> Result<bool, ErrorCode> {
         match msg {
             SettingsMessage::Begin { crc } => {
-                self.validated = false;
+                self.validated = None;
                 self.received = 0;
                 self.crc_so_far = 0;
                 self.crc_expected = Some(*crc);
@@ -81,13 +82,13 @@ impl SettingsDownload {
         }
     }
 
-    /// The set the last commit validated, once (`None`: none is waiting). Converting the
-    /// words again costs less than keeping a second `Settings`.
-    pub fn take_validated(&mut self) -> Option<Settings> {
-        if !core::mem::take(&mut self.validated) {
-            return None;
-        }
-        decode(&self.words).ok()
+    /// The set the last commit validated and the DAC gains its validation computed, once
+    /// (`None`: none is waiting). Converting the words again costs less than keeping a second
+    /// `Settings`; keeping the gains spares the scan that applies the set three 64-bit
+    /// quotients.
+    pub fn take_validated(&mut self) -> Option<(Settings, DacGains)> {
+        let gains = self.validated.take()?;
+        decode(&self.words).ok().map(|s| (s, gains))
     }
 
     fn commit(&mut self) -> Result<(), ErrorCode> {
@@ -102,11 +103,11 @@ impl SettingsDownload {
         }
         // Checked where `decode` built it: moving a `Settings` out of its `Result` costs
         // three byte-wise copies of ~300 bytes on the target.
-        match &decode(&self.words) {
-            Ok(s) => s.validate().map_err(ErrorCode::InvalidSetting)?,
+        let gains = match &decode(&self.words) {
+            Ok(s) => s.validated_gains().map_err(ErrorCode::InvalidSetting)?,
             Err(e) => return Err(ErrorCode::InvalidSetting(*e)),
-        }
-        self.validated = true;
+        };
+        self.validated = Some(gains);
         Ok(())
     }
 }

@@ -708,6 +708,12 @@ impl Settings {
 
     /// Check every field; the first bad one is reported.
     pub fn validate(&self) -> Result<(), SettingsError> {
+        self.validated_gains().map(|_| ())
+    }
+
+    /// [`Self::validate`], returning the DAC chain's gains it computed on the way: a
+    /// controller derives its loop constants from them without computing them again.
+    pub fn validated_gains(&self) -> Result<DacGains, SettingsError> {
         use SettingsError as E;
         let g = &self.geometry;
         let (lo_m, hi_m) = (const { Metres::lit("0.1") }, const { Metres::lit("10") });
@@ -769,11 +775,11 @@ impl Settings {
         // fixed-point form (`ResolverScale`) needs it.
         let gain = self.dac.counts_per_m_per_s();
         let full_counts = gain.map(|g| g.counts(p.speed_limit_m_per_s));
-        check(
-            matches!(full_counts, Some(c) if c <= 32_767)
-                && gain.and_then(ResolverScale::new).is_some(),
-            E::DacScaling,
-        )?;
+        let resolver = gain.and_then(ResolverScale::new);
+        let (Some(jack), Some(resolver), Some(c)) = (gain, resolver, full_counts) else {
+            return Err(E::DacScaling);
+        };
+        check(c <= 32_767, E::DacScaling)?;
 
         let t = &self.tolerances;
         check(
@@ -863,11 +869,12 @@ impl Settings {
             in_range(r.kp_per_s, PerSecond::ZERO, const { PerSecond::lit("20") }),
             E::RotationKp,
         )?;
-        let full_rot = self
-            .dac
-            .counts_per_deg_per_s(r.gear_ratio)
-            .and_then(|g| g.checked_counts_floor(r.speed_limit_deg_per_s));
+        let rotation = self.dac.counts_per_deg_per_s(r.gear_ratio);
+        let full_rot = rotation.and_then(|g| g.checked_counts_floor(r.speed_limit_deg_per_s));
         check(matches!(full_rot, Some(c) if c <= 32_767), E::RotationDac)?;
+        let Some(rotation) = rotation else {
+            return Err(E::RotationDac);
+        };
         check(
             r.preload_counts >= 0
                 && r.preload_full_below_deg_per_s >= DegreesPerSecond::ZERO
@@ -908,8 +915,25 @@ impl Settings {
             b.release_delay_us <= 1_000_000 && b.settle_us <= 60_000_000,
             E::Brakes,
         )?;
-        Ok(())
+        Ok(DacGains {
+            jack,
+            resolver,
+            rotation,
+        })
     }
+}
+
+/// The gains of the DAC chain ([`DacScaling`]) for a validated set: what validation computes
+/// to check that full speed fits a DAC word, kept for the loops (each is a 64-bit quotient on
+/// the target, and a settings commit would otherwise compute them twice).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DacGains {
+    /// DAC counts per m/s of a jack drive.
+    pub jack: CountsPerMetrePerSecond,
+    /// The jack drive's resolver speed word read back through that gain.
+    pub resolver: ResolverScale,
+    /// DAC counts per deg/s of a rotation drive.
+    pub rotation: CountsPerDegreePerSecond,
 }
 
 fn check(ok: bool, err: SettingsError) -> Result<(), SettingsError> {
