@@ -91,6 +91,9 @@ impl SettingsDownload {
         decode(&self.words).ok().map(|s| (s, gains))
     }
 
+    /// Not inlined: a commit is rare, and inlined into the scan it made the hot path's
+    /// code worse (measured: ~100 more instructions in the mean scan).
+    #[inline(never)]
     fn commit(&mut self) -> Result<(), ErrorCode> {
         let crc = self.crc_expected.ok_or(ErrorCode::SettingsNotBegun)?;
         if self.received < SETTINGS_WORDS {
