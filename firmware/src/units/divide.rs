@@ -46,7 +46,9 @@ pub const fn div_i64_i32(n: i64, d: i32) -> Option<i64> {
     }
 }
 
-/// `(u1·2³² + u0) / v` and its remainder for `u1 < v` (so the quotient fits 32 bits).
+/// `(u1·2³² + u0) / v` and its remainder for `u1 < v` (so the quotient fits 32 bits). Out of
+/// line: inlined at each of its callers it cost ~9 KB of flash.
+#[inline(never)]
 const fn div_two_words(u1: u32, u0: u32, v: u32) -> (u32, u32) {
     if u1 == 0 {
         return (udiv(u0, v), urem(u0, v));
