@@ -81,19 +81,26 @@ update=0
 # 40 B, the derived limits, six more ADC words in each input image it holds); the rest is the
 # growth of main's frame noted above, cause still not found (STM32F4: 9,152 B, inside 10 KiB).
 # Issue 14 item 8, a third part (true counts): 64-bit quotients on the 32-bit divider
-# (units::divide), i64-to-i32 saturation on the halves, the period's quotients taken once, a
-# frame's room sized by its message, no product for a jack that goes its axis's whole way.
-# Step max 10,369 -> ~9,270, mean 7,614 -> ~7,230: the target is lowered to 9,728 (9.5 Ki).
-# <= 8,000 stays open: ~220 of the 1,441 scans are over it, the worst being the profiled moves
-# (~9,270: the status frame ~1,900, the jacks' inputs ~1,800 with the resolver cross-check,
-# the references ~1,100) and the settings apply (~9,150: its derive ~1,700, copies ~900).
+# (units::divide, its long division out of line: inlined at each caller it cost ~9 KB of
+# flash), i64-to-i32 saturation on the halves, the period's quotients taken once, the DAC
+# chain's gains computed once per settings commit (by its validation), a frame's room sized
+# by its message, no product for a jack that goes its axis's whole way. Step max 10,369 ->
+# 9,202, mean 7,614 -> 7,269; flash 53,380 -> 52,272 B (PIL) and 49,572 -> 48,340 B
+# (STM32F4). Targets lowered: step max 9,728 (9.5 Ki), flash 52 KiB (PIL) and 48 KiB
+# (STM32F4). Static RAM +160 B (main's frame 9,216 -> 9,376 B: the period's two cached
+# quotients, u64, in each ScanPeriod the state holds, and the commit's DacGains).
+# <= 8,000 stays open: 553 of the 1,441 scans are over it (startup_track 217 of 400), the
+# mean being 7,269. The worst (~9,200) are tracking scans with a profiled move and the tail's
+# jogs; a scan's largest shares are the status frame (~2,100: the CRC and the COBS of its 116
+# bytes, the fields), the jacks' inputs (~1,750 with the resolver cross-check) and the
+# references when they step (~1,000). A settings commit's two scans: ~7,200 and 8,350-8,830.
 declare -A target=(
-    [flash_bytes]=55296
+    [flash_bytes]=53248
     [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
     [instructions_per_scan_max]=9728
-    [stm32f4_flash_bytes]=51200
+    [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )
 # Percent, for figures measured with the same compiler as the file (with another one, e.g.
