@@ -185,7 +185,7 @@ fn a_reversal_restarts_the_axis_reference_from_rest() {
     let s = immediate_start(Settings::default());
     let g = firmware::position_loop::LoopGains::new(
         &s.position_loop,
-        &s.dac,
+        &s.validated_gains().unwrap(),
         s.position_loop.scan_period().unwrap(),
     )
     .unwrap();
@@ -218,7 +218,7 @@ fn the_axis_reference_speeds_up_and_brakes_within_the_acceleration_limit() {
     s.position_loop.accel_limit_m_per_s2 = s.position_loop.accel_limit_m_per_s2 / 10;
     let g = firmware::position_loop::LoopGains::new(
         &s.position_loop,
-        &s.dac,
+        &s.validated_gains().unwrap(),
         s.position_loop.scan_period().unwrap(),
     )
     .unwrap();

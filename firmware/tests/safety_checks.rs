@@ -1308,7 +1308,7 @@ fn target_clamped_flags_command_plus_offset_beyond_travel_and_clamps_to_it() {
 fn rate_clamp_ramps_the_jack_demand_at_the_accel_limit_up_to_the_speed_limit() {
     let s = immediate_start(Settings::default());
     let period = s.position_loop.scan_period().unwrap();
-    let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
+    let g = LoopGains::new(&s.position_loop, &s.validated_gains().unwrap(), period).unwrap();
     let mut b = Bench::new(s);
     b.go_manual();
     // A jack at half speed lags its axis reference, so the loop asks more than the ramp (the
@@ -1851,7 +1851,7 @@ fn safe_state_in_off_without_any_interlock() {
 fn safe_state_resets_the_jack_loops_so_that_a_restart_ramps_from_zero() {
     let s = immediate_start(Settings::default());
     let period = s.position_loop.scan_period().unwrap();
-    let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
+    let g = LoopGains::new(&s.position_loop, &s.validated_gains().unwrap(), period).unwrap();
     let mut b = Bench::new(s);
     b.go_manual();
     // At half speed the jack lags its reference: the loop is held at the speed limit.
@@ -2005,7 +2005,7 @@ fn entering_manual_holds_the_rotation_and_auto_takes_up_the_stored_goal() {
 fn standby_entered_from_a_move_holds_where_the_jacks_are_within_the_accel_limit() {
     let s = Settings::default();
     let period = s.position_loop.scan_period().unwrap();
-    let g = LoopGains::new(&s.position_loop, &s.dac, period).unwrap();
+    let g = LoopGains::new(&s.position_loop, &s.validated_gains().unwrap(), period).unwrap();
     let mut b = Bench::new(s);
     b.go_auto();
     let out = b.track(10, 30.0, 0.01, 0.0, 0.0, 2);
