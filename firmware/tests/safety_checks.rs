@@ -285,12 +285,7 @@ fn xdcr_fault_trips_on_a_jack_transducer_stuck_for_stuck_scans_driven_scans() {
     b.scan();
     b.frozen[0] = true;
     b.scan();
-    for k in 1..n {
-        b.scan();
-        b.assert_no_trip(&format!("frozen again {k} scans"));
-    }
-    b.scan();
-    b.assert_tripped(Interlocks::XDCR_FAULT, Axes::X);
+    b.assert_trips_on_scan(n.into(), Interlocks::XDCR_FAULT, Axes::X, "frozen again");
 }
 
 #[test]
@@ -446,12 +441,7 @@ fn following_error_trips_when_a_jack_makes_less_than_min_progress_in_a_window() 
         b.position(dir * 0.02, 0.0, 0.0, 2);
         // The command's scan, then one full window of driven scans.
         b.scan();
-        for k in 1..window {
-            b.scan();
-            b.assert_no_trip(&format!("scan {k} of the window"));
-        }
-        b.scan();
-        b.assert_tripped(Interlocks::FOLLOWING_ERR, Axes::X);
+        b.assert_trips_on_scan(window, Interlocks::FOLLOWING_ERR, Axes::X, "the window");
     }
 }
 
@@ -844,12 +834,7 @@ fn resolver_mismatch_trips_at_the_scan_its_tolerance_predicts() {
     b.scans(3);
     b.frozen[ADC_RESOLVER.start] = true;
     b.img.adc_raw[ADC_RESOLVER.start] = resolver_word(&s, v);
-    for k in 1..n {
-        b.scan();
-        b.assert_no_trip(&format!("{k} scans"));
-    }
-    b.scan();
-    b.assert_tripped(Interlocks::RESOLVER_MISMATCH, Axes::X);
+    b.assert_trips_on_scan(n, Interlocks::RESOLVER_MISMATCH, Axes::X, "resolver short");
 }
 
 #[test]

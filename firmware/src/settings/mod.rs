@@ -272,9 +272,9 @@ impl DacScaling {
     /// `None` when a factor is zero or it does not fit.
     pub fn counts_per_deg_per_s(&self, gear_ratio: u32) -> Option<CountsPerDegreePerSecond> {
         // In u64 when the numerator fits it (the defaults: 4.1e18), as two quotients on the
-        // 32-bit divider (`⌊⌊n/a⌋/b⌋ = ⌊n/(a·b)⌋`): ~100 target instructions where a 128-bit
-        // division cost ~3,000 and a 64-bit one ~250, twice per settings commit; the u128
-        // form otherwise. All give the same quotient.
+        // 32-bit divider (`⌊⌊n/a⌋/b⌋ = ⌊n/(a·b)⌋`; the function measured ~325 target
+        // instructions, where a 128-bit division cost ~3,000); the u128 form otherwise. All
+        // give the same quotient.
         let num = u64::from(gear_ratio)
             .checked_mul(60)
             .and_then(|n| n.checked_mul(u64::from(self.resolver_mv)))

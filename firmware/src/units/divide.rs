@@ -1,13 +1,16 @@
 //! Quotients of 64-bit numerators on the Cortex-M4's 32-bit hardware divider.
 //!
 //! The M4 divides 32 by 32 bits in one instruction (`udiv`) but has no 64-bit divide, so a
-//! plain `u64 / u64` calls compiler-builtins' software routine: 100-250 target instructions a
-//! quotient, measured with `scripts/scan-profile.py`. Turning a settings download into gains
-//! takes about a dozen such quotients, and a profiled move one per jack that does not go the
-//! axis's whole way. Here a 64-by-32 quotient is two 16-bit digits of long division (Knuth's
-//! algorithm D, two `udiv`s and at most two corrections per digit) after one 32-bit division
-//! of the high word: about 40 instructions. The results are the exact quotients of Rust's
-//! integer division (the tests compare them over random and edge operands).
+//! plain `u64 / u64` calls compiler-builtins' software routine. Turning a settings download
+//! into gains takes about a dozen such quotients, and a profiled move one per jack that does
+//! not go the axis's whole way. Here a 64-by-32 quotient is two 16-bit digits of long
+//! division (Knuth's algorithm D, two `udiv`s and at most two corrections per digit) after one
+//! 32-bit division of the high word. Measured with `scripts/scan-profile.py` on the settings
+//! apply scan of `worst_case`: its quotients took 1,570 instructions in compiler-builtins and
+//! 1,350 here (60-115 a quotient), a modest gain; most of what the change saved came from
+//! taking fewer quotients ([`super::ScanPeriod`], [`crate::settings::DacGains`]). The results
+//! are the exact quotients of Rust's integer division (the tests compare them over random and
+//! edge operands).
 
 /// `(⌊n / d⌋, n mod d)`; `None` for `d = 0`.
 pub const fn div_rem_u64_u32(n: u64, d: u32) -> Option<(u64, u32)> {

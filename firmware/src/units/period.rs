@@ -1,6 +1,7 @@
 //! The scan period, and the products of a quantity with it.
 
-use super::divide::{div_i64_i32, div_rem_u64_u32};
+use super::divide::div_rem_u64_u32;
+use super::wire::div_million_floor;
 use super::{
     Degrees, DegreesPerSecond, DegreesPerSecondSquared, Metres, MetresPerSecond,
     MetresPerSecondSquared, PerSecond,
@@ -26,10 +27,9 @@ const US_PER_S: u64 = 1_000_000;
 pub struct ScanPeriod {
     us: u32,
     q32: u32,
-    /// `⌊2²⁴·10⁶ / us⌋`: the rate `1/T` in `I8F24` bits, unsaturated ([`Self::rate`]).
+    /// `⌊2²⁴·10⁶ / us⌋`: the rate `1/T` in `I8F24` bits, unsaturated ([`Self::rate`]; its
+    /// `I16F16` form for [`Self::rate_of`] is this shifted down by 8, `⌊⌊x⌋/2⁸⌋ = ⌊x/2⁸⌋`).
     rate_q24: u64,
-    /// `⌊2¹⁶·10⁶ / us⌋`: the rate in `I16F16` bits ([`Self::rate_of`]).
-    rate_q16: u64,
 }
 
 impl ScanPeriod {
@@ -47,14 +47,10 @@ impl ScanPeriod {
         let Some((rate_q24, _)) = div_rem_u64_u32(US_PER_S << 24, us) else {
             return None;
         };
-        let Some((rate_q16, _)) = div_rem_u64_u32(US_PER_S << 16, us) else {
-            return None;
-        };
         Some(Self {
             us,
             q32: q32 as u32,
             rate_q24,
-            rate_q16,
         })
     }
 
@@ -111,7 +107,9 @@ impl ScanPeriod {
         let n = i64::from(a.to_bits())
             .checked_mul(i64::from(self.us))?
             .checked_add(500_000)?;
-        let bits = div_i64_i32(n, 1_000_000)?;
+        // Truncated toward zero, as `/`: the floor of the magnitude, with the sign.
+        let q = i64::try_from(div_million_floor(n.unsigned_abs())).ok()?;
+        let bits = if n < 0 { -q } else { q };
         Some(MetresPerSecond::from_bits(i32::try_from(bits).ok()?))
     }
 
@@ -119,7 +117,7 @@ impl ScanPeriod {
     /// rate `⌊2¹⁶·10⁶ / T_µs⌋·2⁻¹⁶` 1/s, truncated toward −∞ (`I16F16`); `None` if it does not
     /// fit.
     pub fn rate_of(self, step: DegreesPerSecond) -> Option<DegreesPerSecondSquared> {
-        let per_s_bits = i32::try_from(self.rate_q16).ok()?;
+        let per_s_bits = i32::try_from(self.rate_q24 >> 8).ok()?;
         let p = (i64::from(step.to_bits()) * i64::from(per_s_bits)) >> 16;
         i32::try_from(p)
             .ok()

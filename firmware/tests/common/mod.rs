@@ -371,6 +371,23 @@ impl Bench {
         assert!(st.active_interlocks.contains(bit));
     }
 
+    /// Runs `n` scans: the first `n − 1` trip nothing (`what` names them in a failure), the
+    /// `n`-th trips exactly `bit` from `axes` ([`Self::assert_tripped`]).
+    pub fn assert_trips_on_scan(
+        &mut self,
+        n: usize,
+        bit: Interlocks,
+        axes: firmware::interlocks::Axes,
+        what: &str,
+    ) {
+        for k in 1..n {
+            self.scan();
+            self.assert_no_trip(&format!("{what}: {k} scans"));
+        }
+        self.scan();
+        self.assert_tripped(bit, axes);
+    }
+
     /// Asserts no safety interlock is latched or active after the scan just run.
     pub fn assert_no_trip(&self, what: &str) {
         let il = self.c.interlocks();
