@@ -85,12 +85,12 @@ update=0
 # flash), i64-to-i32 saturation on the halves, the period's quotients taken once, the DAC
 # chain's gains computed once per settings commit (by its validation), a frame's room sized
 # by its message, no product for a jack that goes its axis's whole way. Step max 10,369 ->
-# 9,202, mean 7,614 -> 7,269; flash 53,380 -> 52,272 B (PIL) and 49,572 -> 48,340 B
+# 9,207, mean 7,614 -> 7,264; flash 53,380 -> 52,344 B (PIL) and 49,572 -> 48,548 B
 # (STM32F4). Targets lowered: step max 9,728 (9.5 Ki), flash 52 KiB (PIL) and 48 KiB
-# (STM32F4). Static RAM +160 B (main's frame 9,216 -> 9,376 B: the period's two cached
-# quotients, u64, in each ScanPeriod the state holds, and the commit's DacGains).
-# <= 8,000 stays open: 553 of the 1,441 scans are over it (startup_track 217 of 400), the
-# mean being 7,269. The worst (~9,200) are tracking scans with a profiled move and the tail's
+# (STM32F4). Static RAM +32 B (main's frame 9,216 -> 9,248 B: the period's cached quotient,
+# a u64, in each ScanPeriod the state holds, and the commit's DacGains).
+# <= 8,000 stays open: 556 of the 1,441 scans are over it (startup_track 220 of 400), the
+# mean being 7,264. The worst (~9,200) are tracking scans with a profiled move and the tail's
 # jogs; a scan's largest shares are the status frame (~2,100: the CRC and the COBS of its 116
 # bytes, the fields), the jacks' inputs (~1,750 with the resolver cross-check) and the
 # references when they step (~1,000). A settings commit's two scans: ~7,200 and 8,350-8,830.
