@@ -296,11 +296,45 @@ impl OffsetTable {
     /// The offsets at `elevation`: linear between points, held beyond the ends.
     /// [`ErrorCode::ElevationOutOfRange`] outside 0-90 deg.
     pub fn offsets_at(&self, elevation: Degrees) -> Result<Offsets, ErrorCode> {
-        if elevation < Degrees::ZERO || elevation > ELEVATION_MAX {
-            return Err(ErrorCode::ElevationOutOfRange);
-        }
-        // Nodes at or below the elevation: the segment starts at the last of them.
-        let below = self.nodes.partition_point(|n| n.elevation <= elevation);
+        check_elevation(elevation)?;
+        self.interpolate(elevation, self.nodes_below(elevation))
+    }
+
+    /// [`Self::offsets_at`], bit for bit, with a guess of where `elevation` lies: `segment`,
+    /// what the last call returned. Returns the offsets and the segment to pass next time.
+    /// The elevation moves a few millidegrees a scan, so the segment is usually the last
+    /// one or the next: two compares instead of the binary search (~60 instructions at 91
+    /// points). A wrong guess costs only the compares, whatever its value.
+    pub fn offsets_near(
+        &self,
+        elevation: Degrees,
+        segment: usize,
+    ) -> Result<(Offsets, usize), ErrorCode> {
+        check_elevation(elevation)?;
+        let below = [segment, segment.wrapping_add(1)]
+            .into_iter()
+            .find(|&i| self.splits_at(i, elevation))
+            .unwrap_or_else(|| self.nodes_below(elevation));
+        Ok((self.interpolate(elevation, below)?, below))
+    }
+
+    /// How many nodes lie at or below `elevation` (the segment starts at the last of them).
+    fn nodes_below(&self, elevation: Degrees) -> usize {
+        self.nodes.partition_point(|n| n.elevation <= elevation)
+    }
+
+    /// True when exactly `below` nodes lie at or below `elevation`: [`Self::nodes_below`]'s
+    /// answer checked in two compares (the elevations strictly increase).
+    fn splits_at(&self, below: usize, elevation: Degrees) -> bool {
+        below <= self.nodes.len()
+            && below
+                .checked_sub(1)
+                .is_none_or(|i| self.nodes.get(i).is_some_and(|n| n.elevation <= elevation))
+            && self.nodes.get(below).is_none_or(|n| n.elevation > elevation)
+    }
+
+    /// The offsets at `elevation` with `below` nodes at or below it.
+    fn interpolate(&self, elevation: Degrees, below: usize) -> Result<Offsets, ErrorCode> {
         let Some(start) = below.checked_sub(1).and_then(|i| self.nodes.get(i)) else {
             // Below the first point (or, never for an active table, an empty one).
             let first = self.nodes.first().ok_or(ErrorCode::TableIncomplete)?;
@@ -324,6 +358,15 @@ impl OffsetTable {
             y: lerp(start.y, end.y, f),
             z: lerp(start.z, end.z, f),
         })
+    }
+}
+
+/// [`ErrorCode::ElevationOutOfRange`] outside 0-90 deg.
+fn check_elevation(elevation: Degrees) -> Result<(), ErrorCode> {
+    if elevation < Degrees::ZERO || elevation > ELEVATION_MAX {
+        Err(ErrorCode::ElevationOutOfRange)
+    } else {
+        Ok(())
     }
 }
 
@@ -701,6 +744,37 @@ mod tests {
     }
 
     proptest! {
+        /// A guessed segment, right or wrong, changes nothing but the cost.
+        #[test]
+        fn offsets_near_is_offsets_at_for_every_guess(
+            bits in -1000i32..=ELEVATION_MAX.to_bits() + 1000,
+            guess in prop_oneof![0usize..=95, any::<usize>()],
+            n in 1usize..=TABLE_MAX_POINTS,
+        ) {
+            let points: Vec<TablePoint> = (0..n)
+                .map(|i| {
+                    let i = i32::try_from(i).unwrap();
+                    p(i * 1_000_000, (i % 7) * 3_000 - 9_000, 5_000 - (i % 5) * 2_000)
+                })
+                .collect();
+            let t = OffsetTable::new(&points, &LIMITS).unwrap();
+            let el = Degrees::from_bits(bits);
+            let near = t.offsets_near(el, guess);
+            prop_assert_eq!(near.map(|(o, _)| o), t.offsets_at(el));
+            if let Ok((_, segment)) = near {
+                prop_assert_eq!(segment, t.nodes_below(el));
+            }
+        }
+
+        /// Exact rounding of the blend over the full `i32` range of both ends.
+        #[test]
+        fn lerp_is_exact_rounding_of_the_blend(a in any::<i32>(), b in any::<i32>(), f in any::<u32>()) {
+            let exact = i128::from(a)
+                + (((i128::from(b) - i128::from(a)) * i128::from(f) + (1i128 << 31)) >> 32);
+            let got = lerp(Metres::from_bits(a), Metres::from_bits(b), f).to_bits();
+            prop_assert_eq!(i128::from(got), exact.clamp(i128::from(a.min(b)), i128::from(a.max(b))));
+        }
+
         #[test]
         fn fraction_is_exact_everywhere(de in 1u32..=5_898_240, num in any::<u32>()) {
             let d = num % de;

@@ -52,8 +52,13 @@ impl Controller {
             if est.is_stale() {
                 // Offsets stay as they were (frozen), flagged.
                 self.interlocks.raise(Interlocks::ELEV_STALE, Axes::empty());
-            } else if let Ok(o) = self.table.active().offsets_at(est.elevation) {
+            } else if let Ok((o, segment)) = self
+                .table
+                .active()
+                .offsets_near(est.elevation, self.table_segment)
+            {
                 self.offsets = o;
+                self.table_segment = segment;
                 self.elevation_udeg = est.elevation_udeg;
                 self.offsets_live = true;
                 return;

@@ -102,6 +102,9 @@ pub struct Controller {
     /// active (clear: frozen, or a table message arrived since): only then does auto look
     /// the table up one second ahead for the feed-forward.
     offsets_live: bool,
+    /// The table segment of `offsets` (`OffsetTable::offsets_near`'s guess for the next
+    /// look-ups; any value is safe).
+    table_segment: usize,
     elevation_udeg: i32,
     pose: Pose,
     src_rx_errors: u16,
@@ -160,6 +163,7 @@ impl Controller {
                 z: Metres::ZERO,
             },
             offsets_live: false,
+            table_segment: 0,
             elevation_udeg: 0,
             pose: Pose::default(),
             src_rx_errors: 0,

@@ -97,8 +97,9 @@ impl Controller {
             .clamp(0, ELEVATION_MAX_UDEG);
         self.table
             .active()
-            .offsets_at(Degrees::from_udeg(ahead_udeg))
+            .offsets_near(Degrees::from_udeg(ahead_udeg), self.table_segment)
             .ok()
+            .map(|(o, _)| o)
     }
 
     /// Step 5: this scan's targets by mode and their feed-forward, then the measured pose.
