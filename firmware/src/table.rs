@@ -330,7 +330,10 @@ impl OffsetTable {
             && below
                 .checked_sub(1)
                 .is_none_or(|i| self.nodes.get(i).is_some_and(|n| n.elevation <= elevation))
-            && self.nodes.get(below).is_none_or(|n| n.elevation > elevation)
+            && self
+                .nodes
+                .get(below)
+                .is_none_or(|n| n.elevation > elevation)
     }
 
     /// The offsets at `elevation` with `below` nodes at or below it.

@@ -178,7 +178,7 @@ impl Controller {
 
     /// One scan (see the module docs for the order).
     pub fn step(&mut self, input: &InputImage) -> &OutputImage {
-        self.out.src_tx.clear();
+        // `out.src_tx` keeps last scan's bytes until `send_status` writes over them.
         self.acks.clear();
         self.interlocks.begin_scan();
 

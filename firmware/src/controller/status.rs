@@ -95,12 +95,12 @@ impl Controller {
     }
 
     /// Step 8: the status frame, then this scan's acknowledgements, into the transmit
-    /// buffer.
+    /// buffer (the status replaces last scan's bytes).
     pub(super) fn send_status(&mut self) {
         let status = SrdcMessage::Status(self.status());
         let seq = self.tx_seq.next_seq();
-        // The buffer is empty here and holds 256 bytes: the status frame always fits.
-        let _ = status.encode_into(seq, &mut self.out.src_tx);
+        // The buffer holds 256 bytes: the status frame always fits.
+        let _ = status.encode_replacing(seq, &mut self.out.src_tx);
         for ack in self.acks.iter() {
             let seq = self.tx_seq.next_seq();
             if SrdcMessage::Ack(*ack)

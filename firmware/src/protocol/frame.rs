@@ -35,20 +35,31 @@ pub static FRAME_CRC: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);
 /// Zeros to open a frame's room at the end of a transmit buffer (one copy per frame).
 static ROOM: [u8; MAX_FRAME] = [0; MAX_FRAME];
 
-/// Appends one frame (header, body from `write_body`, at most `max_body` bytes, CRC) to `out`,
-/// built in its place (see [`Writer`]). Returns the frame length; on [`ErrorCode::BufferFull`] `out` is unchanged.
+/// Writes one frame (header, body from `write_body`, at most `max_body` bytes, CRC) into
+/// `out` at `start` (`out.len()` appends; a smaller `start` writes over the bytes there and
+/// drops those after the frame), built in its place (see [`Writer`]). The frame's room is
+/// zeroed only where `out` had no bytes yet: the writer sets every byte of the frame, so old
+/// bytes need no clearing. Returns the frame length; on [`ErrorCode::BufferFull`] `out` ends
+/// at `start`.
 pub(crate) fn encode_frame(
     msg_type: u8,
     seq: u16,
     max_body: usize,
     write_body: impl FnOnce(&mut Writer<'_>) -> Result<(), ErrorCode>,
     out: &mut heapless::vec::VecView<u8>,
+    start: usize,
 ) -> Result<usize, ErrorCode> {
-    let start = out.len();
+    let start = start.min(out.len());
     let room = MAX_FRAME
         .min(max_body.saturating_add(OVERHEAD + COBS_OVERHEAD + 2))
         .min(out.capacity().saturating_sub(start));
-    let _ = out.extend_from_slice(ROOM.get(..room).unwrap_or(&[]));
+    let room_end = start.saturating_add(room);
+    if out.len() >= room_end {
+        out.truncate(room_end);
+    } else {
+        let missing = room_end.saturating_sub(out.len());
+        let _ = out.extend_from_slice(ROOM.get(..missing).unwrap_or(&[]));
+    }
     let len = match out.get_mut(start..) {
         Some(buf) => {
             let mut w = Writer::begin(buf);

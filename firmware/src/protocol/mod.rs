@@ -89,7 +89,8 @@ pub trait Message: Sized {
     fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode>;
 
     /// The most body bytes this message writes: the room a frame opens for it in a transmit
-    /// buffer (zeros copied in, [`frame`]); a short message opens a short room.
+    /// buffer (zeros copied in where the buffer had no bytes, [`frame`]); a short message
+    /// opens a short room.
     fn max_body(&self) -> usize {
         MAX_BODY
     }
@@ -113,12 +114,33 @@ pub trait Message: Sized {
         seq: u16,
         out: &mut heapless::Vec<u8, N>,
     ) -> Result<usize, ErrorCode> {
+        let start = out.len();
         frame::encode_frame(
             self.msg_type(),
             seq,
             self.max_body(),
             |w| self.write_body(w),
             out.as_mut_view(),
+            start,
+        )
+    }
+
+    /// Replaces the whole of `out` by one frame (what [`Self::encode_into`] gives in an
+    /// emptied `out`, byte for byte), built over the bytes already there: a transmit buffer
+    /// that held last scan's frames needs no zeros copied in first (~120 instructions for
+    /// the status). Returns its length; on [`ErrorCode::BufferFull`] `out` is left empty.
+    fn encode_replacing<const N: usize>(
+        &self,
+        seq: u16,
+        out: &mut heapless::Vec<u8, N>,
+    ) -> Result<usize, ErrorCode> {
+        frame::encode_frame(
+            self.msg_type(),
+            seq,
+            self.max_body(),
+            |w| self.write_body(w),
+            out.as_mut_view(),
+            0,
         )
     }
 }

@@ -103,6 +103,7 @@ fn raw_frame(msg_type: u8, seq: u16, body: &[u8]) -> Vec<u8> {
         body.len(),
         |w| w.bytes(body),
         buf.as_mut_view(),
+        0,
     )
     .unwrap();
     buf.to_vec()
@@ -659,6 +660,38 @@ fn buffer_full_writes_nothing() {
     assert_eq!(status.encode_into(2, &mut v), Err(ErrorCode::BufferFull));
     assert_eq!(v, before);
     assert_eq!(status.encode(1, &mut []), Err(ErrorCode::BufferFull));
+}
+
+/// A frame written over old bytes is the frame written into an empty buffer, whatever the
+/// old bytes (zeros, 0xFF, a longer or a shorter earlier content); too small a buffer is
+/// left empty.
+#[test]
+fn encode_replacing_ignores_what_the_buffer_held() {
+    let status = SrdcMessage::Status(example_status());
+    let ack = SrdcMessage::Ack(Ack::accepted(7, 1));
+    let fresh = enc(&status, 9);
+    for old_len in [0usize, 1, 40, fresh.len() - 1, fresh.len(), 200, 256] {
+        for fill in [0x00u8, 0xFF, 0x5A] {
+            let mut v: heapless::Vec<u8, 256> = heapless::Vec::new();
+            v.resize(old_len, fill).unwrap();
+            let n = status.encode_replacing(9, &mut v).unwrap();
+            assert_eq!(
+                (n, &v[..]),
+                (fresh.len(), &fresh[..]),
+                "{old_len} × {fill:#x}"
+            );
+            // An acknowledgement appended after it is as after a fresh status.
+            ack.encode_into(10, &mut v).unwrap();
+            assert_eq!(&v[fresh.len()..], &enc(&ack, 10)[..]);
+        }
+    }
+    let mut small: heapless::Vec<u8, 100> = heapless::Vec::new();
+    small.resize(100, 0xFF).unwrap();
+    assert_eq!(
+        status.encode_replacing(1, &mut small),
+        Err(ErrorCode::BufferFull)
+    );
+    assert!(small.is_empty());
 }
 
 #[test]
