@@ -154,13 +154,26 @@ fn fraction_q32(d: u32, de: u32) -> u32 {
 
 /// `start + (end − start) · f / 2³²`, rounded to nearest, within `[start, end]`.
 fn lerp(start: Metres, end: Metres, f_q32: u32) -> Metres {
-    let (a, b) = (i64::from(start.to_bits()), i64::from(end.to_bits()));
-    // |b − a| < 2³², f < 2³²: the product needs 65 bits, hence i128 (inlined umull/umlal).
+    let (a, b) = (start.to_bits(), end.to_bits());
+    let Some(span) = b.checked_sub(a) else {
+        // Ends more than 128 m apart (never for offsets within travel): 65-bit product.
+        return lerp_wide(a, b, f_q32);
+    };
+    // |span · f| < 2⁶³. The rounded quotient lies between 0 and `span` (f < 2³²), so
+    // `a + step` lies between `a` and `b`: the cast and the add are exact, and the clamp
+    // only states it. (32-bit arithmetic: ~12 instructions, against ~48 in i128.)
+    let step = ((i64::from(span) * i64::from(f_q32) + (1i64 << 31)) >> 32) as i32;
+    Metres::from_bits(a.wrapping_add(step).clamp(a.min(b), a.max(b)))
+}
+
+/// [`lerp`] for ends whose difference does not fit an `i32`.
+fn lerp_wide(a: i32, b: i32, f_q32: u32) -> Metres {
+    let (a, b) = (i64::from(a), i64::from(b));
     let step = (i128::from(b - a) * i128::from(f_q32) + (1i128 << 31)) >> 32;
-    let raw = i128::from(a).saturating_add(step);
-    let (lo, hi) = (a.min(b), a.max(b));
-    let clamped = raw.max(i128::from(lo)).min(i128::from(hi));
-    Metres::from_bits(i32::try_from(clamped).unwrap_or(start.to_bits()))
+    let clamped = i128::from(a)
+        .saturating_add(step)
+        .clamp(i128::from(a.min(b)), i128::from(a.max(b)));
+    Metres::from_bits(i32::try_from(clamped).unwrap_or(0))
 }
 
 /// Converts and checks one point against the previous node, appending it to `nodes` (which the
