@@ -225,8 +225,14 @@ impl Controller {
         if s.position_loop.scan_period_us != self.settings.position_loop.scan_period_us {
             return Err(ErrorCode::InvalidSetting(SettingsError::ScanPeriod));
         }
-        // `s` passed validation in the download's commit, which computed `dac`.
-        let d = Derived::derive(s, dac, self.period).map_err(ErrorCode::InvalidSetting)?;
+        // `s` passed validation in the download's commit, which computed `dac`. Used in
+        // place: `?` and `map_err` would move the ~250-byte result (measured: ~300
+        // instructions of byte-wise copies in the scan that applies a download).
+        let derived = Derived::derive(s, dac, self.period);
+        let d = match &derived {
+            Ok(d) => d,
+            Err(e) => return Err(ErrorCode::InvalidSetting(*e)),
+        };
         // The active table lies within the limits in force (a table commit checks its points
         // against them, and so does every settings commit): new limits that contain those
         // hold it too, without a look at its up to 91 points.
