@@ -5,7 +5,9 @@
 //! into gains takes about a dozen such quotients, and a profiled move one per jack that does
 //! not go the axis's whole way. Here a 64-by-32 quotient is two 16-bit digits of long
 //! division (Knuth's algorithm D, two `udiv`s and at most two corrections per digit) after one
-//! 32-bit division of the high word. Measured with `scripts/scan-profile.py` on the settings
+//! 32-bit division of the high word; a divisor below 2²⁴ takes four 8-bit digits instead,
+//! one `udiv` each and no correction (a profiled move's share of a jack, 2026-12-17: the
+//! worst scan −155 instructions). Measured with `scripts/scan-profile.py` on the settings
 //! apply scan of `worst_case`: its quotients took 1,570 instructions in compiler-builtins and
 //! 1,350 here (60-115 a quotient), a modest gain; most of what the change saved came from
 //! taking fewer quotients ([`super::ScanPeriod`], [`crate::settings::DacGains`]). The results
@@ -56,6 +58,9 @@ const fn div_two_words(u1: u32, u0: u32, v: u32) -> (u32, u32) {
     if u1 == 0 {
         return (udiv(u0, v), urem(u0, v));
     }
+    if v < 1 << 24 {
+        return div_small(u1, u0, v);
+    }
     // Normalise: the divisor's top bit set, so each digit's estimate from the divisor's top
     // half is at most two too large. s < 32 since v > u1 ≥ 1.
     let s = v.leading_zeros();
@@ -71,6 +76,23 @@ const fn div_two_words(u1: u32, u0: u32, v: u32) -> (u32, u32) {
     let (q1, un21) = digit(un32, un10 >> 16, v, vn1, vn0);
     let (q0, r) = digit(un21, un10 & 0xFFFF, v, vn1, vn0);
     ((q1 << 16) | q0, r >> s)
+}
+
+/// [`div_two_words`] for `u1 < v < 2²⁴` (a profiled move's distances, up to 0.5 m in
+/// `I8F24` bits): school long division in four 8-bit digits, one `udiv` each, with no
+/// correction (a partial remainder is below `v`, so shifted by 8 it fits 32 bits): ~30
+/// instructions instead of ~100.
+const fn div_small(u1: u32, u0: u32, v: u32) -> (u32, u32) {
+    let (mut q, mut r) = (0u32, u1);
+    let mut shift = 32;
+    while shift > 0 {
+        shift -= 8;
+        let n = (r << 8) | ((u0 >> shift) & 0xFF);
+        let d = udiv(n, v);
+        r = n.wrapping_sub(d.wrapping_mul(v));
+        q = (q << 8) | d;
+    }
+    (q, r)
 }
 
 /// `n / d` on the hardware divider, for a `d` the caller knows is not zero (0 otherwise: a
@@ -170,6 +192,14 @@ mod tests {
         #[test]
         fn prop_div_rem_u64_u32_near_powers_of_two(n in any::<u64>(), k in 0u32..32, j in 0u32..4) {
             let d = (1u32 << k).wrapping_add(j).wrapping_sub(2).max(1);
+            let want = (n / u64::from(d), (n % u64::from(d)) as u32);
+            prop_assert_eq!(div_rem_u64_u32(n, d), Some(want));
+        }
+
+        /// Divisors below 2²⁴ (the 8-bit digits' path), down to 1.
+        #[test]
+        fn prop_div_rem_u64_u32_small_divisors(n in any::<u64>(), k in 0u32..24, d in any::<u32>()) {
+            let d = (d >> (8 + k)).max(1);
             let want = (n / u64::from(d), (n % u64::from(d)) as u32);
             prop_assert_eq!(div_rem_u64_u32(n, d), Some(want));
         }
