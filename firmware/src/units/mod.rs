@@ -117,13 +117,11 @@ macro_rules! quantity {
                 self.0.to_num()
             }
 
-            /// The absolute value, saturating (`|MIN|` is `MAX`): `(x ^ m) − m` with `m` the
-            /// sign mask, then `MIN` (the one value it leaves negative) to `MAX`.
+            /// The absolute value, saturating (`|MIN|` is `MAX`): a negative `x` becomes
+            /// `0 − x` saturated (a conditional `qsub` on the M4).
             pub const fn abs(self) -> Self {
                 let x = self.0.to_bits();
-                let m = x >> 31;
-                let a = (x ^ m).wrapping_sub(m);
-                Self::from_bits(if a < 0 { i32::MAX } else { a })
+                Self::from_bits(if x < 0 { 0i32.saturating_sub(x) } else { x })
             }
 
             /// `self − rhs`, or `None` if it does not fit.
