@@ -94,12 +94,22 @@ update=0
 # jogs; a scan's largest shares are the status frame (~2,100: the CRC and the COBS of its 116
 # bytes, the fields), the jacks' inputs (~1,750 with the resolver cross-check) and the
 # references when they step (~1,000). A settings commit's two scans: ~7,200 and 8,350-8,830.
+# Issue 14 item 8, a fourth part (true counts): the table's segment guessed from the last scan
+# (OffsetTable::offsets_near) and its blend in 32-bit arithmetic, the status frame written
+# over last scan's transmit bytes (no zeros copied in), the settings apply's derived constants
+# used in place (no byte-wise moves of the result), 8-bit-digit long division for divisors
+# below 2^24 (a profiled move's shares), a qsub abs. Step max 9,207 -> 8,711, mean 7,264 ->
+# 6,992; stacks of a scan and of the step -320 B (1,800 -> 1,480, 1,788 -> 1,468: the apply's
+# moves are gone); flash +216 B (PIL 52,560, STM32F4 48,760: the status's own encode path).
+# The step maximum target is lowered to 9,216 (9 Ki). <= 8,000 stays open: 241 of the 1,441
+# scans are over it (startup_track 115 of 400), tracking scans that take an elevation sample
+# (~8,090: its frame, CRC and rate, ~500) and a profiled move's first scans (up to 8,711).
 declare -A target=(
     [flash_bytes]=53248
     [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=9728
+    [instructions_per_scan_max]=9216
     [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )
