@@ -759,6 +759,27 @@ mod tests {
         assert!(size <= 2 * (TABLE_MAX_POINTS * 12 + 32) + 64, "{size}");
     }
 
+    /// At a node's own elevation (where `offsets_near`'s guess check must see that the node
+    /// is at or below, and so in the next segment), on both sides of it, and at the ends,
+    /// every guess gives `offsets_at`'s offsets and segment.
+    #[test]
+    fn offsets_near_at_and_beside_every_node() {
+        let t = OffsetTable::new(&focus_curve(), &LIMITS).unwrap();
+        let n = t.len();
+        for (el, _) in t.points().collect::<Vec<_>>() {
+            for e in [el - Degrees::DELTA, el, el + Degrees::DELTA] {
+                if e < Degrees::ZERO || e > ELEVATION_MAX {
+                    continue;
+                }
+                let want = t.offsets_at(e).unwrap();
+                for guess in 0..=n + 2 {
+                    let (o, segment) = t.offsets_near(e, guess).unwrap();
+                    assert_eq!((o, segment), (want, t.nodes_below(e)), "{e} guess {guess}");
+                }
+            }
+        }
+    }
+
     proptest! {
         /// A guessed segment, right or wrong, changes nothing but the cost.
         #[test]
