@@ -10,6 +10,9 @@ use crate::interlocks::Interlocks;
 pub const TYPE_STATUS: u8 = 0x80;
 /// Type byte of [`SrdcMessage::Ack`].
 pub const TYPE_ACK: u8 = 0x81;
+/// Bytes of a status body (PROTOCOL.md's status table; `write_body` checks its room for
+/// them once).
+pub const STATUS_BODY: usize = 113;
 
 bitflags::bitflags! {
     /// Bits of [`Status::flags`]. Bits not named here are reserved and sent as 0.
@@ -228,7 +231,7 @@ impl Message for SrdcMessage {
     fn max_body(&self) -> usize {
         match self {
             // The fields of `write_body`, PROTOCOL.md's status table.
-            SrdcMessage::Status(_) => 113,
+            SrdcMessage::Status(_) => STATUS_BODY,
             // acked seq u16, acked type u8, result u8.
             SrdcMessage::Ack(_) => 4,
         }
@@ -237,6 +240,9 @@ impl Message for SrdcMessage {
     fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode> {
         match self {
             SrdcMessage::Status(s) => {
+                if !w.room_for(STATUS_BODY) {
+                    return Err(ErrorCode::BufferFull);
+                }
                 w.u8(s.mode as u8)?;
                 w.u16(s.flags.bits())?;
                 w.u32(s.active_interlocks.bits())?;

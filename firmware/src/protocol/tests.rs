@@ -662,6 +662,14 @@ fn buffer_full_writes_nothing() {
     assert_eq!(status.encode(1, &mut []), Err(ErrorCode::BufferFull));
 }
 
+/// The status body is exactly `STATUS_BODY` bytes (the room its frame opens and checks
+/// once): the frame is that, the header and CRC, one COBS code byte and two delimiters.
+#[test]
+fn status_body_is_status_body_bytes() {
+    let f = enc(&SrdcMessage::Status(example_status()), 1);
+    assert_eq!(f.len(), super::srdc::STATUS_BODY + frame::OVERHEAD + 1 + 2);
+}
+
 /// A frame written over old bytes is the frame written into an empty buffer, whatever the
 /// old bytes (zeros, 0xFF, a longer or a shorter earlier content); too small a buffer is
 /// left empty.
