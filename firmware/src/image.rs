@@ -134,6 +134,11 @@ impl Drives {
     pub const JACKS: Self = Self::from_bits_retain((1 << JACKS) - 1);
     /// The anti-backlash pair of the rotation axis.
     pub const ROTATION: Self = Self::ROTATION_A.union(Self::ROTATION_B);
+
+    /// The drive of one jack (its DAC channel's bit).
+    pub const fn jack(jack: Jack) -> Self {
+        Self::from_bits_retain(1 << jack.index())
+    }
 }
 
 /// The linear jacks, in channel order.

@@ -54,15 +54,17 @@ impl Controller {
         let resolver_words = input.adc_raw.get(ADC_RESOLVER).unwrap_or(&[]);
         // The drives enabled over the interval since the last sample: last scan's outputs.
         let enabled = self.out.enables;
-        for ((((j, &raw), &lim), &jack), drive) in self
+        // (Not `Drives::JACKS.iter()`: bitflags' iterator searches its named flags, ~20
+        // instructions a jack.)
+        for (((j, &raw), &lim), &jack) in self
             .jacks
             .iter_mut()
             .zip(input.adc_raw.iter())
             .zip(input.limits.iter())
             .zip(Jack::ALL.iter())
-            .zip(Drives::JACKS.iter())
         {
             let axis = Axes::jack(jack);
+            let drive = Drives::jack(jack);
             let limits = travel.for_jack(jack);
             let was_valid = j.valid;
             j.prev_measured_m = j.measured_m;
