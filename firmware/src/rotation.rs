@@ -63,7 +63,8 @@
 //!
 //! Formats ([`crate::units`]): angles `I16F16` deg (15.3 µdeg), speeds `I16F16` deg/s, the
 //! braking curve in deg²/s²; `v·T` uses the Q32 scan period (no division in the scan); the
-//! square root is `fixed`'s exact integer square root.
+//! square root is `fixed`'s exact integer square root, taken only where the step's bounds do
+//! not decide the speed (`Reach`: the scans that land a move).
 
 use crate::position_loop::Inhibit;
 use crate::settings::{DacGains, RotationSettings};
@@ -71,6 +72,69 @@ use crate::units::{
     wire::saturate_dac, CountsPerDegreePerSecond, Degrees, DegreesPerSecond,
     DegreesPerSecondSquared, DegreesSquaredPerSecondSquared, Ratio, ScanPeriod, SecondsPerDegree,
 };
+
+/// The braking curve's speed at a distance `|d|` from the target,
+/// `clamp(⌊√(|d|·2a + (aT/2)²)⌋ − aT/2, 0, v_max)` (the `I16F16` root of `fixed`, truncated),
+/// with its bounds testable without the root: in bits, `⌊√N⌋ ≥ y ⟺ N ≥ y²` (`N` the radicand's
+/// bits × 2¹⁶). The root costs ~95 instructions and a moving rotation needs it only in the
+/// scans that land it; the tests compare every answer with the root's.
+struct Reach {
+    /// The radicand in bits × 2¹⁶ (0 for a negative one: its root counts as 0).
+    n: u64,
+    radicand: DegreesSquaredPerSecondSquared,
+    half_at: DegreesPerSecond,
+    limit: DegreesPerSecond,
+}
+
+impl Reach {
+    fn new(g: &RotationGains, distance: Degrees) -> Self {
+        let radicand = distance * g.two_a + g.half_at_sq;
+        Self {
+            n: u64::try_from(radicand.to_bits()).unwrap_or(0) << 16,
+            radicand,
+            half_at: g.half_at,
+            limit: g.s.speed_limit_deg_per_s,
+        }
+    }
+
+    /// The speed itself (takes the root).
+    fn speed(&self) -> DegreesPerSecond {
+        (self.speed_root() - self.half_at)
+            .max(DegreesPerSecond::ZERO)
+            .min(self.limit)
+    }
+
+    /// `⌊√N⌋ − aT/2 ≥ y` (bits), the speed before its clamp. Exact for `aT/2 ≥ 0` (the
+    /// difference cannot saturate), which every valid setting gives; else the root decides.
+    fn unclamped_at_least(&self, y: i64) -> bool {
+        let h = i64::from(self.half_at.to_bits());
+        if h < 0 {
+            return i64::from((self.speed_root() - self.half_at).to_bits()) >= y;
+        }
+        // ⌊√N⌋ ≥ root: always for root ≤ 0; never when root² is beyond N (< 2⁴⁷).
+        match u64::try_from(y.saturating_add(h)) {
+            Err(_) | Ok(0) => true,
+            Ok(r) => r.checked_mul(r).is_some_and(|sq| self.n >= sq),
+        }
+    }
+
+    fn speed_root(&self) -> DegreesPerSecond {
+        self.radicand
+            .checked_sqrt()
+            .unwrap_or(DegreesPerSecond::ZERO)
+    }
+
+    /// `speed() ≥ y` (bits): `min(max(x, 0), v_max) ≥ y` for `x` the unclamped speed.
+    fn at_least(&self, y: i64) -> bool {
+        i64::from(self.limit.to_bits()) >= y && (y <= 0 || self.unclamped_at_least(y))
+    }
+
+    /// `speed() ≤ y` (bits).
+    fn at_most(&self, y: i64) -> bool {
+        i64::from(self.limit.to_bits()) <= y
+            || (y >= 0 && !self.unclamped_at_least(y.saturating_add(1)))
+    }
+}
 
 /// Scans of a stop summed scan by scan in [`Rotation::stop`] (200 at the 4 deg/s and
 /// 1 deg/s² of Table 1); a longer one is finished in closed form.
@@ -257,21 +321,34 @@ impl Rotation {
     ) -> RotationOutput {
         let s = &g.s;
         let d = self.target_deg - self.profile_deg;
-        // At rest on target (most scans) the square root is skipped: it would give zero.
-        let reach = if d == Degrees::ZERO {
-            DegreesPerSecond::ZERO
+        // The speed wanted is the braking curve's reach towards the target, signed, within
+        // one acceleration step of the profile speed.
+        let (lo, hi) = (
+            self.profile_speed - g.accel_step,
+            self.profile_speed + g.accel_step,
+        );
+        let v = if d == Degrees::ZERO {
+            DegreesPerSecond::ZERO.max(lo).min(hi)
         } else {
-            ((d.abs() * g.two_a + g.half_at_sq)
-                .checked_sqrt()
-                .unwrap_or(DegreesPerSecond::ZERO)
-                - g.half_at)
-                .max(DegreesPerSecond::ZERO)
-                .min(s.speed_limit_deg_per_s)
+            let reach = Reach::new(g, d.abs());
+            let (lo_b, hi_b) = (i64::from(lo.to_bits()), i64::from(hi.to_bits()));
+            // Where the step's bounds decide, the root is not taken (a move's every scan
+            // but those that land it).
+            let (past_hi, below_lo) = if d > Degrees::ZERO {
+                (reach.at_least(hi_b), reach.at_most(lo_b))
+            } else {
+                (reach.at_most(-hi_b), reach.at_least(-lo_b))
+            };
+            if past_hi {
+                hi
+            } else if below_lo {
+                lo.min(hi)
+            } else {
+                let r = reach.speed();
+                let wanted = if d < Degrees::ZERO { -r } else { r };
+                wanted.max(lo).min(hi)
+            }
         };
-        let wanted = if d < Degrees::ZERO { -reach } else { reach };
-        let v = wanted
-            .max(self.profile_speed - g.accel_step)
-            .min(self.profile_speed + g.accel_step);
         self.profile_deg = self.profile_deg + g.period.turn(v);
         self.profile_speed = v;
         // Land exactly: the quantised last step of a move leaves a residue below one
@@ -356,6 +433,73 @@ mod tests {
 
     fn deg(v: f64) -> Degrees {
         Degrees::from_f64(v)
+    }
+
+    /// The speed wanted, as the step took it before [`Reach`]: always by the root.
+    fn wanted_by_root(g: &RotationGains, d: Degrees, ps: DegreesPerSecond) -> DegreesPerSecond {
+        let reach = if d == Degrees::ZERO {
+            DegreesPerSecond::ZERO
+        } else {
+            ((d.abs() * g.two_a + g.half_at_sq)
+                .checked_sqrt()
+                .unwrap_or(DegreesPerSecond::ZERO)
+                - g.half_at)
+                .max(DegreesPerSecond::ZERO)
+                .min(g.s.speed_limit_deg_per_s)
+        };
+        let wanted = if d < Degrees::ZERO { -reach } else { reach };
+        wanted.max(ps - g.accel_step).min(ps + g.accel_step)
+    }
+
+    proptest::proptest! {
+        /// The bounds without the root answer as the root does, for any radicand, `aT/2`
+        /// (negative too: the root then decides), limit and bound.
+        #[test]
+        fn reach_bounds_are_the_roots(
+            radicand in proptest::prelude::any::<i32>(),
+            half_at in -5000i32..70_000,
+            limit in -1000i32..i32::MAX,
+            y in proptest::prelude::any::<i32>(),
+            near in -3i64..=3,
+        ) {
+            let reach = Reach {
+                n: u64::try_from(radicand).unwrap_or(0) << 16,
+                radicand: DegreesSquaredPerSecondSquared::from_bits(radicand),
+                half_at: DegreesPerSecond::from_bits(half_at),
+                limit: DegreesPerSecond::from_bits(limit),
+            };
+            let speed = i64::from(reach.speed().to_bits());
+            // y anywhere, and y next to the speed itself (where a bound flips).
+            for y in [i64::from(y), speed + near] {
+                proptest::prop_assert_eq!(reach.at_least(y), speed >= y, "≥ {}", y);
+                proptest::prop_assert_eq!(reach.at_most(y), speed <= y, "≤ {}", y);
+            }
+        }
+
+        /// A step takes the speed the root gives, over moves of every length and direction,
+        /// at every profile speed, with the default gains.
+        #[test]
+        fn step_speed_is_the_roots(
+            target in -12_000_000i32..12_000_000,
+            profile in -12_000_000i32..12_000_000,
+            near in -2000i32..2000,
+            speed in -300_000i32..300_000,
+        ) {
+            let g = gains();
+            // Far moves and the last few steps of one.
+            for t in [target, profile.saturating_add(near)] {
+                let mut r = Rotation {
+                    target_deg: Degrees::from_bits(t),
+                    profile_deg: Degrees::from_bits(profile),
+                    profile_speed: DegreesPerSecond::from_bits(speed),
+                    speed_cmd: DegreesPerSecond::ZERO,
+                    feed: 0,
+                };
+                let want = wanted_by_root(&g, r.target_deg - r.profile_deg, r.profile_speed);
+                r.step(&g, r.profile_deg, Inhibit::default());
+                proptest::prop_assert_eq!(r.profile_speed, want);
+            }
+        }
     }
 
     #[test]
