@@ -5,6 +5,8 @@
 //! deterministically. The mean is the exact mean of the last complete block of
 //! [`MEAN_BLOCK`] scans (1.28 s at 20 ms): a sum and a shift, no division in the scan.
 
+use crate::units::divide::div_rem_u64_u32;
+
 /// Scans per block of the mean (a power of two).
 pub const MEAN_BLOCK: u32 = 64;
 const MEAN_SHIFT: u32 = MEAN_BLOCK.trailing_zeros();
@@ -49,7 +51,8 @@ impl CycleStats {
             self.block_count = 0;
         } else if self.scans < MEAN_BLOCK {
             // Before the first full block: the mean so far (start-up only).
-            let mean = self.block_sum_us.checked_div(u64::from(self.block_count));
+            // On the 32-bit divider (a `u64 / u64` links the 64-bit software division).
+            let mean = div_rem_u64_u32(self.block_sum_us, self.block_count).map(|(q, _)| q);
             self.mean_us = mean.and_then(|m| u32::try_from(m).ok()).unwrap_or(u32::MAX);
         }
         let over = exec_us > period_us;

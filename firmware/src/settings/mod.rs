@@ -320,11 +320,10 @@ impl DacScaling {
             return None;
         }
         let num = num.checked_add(den / 2)?;
-        // On the 32-bit divider when the divisor fits it (the defaults: 3.6e7).
-        let q = match u32::try_from(den) {
-            Ok(den) => div_rem_u64_u32(num, den)?.0,
-            Err(_) => num / den,
-        };
+        // ⌊⌊n/a⌋/b⌋ = ⌊n/(a·b)⌋: two quotients on the 32-bit divider, exact for any divisor
+        // (a `u64 / u64` would link compiler-builtins' 64-bit division, ~900 B of flash).
+        let (by_rpm, _) = div_rem_u64_u32(num, self.resolver_rpm)?;
+        let (q, _) = div_rem_u64_u32(by_rpm, self.dac_full_scale_mv)?;
         u32::try_from(q)
             .ok()
             .filter(|&q| q > 0)
@@ -1021,6 +1020,49 @@ mod tests {
             assert_eq!(dac.counts_per_deg_per_s(g), wide, "{dac:?} gear {g}");
         }
         assert!(d.counts_per_deg_per_s(4000).is_some());
+    }
+
+    /// The jack's DAC gain is the exact rounded quotient in `u128`, for divisors of both
+    /// words (`resolver_rpm · dac_mV` beyond 2³², where the two-step quotient is taken).
+    #[test]
+    fn test_counts_per_m_per_s_is_exact_for_any_factors() {
+        let d = Settings::default().dac;
+        let vals = [
+            0u32,
+            1,
+            2,
+            3600,
+            8000,
+            65_535,
+            65_536,
+            1 << 20,
+            71_582_789,
+            u32::MAX,
+        ];
+        for rpm in vals {
+            for dmv in vals {
+                for mv in [1u32, 8000, u32::MAX] {
+                    let dac = DacScaling {
+                        resolver_rpm: rpm,
+                        dac_full_scale_mv: dmv,
+                        resolver_mv: mv,
+                        ..d
+                    };
+                    let num = u128::from(dac.gear_ratio)
+                        * u128::from(dac.jackscrew_rev_per_m)
+                        * 60
+                        * u128::from(mv)
+                        * 32768;
+                    let den = u128::from(rpm) * u128::from(dmv);
+                    let want = (den != 0 && num + den / 2 <= u128::from(u64::MAX))
+                        .then(|| (num + den / 2) / den)
+                        .and_then(|q| u32::try_from(q).ok())
+                        .filter(|&q| q > 0)
+                        .map(CountsPerMetrePerSecond::new);
+                    assert_eq!(dac.counts_per_m_per_s(), want, "{dac:?}");
+                }
+            }
+        }
     }
 
     #[test]
