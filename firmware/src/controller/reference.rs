@@ -39,49 +39,44 @@
 
 use super::{Controller, JackState};
 use crate::brake::BrakeTiming;
-use crate::image::{X_JACKS, Y_JACKS, Z_JACKS};
+use crate::image::{JACKS, X_JACKS, Y_JACKS, Z_JACKS};
 use crate::position_loop::LoopGains;
 use crate::units::{Metres, MetresPerSecond, MetresPerSecondSquared, Ratio, ScanPeriod};
+
+// `advance_references` splits the jacks as 1 + 2 + 3: the axes' channel ranges.
+const _: () = assert!(
+    X_JACKS.start == 0
+        && X_JACKS.end == Y_JACKS.start
+        && Y_JACKS.end - Y_JACKS.start == 2
+        && Y_JACKS.end == Z_JACKS.start
+        && Z_JACKS.end == JACKS
+        && JACKS - Z_JACKS.start == 3
+);
 
 impl Controller {
     /// Step 5b: every axis's reference one scan nearer its targets (see the module docs).
     pub(super) fn advance_references(&mut self) {
-        let g = self.gains;
-        let accel = self.settings.position_loop.accel_limit_m_per_s2;
+        let profile = AxisProfile {
+            gains: &self.gains,
+            accel: self.settings.position_loop.accel_limit_m_per_s2,
+            period: self.period,
+            gain: self.settings.feed_forward.gain,
+            brakes: &self.brake_timing,
+        };
+        // The axes as arrays (x; y1, y2; z1, z2, z3): the loops of `axis`, run every scan,
+        // have a fixed length the compiler unrolls (over slices: ~200 more instructions in
+        // the mean scan, measured). The profiled step, `advance`, stays one copy over a
+        // slice: three unrolled copies cost 1.6 KB more flash for ~15 instructions.
+        let [vx, vy, vz] = &mut self.axis_speeds_m_per_s;
         let mut stepped = false;
-        for (axis, speed) in [X_JACKS, Y_JACKS, Z_JACKS]
-            .into_iter()
-            .zip(self.axis_speeds_m_per_s.iter_mut())
-        {
-            let Some(jacks) = self.jacks.get_mut(axis) else {
-                continue;
-            };
-            let mut distance = Metres::ZERO;
-            for j in jacks.iter_mut() {
-                j.loop_feed_forward_m_per_s = j.feed_forward_m_per_s;
-                distance = distance.max((j.target_m - j.reference_m).abs());
-            }
-            // So near that the P loop alone neither saturates (`Kp·D ≤ v_max`: the jacks of
-            // the axis then close their errors in proportion) nor asks more than it can stop
-            // from within `D`: taken, at the speed it took (a tracking target, scan by scan).
-            let p_demand = distance * g.kp_per_s;
-            if p_demand <= g.speed_limit_m_per_s && p_demand.stops_within(accel, distance) {
-                for j in jacks.iter_mut() {
-                    j.reference_m = j.target_m;
-                    j.reference_step_m = Metres::ZERO;
+        if let Some((x, rest)) = self.jacks.split_first_chunk_mut::<1>() {
+            stepped |= profile.axis(x, vx);
+            if let Some((y, rest)) = rest.split_first_chunk_mut::<2>() {
+                stepped |= profile.axis(y, vy);
+                if let Some(z) = rest.first_chunk_mut::<3>() {
+                    stepped |= profile.axis(z, vz);
                 }
-                *speed = (distance * g.scans_per_s).min(g.speed_limit_m_per_s);
-                continue;
             }
-            stepped = true;
-            let profile = AxisProfile {
-                gains: &g,
-                accel,
-                period: self.period,
-                gain: self.settings.feed_forward.gain,
-                brakes: &self.brake_timing,
-            };
-            profile.advance(jacks, speed, distance);
         }
         self.references_stepped = stepped;
     }
@@ -110,6 +105,35 @@ struct AxisProfile<'a> {
 }
 
 impl AxisProfile<'_> {
+    /// One scan of one axis (see the module docs); true when its reference steps (a
+    /// profiled move), false when its targets are taken at once.
+    fn axis<const N: usize>(
+        &self,
+        jacks: &mut [JackState; N],
+        speed: &mut MetresPerSecond,
+    ) -> bool {
+        let g = self.gains;
+        let mut distance = Metres::ZERO;
+        for j in jacks.iter_mut() {
+            j.loop_feed_forward_m_per_s = j.feed_forward_m_per_s;
+            distance = distance.max((j.target_m - j.reference_m).abs());
+        }
+        // So near that the P loop alone neither saturates (`Kp·D ≤ v_max`: the jacks of
+        // the axis then close their errors in proportion) nor asks more than it can stop
+        // from within `D`: taken, at the speed it took (a tracking target, scan by scan).
+        let p_demand = distance * g.kp_per_s;
+        if p_demand <= g.speed_limit_m_per_s && p_demand.stops_within(self.accel, distance) {
+            for j in jacks.iter_mut() {
+                j.reference_m = j.target_m;
+                j.reference_step_m = Metres::ZERO;
+            }
+            *speed = (distance * g.scans_per_s).min(g.speed_limit_m_per_s);
+            return false;
+        }
+        self.advance(jacks, speed, distance);
+        true
+    }
+
     /// One scan of a move `distance` (beyond the P loop's own range) long: the axis's speed,
     /// and every jack's step and feed-forward (see the module docs).
     fn advance(&self, jacks: &mut [JackState], speed: &mut MetresPerSecond, distance: Metres) {
