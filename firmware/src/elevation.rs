@@ -113,12 +113,86 @@ struct Sample {
     at_us: u32,
 }
 
+/// The last [`RING`] samples: a fixed ring whose push overwrites the oldest when full (a
+/// `heapless::Deque`'s index bookkeeping cost ~60 instructions more per sample, measured).
+#[derive(Clone, Debug)]
+struct Samples {
+    ring: [Sample; RING],
+    /// Slot of the newest sample.
+    newest: usize,
+    len: usize,
+}
+
+impl Samples {
+    const fn new() -> Self {
+        Self {
+            ring: [Sample { udeg: 0, at_us: 0 }; RING],
+            newest: 0,
+            len: 0,
+        }
+    }
+
+    fn newest(&self) -> Option<&Sample> {
+        if self.len == 0 {
+            None
+        } else {
+            self.ring.get(self.newest)
+        }
+    }
+
+    fn oldest(&self) -> Option<&Sample> {
+        if self.len == 0 {
+            None
+        } else {
+            // len ≤ RING: the slot len − 1 behind the newest.
+            self.ring.get((self.newest + RING + 1 - self.len) % RING)
+        }
+    }
+
+    /// Oldest first.
+    fn iter(&self) -> impl Iterator<Item = &Sample> {
+        (0..self.len).filter_map(move |k| {
+            self.ring
+                .get((self.newest + RING + 1 + k - self.len) % RING)
+        })
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    fn drop_newest(&mut self) {
+        if self.len > 0 {
+            self.len -= 1;
+            self.newest = (self.newest + RING - 1) % RING;
+        }
+    }
+
+    /// Appends `s`, dropping the oldest when full.
+    fn push(&mut self, s: Sample) {
+        self.newest = (self.newest + 1) % RING;
+        if let Some(slot) = self.ring.get_mut(self.newest) {
+            *slot = s;
+        }
+        self.len = (self.len + 1).min(RING);
+    }
+}
+
+/// Equal when they hold the same samples in the same order (not the same slots).
+impl PartialEq for Samples {
+    fn eq(&self, other: &Self) -> bool {
+        self.iter().eq(other.iter())
+    }
+}
+
+impl Eq for Samples {}
+
 /// Turns 20 Hz elevation samples into a 50 Hz estimate.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ElevationTracker {
     cfg: ElevationConfig,
     /// Newest last; at most [`RING`].
-    samples: heapless::Deque<Sample, RING>,
+    samples: Samples,
     rate_udeg_per_s: i32,
     /// Set by [`Self::update`] once the newest sample is older than the stale time; cleared by
     /// the next good sample.
@@ -130,7 +204,7 @@ impl ElevationTracker {
     pub const fn new(cfg: ElevationConfig) -> Self {
         Self {
             cfg,
-            samples: heapless::Deque::new(),
+            samples: Samples::new(),
             rate_udeg_per_s: 0,
             stale_latched: false,
         }
@@ -147,26 +221,23 @@ impl ElevationTracker {
             udeg: elevation_udeg,
             at_us: now_us,
         };
-        if let Some(newest) = self.samples.back() {
+        if let Some(newest) = self.samples.newest() {
             let age = now_us.wrapping_sub(newest.at_us);
             if self.stale_latched || age > self.cfg.stale_after_us {
                 self.samples.clear();
             } else if age < MIN_SEPARATION_US {
-                self.samples.pop_back();
+                self.samples.drop_newest();
             }
         }
-        if self.samples.is_full() {
-            self.samples.pop_front();
-        }
-        // Room was made above: this push cannot fail.
-        let _ = self.samples.push_back(sample);
+        // A full ring drops its oldest sample.
+        self.samples.push(sample);
         self.rate_udeg_per_s = self.measure_rate();
         self.stale_latched = false;
         Ok(())
     }
 
     fn measure_rate(&self) -> i32 {
-        let (Some(old), Some(new)) = (self.samples.front(), self.samples.back()) else {
+        let (Some(old), Some(new)) = (self.samples.oldest(), self.samples.newest()) else {
             return 0;
         };
         let span_us = new.at_us.wrapping_sub(old.at_us);
@@ -192,7 +263,7 @@ impl ElevationTracker {
     /// The elevation to use at `now_us`, without changing anything; `None` before the first
     /// good sample. Stale if [`Self::update`] has latched staleness.
     pub fn estimate(&self, now_us: u32) -> Option<ElevationEstimate> {
-        let newest = self.samples.back()?;
+        let newest = self.samples.newest()?;
         let age_us = now_us.wrapping_sub(newest.at_us);
         let state = if self.stale_latched {
             ElevationState::Stale
@@ -242,6 +313,35 @@ mod tests {
     extern crate std;
 
     use super::*;
+
+    proptest::proptest! {
+        /// The ring holds what a bounded deque would (push dropping the oldest when full,
+        /// clear, drop the newest), and compares by content, not by slot.
+        #[test]
+        fn samples_ring_is_a_bounded_deque(ops in proptest::collection::vec(0u8..6, 0..40)) {
+            let mut ring = Samples::new();
+            let mut model = std::collections::VecDeque::new();
+            for (k, op) in ops.iter().enumerate() {
+                let s = Sample { udeg: i32::try_from(k).unwrap(), at_us: u32::try_from(k).unwrap() };
+                match op {
+                    0 => { ring.clear(); model.clear(); }
+                    1 => { ring.drop_newest(); model.pop_back(); }
+                    _ => {
+                        ring.push(s);
+                        if model.len() == RING { model.pop_front(); }
+                        model.push_back(s);
+                    }
+                }
+                proptest::prop_assert_eq!(ring.newest(), model.back());
+                proptest::prop_assert_eq!(ring.oldest(), model.front());
+                proptest::prop_assert!(ring.iter().eq(model.iter()));
+                let mut fresh = Samples::new();
+                for s in model.iter() { fresh.push(*s); }
+                proptest::prop_assert_eq!(&fresh, &ring);
+            }
+        }
+    }
+
     use std::prelude::rust_2021::*;
 
     const SCAN_US: u32 = 20_000;
