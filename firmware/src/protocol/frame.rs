@@ -32,9 +32,6 @@ pub const MAX_FRAME: usize = MAX_PAYLOAD + COBS_OVERHEAD + 2;
 /// byte-wise table of [`super::wire`] (same CRC, checked against this one in the tests).
 pub static FRAME_CRC: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);
 
-/// Zeros to open a frame's room at the end of a transmit buffer (one copy per frame).
-static ROOM: [u8; MAX_FRAME] = [0; MAX_FRAME];
-
 /// Writes one frame (header, body from `write_body`, at most `max_body` bytes, CRC) into
 /// `out` at `start` (`out.len()` appends; a smaller `start` writes over the bytes there and
 /// drops those after the frame), built in its place (see [`Writer`]). The frame's room is
@@ -53,13 +50,8 @@ pub(crate) fn encode_frame(
     let room = MAX_FRAME
         .min(max_body.saturating_add(OVERHEAD + COBS_OVERHEAD + 2))
         .min(out.capacity().saturating_sub(start));
-    let room_end = start.saturating_add(room);
-    if out.len() >= room_end {
-        out.truncate(room_end);
-    } else {
-        let missing = room_end.saturating_sub(out.len());
-        let _ = out.extend_from_slice(ROOM.get(..missing).unwrap_or(&[]));
-    }
+    // Within capacity (`room` is bounded by it): cannot fail.
+    let _ = out.resize(start.saturating_add(room), 0);
     let len = match out.get_mut(start..) {
         Some(buf) => {
             let mut w = Writer::begin(buf);

@@ -89,7 +89,7 @@ pub trait Message: Sized {
     fn write_body(&self, w: &mut Writer<'_>) -> Result<(), ErrorCode>;
 
     /// The most body bytes this message writes: the room a frame opens for it in a transmit
-    /// buffer (zeros copied in where the buffer had no bytes, [`frame`]); a short message
+    /// buffer (zeros written where the buffer had no bytes, [`frame`]); a short message
     /// opens a short room.
     fn max_body(&self) -> usize {
         MAX_BODY
@@ -127,7 +127,7 @@ pub trait Message: Sized {
 
     /// Replaces the whole of `out` by one frame (what [`Self::encode_into`] gives in an
     /// emptied `out`, byte for byte), built over the bytes already there: a transmit buffer
-    /// that held last scan's frames needs no zeros copied in first (~120 instructions for
+    /// that held last scan's frames needs no zeros written first (~120 instructions for
     /// the status). Returns its length; on [`ErrorCode::BufferFull`] `out` is left empty.
     fn encode_replacing<const N: usize>(
         &self,
