@@ -101,15 +101,24 @@ update=0
 # below 2^24 (a profiled move's shares), a qsub abs. Step max 9,207 -> 8,711, mean 7,264 ->
 # 6,992; stacks of a scan and of the step -320 B (1,800 -> 1,480, 1,788 -> 1,468: the apply's
 # moves are gone); flash +216 B (PIL 52,560, STM32F4 48,760: the status's own encode path).
-# The step maximum target is lowered to 9,216 (9 Ki). <= 8,000 stays open: 241 of the 1,441
-# scans are over it (startup_track 115 of 400), tracking scans that take an elevation sample
-# (~8,090: its frame, CRC and rate, ~500) and a profiled move's first scans (up to 8,711).
+# Then, the same session: the status body's room checked once (no bounds check per field),
+# the limit-switch checks out of line with the no-switch case first, a jack's drive bit from
+# its index (not bitflags' iterator), the rotation's braking-curve root taken only where the
+# step's bounds do not decide (exact: floor(sqrt N) >= y iff N >= y^2), the axes' jacks as
+# arrays (the per-scan loops unroll), the elevation samples in a fixed ring, the frame room
+# by Vec::resize, and no u64 / u64 left (compiler-builtins' 64-bit division unlinked, -912 B).
+# Step max 8,711 -> 8,100, mean 6,992 -> 6,391; flash 52,560 -> 52,372 B (PIL), 48,760 ->
+# 48,536 B (STM32F4); static RAM +112 B (main's frame 9,264 -> 9,376 B, PIL; no state was
+# added, so LTO's temporaries again, cause not found), stacks of a scan and a step +48 B.
+# The step maximum target is lowered to 8,704 (8.5 Ki). <= 8,000 is nearly met: 9 of the
+# 1,441 scans are over it, by at most 100 (the first scans of profiled moves in startup_track
+# and fault_ack, and fault_ack's burst of refused frames that also takes an elevation sample).
 declare -A target=(
     [flash_bytes]=53248
     [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=9216
+    [instructions_per_scan_max]=8704
     [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )
