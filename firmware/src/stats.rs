@@ -117,4 +117,15 @@ mod tests {
         }
         assert_eq!(s.mean_us(), (25_000 + 63 * 100) / 64);
     }
+
+    /// A scan that takes its whole period is no overrun; one microsecond more is
+    /// (`cargo mutants` found the boundary untested).
+    #[test]
+    fn test_overrun_is_strictly_beyond_the_period() {
+        let mut s = CycleStats::default();
+        assert!(!s.record(20_000, 20_000));
+        assert_eq!(s.overruns(), 0);
+        assert!(s.record(20_001, 20_000));
+        assert_eq!(s.overruns(), 1);
+    }
 }
