@@ -93,7 +93,10 @@ impl Metres {
 
 impl Metres {
     /// `self / whole`, a pure number (`I8F24` quotient, truncated toward zero); `None` for a
-    /// zero `whole` or a quotient beyond ±128. A share `|self| ≤ |whole|` always fits.
+    /// zero `whole` or a quotient beyond ±128. A share `|self| ≤ |whole|` always fits. Out of
+    /// line: a profiled move takes it only for a jack that does not go its axis's whole way,
+    /// and inlined into the move's unrolled jack loop it cost ~600 B of flash.
+    #[inline(never)]
     pub fn ratio_to(self, whole: Metres) -> Option<Ratio> {
         checked_quotient::<{ I8F24::FRAC_NBITS }>(self.to_bits(), whole.to_bits())
             .map(Ratio::from_bits)
