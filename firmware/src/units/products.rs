@@ -50,10 +50,19 @@ product!(
     Radians * Metres = Metres,
     "A small angle times its lever arm: the arc length."
 );
-product!(
-    MetresPerSecond * Ratio = MetresPerSecond,
-    "A speed scaled by a pure number (a feed-forward gain)."
-);
+/// A speed scaled by a pure number (a feed-forward gain): the saturating product, except that
+/// the unit gain (the feed-forward's default) returns the speed itself, which is that product
+/// bit for bit (`v · 2²⁴ >> 24 = v`), without the multiply: ~8 instructions a jack a scan.
+impl Mul<Ratio> for MetresPerSecond {
+    type Output = MetresPerSecond;
+    fn mul(self, rhs: Ratio) -> MetresPerSecond {
+        if rhs == Ratio::ONE {
+            self
+        } else {
+            MetresPerSecond(saturating_mul(self.0, rhs.0))
+        }
+    }
+}
 product!(
     Degrees * DegreesPerSecondSquared = DegreesSquaredPerSecondSquared,
     "A distance times an acceleration: the speed² of the braking curve `v² = 2·a·d`."
@@ -171,6 +180,31 @@ mod tests {
     /// The one-multiply product and the quotient on the 32-bit divider are the `fixed`
     /// crate's, for both formats, at the edges and over a spread of values (signs, saturation
     /// and overflow both ways, products and quotients that round).
+    /// The feed-forward gain's product is `fixed`'s saturating product for every gain, the
+    /// unit gain's shortcut included.
+    #[test]
+    fn test_speed_times_gain_is_the_fixed_product() {
+        let vals = [
+            i32::MIN,
+            i32::MIN + 1,
+            -(1 << 24),
+            -3,
+            -1,
+            0,
+            1,
+            3,
+            1 << 24,
+            i32::MAX,
+        ];
+        for v in vals {
+            for g in vals.iter().copied().chain([Ratio::ONE.to_bits()]) {
+                let want = I8F24::from_bits(v).saturating_mul(I8F24::from_bits(g));
+                let got = MetresPerSecond::from_bits(v) * Ratio::from_bits(g);
+                assert_eq!(got.to_bits(), want.to_bits(), "{v} × {g}");
+            }
+        }
+    }
+
     #[test]
     fn test_saturating_mul_and_checked_quotient_are_the_fixed_crates() {
         let edges = [
