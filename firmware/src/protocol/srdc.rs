@@ -13,6 +13,8 @@ pub const TYPE_ACK: u8 = 0x81;
 /// Bytes of a status body (PROTOCOL.md's status table; `write_body` checks its room for
 /// them once).
 pub const STATUS_BODY: usize = 113;
+/// Bytes of an acknowledgement body: acked seq u16, acked type u8, result u8.
+pub const ACK_BODY: usize = 4;
 
 bitflags::bitflags! {
     /// Bits of [`Status::flags`]. Bits not named here are reserved and sent as 0.
@@ -232,8 +234,7 @@ impl Message for SrdcMessage {
         match self {
             // The fields of `write_body`, PROTOCOL.md's status table.
             SrdcMessage::Status(_) => STATUS_BODY,
-            // acked seq u16, acked type u8, result u8.
-            SrdcMessage::Ack(_) => 4,
+            SrdcMessage::Ack(_) => ACK_BODY,
         }
     }
 
@@ -272,6 +273,9 @@ impl Message for SrdcMessage {
                 w.u16(s.asc_rx_errors)
             }
             SrdcMessage::Ack(a) => {
+                if !w.room_for(ACK_BODY) {
+                    return Err(ErrorCode::BufferFull);
+                }
                 w.u16(a.acked_seq)?;
                 w.u8(a.acked_type)?;
                 w.u8(match a.result {
