@@ -157,7 +157,8 @@ impl FrameDecoder {
             if let Some(slot) = self.buf.get_mut(at) {
                 *slot = 0;
             }
-            at = at.saturating_add(usize::from(code));
+            // at < end ≤ data.len(), and a code is at most 255: no overflow.
+            at = at.wrapping_add(usize::from(code));
         }
         self.idle = true;
         self.left = 0;
