@@ -27,7 +27,7 @@
 
 use crate::protocol::{ErrorCode, ELEVATION_MAX_UDEG};
 use crate::units::divide::div_i64_u32;
-use crate::units::{wire::div_million_floor, Degrees};
+use crate::units::{saturate_i32, wire::div_million_floor, Degrees};
 
 /// Samples kept for the rate measurement.
 const RING: usize = 4;
@@ -246,8 +246,9 @@ impl ElevationTracker {
         }
         let delta = i64::from(new.udeg) - i64::from(old.udeg);
         let rate = div_i64_u32(delta.saturating_mul(1_000_000), span_us.max(1)).unwrap_or(0);
-        let max = i64::from(self.cfg.max_rate_udeg_per_s.max(0));
-        i32::try_from(rate.clamp(-max, max)).unwrap_or(0)
+        // Saturated to i32 first (the bound is an i32): the clamp in 32 bits.
+        let max = self.cfg.max_rate_udeg_per_s.max(0);
+        saturate_i32(rate).clamp(-max, max)
     }
 
     /// The scan's estimate at `now_us`, latching staleness (call once per scan; see the
