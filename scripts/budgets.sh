@@ -110,15 +110,19 @@ update=0
 # Step max 8,711 -> 8,100, mean 6,992 -> 6,391; flash 52,560 -> 52,372 B (PIL), 48,760 ->
 # 48,536 B (STM32F4); static RAM +112 B (main's frame 9,264 -> 9,376 B, PIL; no state was
 # added, so LTO's temporaries again, cause not found), stacks of a scan and a step +48 B.
-# The step maximum target is lowered to 8,704 (8.5 Ki). <= 8,000 is nearly met: 9 of the
-# 1,441 scans are over it, by at most 100 (the first scans of profiled moves in startup_track
-# and fault_ack, and fault_ack's burst of refused frames that also takes an elevation sample).
+# Then ratio_to out of line (inlined into the profiled step's unrolled loop it cost ~1 KB),
+# which paid for the unit feed-forward gain's shortcut (the speed itself, the product bit for
+# bit: +644 B); an ack's room checked once; the COBS code walk without saturating adds; the
+# elevation rate clamped in 32 bits. Step max 8,100 -> 7,966, mean 6,391 -> 6,329; flash
+# 52,864 B (PIL), 49,028 B (STM32F4: 124 B left of its target, the closest budget). Issue 14
+# item 8's <= 8,000 is met: no scan of the 1,441 is over it. The step maximum target is
+# lowered to 8,192 (8 Ki): 2.8 % of headroom for a change of compiler.
 declare -A target=(
     [flash_bytes]=53248
     [static_ram_bytes]=11264
     [stack_scan_bytes]=2048
     [stack_step_bytes]=2048
-    [instructions_per_scan_max]=8704
+    [instructions_per_scan_max]=8192
     [stm32f4_flash_bytes]=49152
     [stm32f4_static_ram_bytes]=10240
 )
