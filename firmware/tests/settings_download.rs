@@ -13,7 +13,7 @@ use firmware::settings::download::download_messages;
 use firmware::settings::wire::{settings_crc, to_words, SETTINGS_WORDS};
 use firmware::settings::{Settings, SettingsError};
 use firmware::table::TablePoint;
-use firmware::units::{Metres, PerSecond};
+use firmware::units::{DegreesPerSecond, Metres, PerSecond};
 
 /// The defaults with another gain and deadband: a set whose effect shows in the outputs.
 fn custom() -> Settings {
@@ -82,6 +82,34 @@ fn a_downloaded_set_behaves_as_a_controller_built_with_it() {
     default.img.now_us = downloaded.img.now_us;
     let d = step_response(&mut default);
     assert_ne!(d, b, "the gain of 4 1/s is not the default's 10");
+}
+
+/// The same for the rotation's settings: a set with a lower rotation speed limit moves the
+/// ring (the feed change of `step_response`, feed 2 → 1) as a controller built with it does,
+/// so the commit takes the rotation's derived gains too (`cargo mutants` found no test that
+/// would see them kept from before).
+#[test]
+fn a_downloaded_rotation_set_moves_the_ring_as_a_controller_built_with_it() {
+    let mut slow = Settings::default();
+    slow.rotation.speed_limit_deg_per_s = DegreesPerSecond::lit("0.5");
+    assert_eq!(slow.validate(), Ok(()));
+    let mut built = Bench::new(slow);
+    let mut downloaded = Bench::new(Settings::default());
+    downloaded.download_settings(&slow);
+    assert_eq!(downloaded.settings(), slow);
+    built.img.now_us = downloaded.img.now_us;
+    let a = step_response(&mut built);
+    let b = step_response(&mut downloaded);
+    assert_eq!(a, b, "same settings, same outputs");
+    let mut default = Bench::new(Settings::default());
+    default.img.now_us = downloaded.img.now_us;
+    let d = step_response(&mut default);
+    let rotation = |w: &[[i16; 8]]| w.iter().map(|x| (x[6], x[7])).collect::<Vec<_>>();
+    assert_ne!(
+        rotation(&d),
+        rotation(&b),
+        "0.5 deg/s is not the default's limit"
+    );
 }
 
 #[test]
