@@ -146,6 +146,42 @@ fn a_jack_at_its_pre_limit_with_nowhere_to_go_holds_nothing() {
 }
 
 #[test]
+fn a_jack_at_its_pre_limit_and_its_target_holds_nothing_in_a_profiled_move() {
+    // The same rule where it matters for a profiled move: y1 stands on its positive
+    // pre-limit at 0; y2, jogged 0.5 mm out in manual, is sent back to 0 in auto, a move
+    // beyond the P loop's range that `advance` profiles. y1's target is where it is, so its
+    // inhibit holds nothing, and y2 comes back (`cargo mutants`: `d > 0` → `>= 0` in the
+    // hold test survived the jog test above, whose moves are all taken at once).
+    // And the mirror: y1 on its negative pre-limit, y2 jogged out the other way.
+    for (switch, permille) in [
+        (LimitSwitches::PRE_POS, 500),
+        (LimitSwitches::PRE_NEG, -500),
+    ] {
+        let s = immediate_start(Settings::default());
+        let mut b = Bench::new(s);
+        b.img.limits[Jack::Y1.index()] = switch;
+        b.go_manual();
+        for _ in 0..40 {
+            b.send(SrcMessage::Jog(Jog {
+                axis: JogAxis::Jack(Jack::Y2),
+                speed_permille: permille,
+            }));
+            b.scan();
+        }
+        let out = b.pos_m[Jack::Y2.index()];
+        assert!(out.abs() > 0.3e-3, "y2 jogged out to {out} m");
+        b.go_auto();
+        b.track(150, 30.0, 0.0, 0.0, 0.0, 2);
+        let back = b.pos_m[Jack::Y2.index()];
+        assert!(
+            back.abs() < 0.05e-3,
+            "y2 came back from {out} m to {back} m beside a y1 at {switch:?}"
+        );
+        assert_eq!(b.pos_m[Jack::Y1.index()], 0.0, "y1 stays");
+    }
+}
+
+#[test]
 fn the_axis_reference_waits_while_a_brake_releases() {
     // Default brakes: 100 ms (5 scans) from the deadband's start to the first drive. Until the
     // brake is free the reference may lead only by what it made before the jack asked for it.
