@@ -115,14 +115,7 @@ pub trait Message: Sized {
         out: &mut heapless::Vec<u8, N>,
     ) -> Result<usize, ErrorCode> {
         let start = out.len();
-        frame::encode_frame(
-            self.msg_type(),
-            seq,
-            self.max_body(),
-            |w| self.write_body(w),
-            out.as_mut_view(),
-            start,
-        )
+        encode_at(self, seq, out.as_mut_view(), start)
     }
 
     /// Replaces the whole of `out` by one frame (what [`Self::encode_into`] gives in an
@@ -134,15 +127,26 @@ pub trait Message: Sized {
         seq: u16,
         out: &mut heapless::Vec<u8, N>,
     ) -> Result<usize, ErrorCode> {
-        frame::encode_frame(
-            self.msg_type(),
-            seq,
-            self.max_body(),
-            |w| self.write_body(w),
-            out.as_mut_view(),
-            0,
-        )
+        encode_at(self, seq, out.as_mut_view(), 0)
     }
+}
+
+/// `m`'s frame written into `out` at `start` ([`frame::encode_frame`]): the one path of
+/// [`Message::encode_into`] and [`Message::encode_replacing`].
+fn encode_at<M: Message>(
+    m: &M,
+    seq: u16,
+    out: &mut heapless::vec::VecView<u8>,
+    start: usize,
+) -> Result<usize, ErrorCode> {
+    frame::encode_frame(
+        m.msg_type(),
+        seq,
+        m.max_body(),
+        |w| m.write_body(w),
+        out,
+        start,
+    )
 }
 
 /// A good frame: its sequence number and message.
