@@ -117,6 +117,22 @@ fn a_jack_stopped_at_its_pre_limit_holds_the_other_jacks_of_its_axis() {
     }
 }
 
+/// In manual, y1 standing on `switch` with its target where it is, y2 jogged for 40 scans at
+/// `permille` of full speed (within the skew tolerance).
+fn jog_y2_beside_y1_on(switch: LimitSwitches, permille: i16) -> Bench {
+    let mut b = Bench::new(immediate_start(Settings::default()));
+    b.img.limits[Jack::Y1.index()] = switch;
+    b.go_manual();
+    for _ in 0..40 {
+        b.send(SrcMessage::Jog(Jog {
+            axis: JogAxis::Jack(Jack::Y2),
+            speed_permille: permille,
+        }));
+        b.scan();
+    }
+    b
+}
+
 #[test]
 fn a_jack_at_its_pre_limit_with_nowhere_to_go_holds_nothing() {
     // y1 stands on a pre-limit with its target where it is; a jog of y2 (within the skew
@@ -125,17 +141,7 @@ fn a_jack_at_its_pre_limit_with_nowhere_to_go_holds_nothing() {
         (LimitSwitches::PRE_POS, 500),
         (LimitSwitches::PRE_NEG, -500),
     ] {
-        let s = immediate_start(Settings::default());
-        let mut b = Bench::new(s);
-        b.img.limits[Jack::Y1.index()] = switch;
-        b.go_manual();
-        for _ in 0..40 {
-            b.send(SrcMessage::Jog(Jog {
-                axis: JogAxis::Jack(Jack::Y2),
-                speed_permille: permille,
-            }));
-            b.scan();
-        }
+        let b = jog_y2_beside_y1_on(switch, permille);
         let moved = b.pos_m[Jack::Y2.index()] * f64::from(permille.signum());
         assert!(
             moved > 0.2e-3,
@@ -157,17 +163,7 @@ fn a_jack_at_its_pre_limit_and_its_target_holds_nothing_in_a_profiled_move() {
         (LimitSwitches::PRE_POS, 500),
         (LimitSwitches::PRE_NEG, -500),
     ] {
-        let s = immediate_start(Settings::default());
-        let mut b = Bench::new(s);
-        b.img.limits[Jack::Y1.index()] = switch;
-        b.go_manual();
-        for _ in 0..40 {
-            b.send(SrcMessage::Jog(Jog {
-                axis: JogAxis::Jack(Jack::Y2),
-                speed_permille: permille,
-            }));
-            b.scan();
-        }
+        let mut b = jog_y2_beside_y1_on(switch, permille);
         let out = b.pos_m[Jack::Y2.index()];
         assert!(out.abs() > 0.3e-3, "y2 jogged out to {out} m");
         b.go_auto();
