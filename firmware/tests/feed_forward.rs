@@ -7,9 +7,9 @@ mod common;
 
 use common::Bench;
 use firmware::image::JACKS;
-use firmware::protocol::Mode;
+use firmware::protocol::{Mode, SrcMessage, TableChunk, TableMessage, CHUNK_POINTS};
 use firmware::settings::Settings;
-use firmware::table::TablePoint;
+use firmware::table::{table_crc, TablePoint};
 use firmware::units::{Metres, Ratio};
 
 /// y = 100 µm/deg · el, z = −50 µm/deg · el, one point per degree.
@@ -136,4 +136,86 @@ fn downloaded_strut_lengths_add_the_lean_to_every_jack_of_an_axis() {
         assert!((got - w).abs() < 0.2e-6, "jack {i}: {got} vs {w}");
     }
     assert!(t[0] > 4e-4, "the x strut leans 0.43 mm: {}", t[0]);
+}
+
+/// A table message in the scan of a ramp: the position command and the table frame `m`
+/// (acknowledged, `Ok` or refused as `want_ok` says).
+fn ramp_scan_with(b: &mut Bench, k: usize, m: TableMessage, want_ok: bool) {
+    b.send(SrcMessage::Table(m));
+    ramp_scan(b, k);
+    assert_eq!(b.ack().is_ok(), want_ok, "scan {k}: {:?}", b.ack());
+}
+
+/// The feed-forward looks one second ahead in the active table. A new table uploading
+/// during a pass is not active until its commit, so its begin, its chunks and a refused
+/// early commit leave every scan's feed-forward and drive outputs bit for bit those of a
+/// pass without them; the commit's own scan uses neither table's speed (its offsets are
+/// the old table's, the look-ahead would be the new one's) and the next scans the new
+/// table's.
+#[test]
+fn a_table_upload_during_a_pass_changes_the_feed_forward_only_from_its_commit() {
+    let mut quiet = auto_on_sloped_table(Settings::default());
+    let mut busy = auto_on_sloped_table(Settings::default());
+    // the new table twice as steep: 50 µm/s on y once active
+    let steeper: Vec<TablePoint> = sloped_table()
+        .iter()
+        .map(|p| TablePoint {
+            y_nm: 2 * p.y_nm,
+            z_nm: 2 * p.z_nm,
+            ..*p
+        })
+        .collect();
+    let chunks: Vec<TableMessage> = steeper
+        .chunks(CHUNK_POINTS)
+        .enumerate()
+        .map(|(n, c)| {
+            TableMessage::Chunk(TableChunk {
+                first_index: (n * CHUNK_POINTS) as u16,
+                points: c.iter().copied().collect(),
+            })
+        })
+        .collect();
+    assert!(chunks.len() >= 2, "the upload spans several scans");
+    let ff = |b: &Bench| -> Vec<i32> {
+        b.c.jacks()
+            .iter()
+            .map(|j| j.feed_forward_m_per_s.to_bits())
+            .collect()
+    };
+    let mut k = 0;
+    for _ in 0..100 {
+        ramp_scan(&mut quiet, k);
+        ramp_scan(&mut busy, k);
+        k += 1;
+    }
+    let (last, early) = chunks.split_last().unwrap();
+    let mut uploading = vec![(
+        TableMessage::Begin {
+            point_count: steeper.len() as u16,
+            table_crc: table_crc(&steeper),
+        },
+        true,
+    )];
+    uploading.extend(early.iter().map(|c| (c.clone(), true)));
+    uploading.push((TableMessage::Commit, false));
+    for (m, want_ok) in uploading {
+        ramp_scan(&mut quiet, k);
+        ramp_scan_with(&mut busy, k, m, want_ok);
+        assert_eq!(ff(&busy), ff(&quiet), "scan {k}: feed-forward");
+        assert_eq!(busy.out.dac_words, quiet.out.dac_words, "scan {k}: drives");
+        assert!(ff(&busy)[1] > 0, "scan {k}: y is tracking the ramp");
+        k += 1;
+    }
+    ramp_scan_with(&mut busy, k, last.clone(), true);
+    ramp_scan_with(&mut busy, k + 1, TableMessage::Commit, true);
+    assert_eq!(
+        ff(&busy),
+        vec![0; JACKS],
+        "the commit's scan: neither table's speed"
+    );
+    for n in k + 2..k + 10 {
+        ramp_scan(&mut busy, n);
+    }
+    let y = busy.c.jacks()[1].feed_forward_m_per_s.to_f64();
+    assert!((y - 50e-6).abs() < 1e-6, "y on the steeper table: {y} m/s");
 }
