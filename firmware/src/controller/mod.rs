@@ -88,8 +88,8 @@ pub struct Controller {
     jacks: [JackState; JACKS],
     /// The speed of each axis's reference (x, y, z), `reference`.
     axis_speeds_m_per_s: [MetresPerSecond; 3],
-    /// An axis reference took a profiled step this scan (`reference`).
-    references_stepped: bool,
+    /// Which axis references (x, y, z) take a profiled step this scan (`reference`).
+    references_stepped: [bool; 3],
     rotation: RotationAxis,
     drives_all_ready: bool,
 
@@ -152,7 +152,7 @@ impl Controller {
             overrun_run: 0,
             jacks: [JackState::default(); JACKS],
             axis_speeds_m_per_s: [MetresPerSecond::ZERO; 3],
-            references_stepped: false,
+            references_stepped: [false; 3],
             rotation: RotationAxis::new(rot_gains),
             drives_all_ready: false,
             command: None,

@@ -10,7 +10,8 @@
 //!   by `a·T` (near the curve it so alternates, within the acceleration limit either way),
 //!   so that a jack following with the feed-forward stops on its target without an
 //!   overshoot; a moving reference keeps at least `a·T` (0.5 mm/s by default), so it arrives;
-//! - a reversal (a target now behind its reference) restarts `v` from zero; a jack inhibited
+//! - a reversal (a target now behind its reference's last move, a profiled step or a target
+//!   taken at once) restarts `v` from zero; a jack inhibited
 //!   in the direction it should go (a pre-limit, a soft limit), or one that is to move but
 //!   whose brake is still releasing, holds the whole axis's reference: the axis starts and
 //!   stops together;
@@ -68,31 +69,48 @@ impl Controller {
         // the mean scan, measured). The profiled step, `advance`, stays one copy over a
         // slice: three unrolled copies cost 1.6 KB more flash for ~15 instructions.
         let [vx, vy, vz] = &mut self.axis_speeds_m_per_s;
-        let mut stepped = false;
-        if let Some((x, rest)) = self.jacks.split_first_chunk_mut::<1>() {
-            stepped |= profile.axis(x, vx);
-            if let Some((y, rest)) = rest.split_first_chunk_mut::<2>() {
-                stepped |= profile.axis(y, vy);
-                if let Some(z) = rest.first_chunk_mut::<3>() {
-                    stepped |= profile.axis(z, vz);
-                }
-            }
+        let [sx, sy, sz] = &mut self.references_stepped;
+        if let Some((x, y, z)) = axes(&mut self.jacks) {
+            *sx = profile.axis(x, vx);
+            *sy = profile.axis(y, vy);
+            *sz = profile.axis(z, vz);
         }
-        self.references_stepped = stepped;
     }
 
-    /// After the loops: each reference takes this scan's step (kept until the next scan, to
-    /// see a reversal), so that the loop compared the measurement with the reference of the
-    /// same instant, the start of the scan, and its feed-forward carries the jack along the
-    /// step.
+    /// After the loops: the references of the axes that stepped take this scan's step (kept
+    /// until the next scan, to see a reversal), so that the loop compared the measurement
+    /// with the reference of the same instant, the start of the scan, and its feed-forward
+    /// carries the jack along the step. An axis whose targets were taken at once already
+    /// stands on them (its `reference_step_m` is that jump, for the reversal test alone).
     pub(super) fn end_references(&mut self) {
-        if !self.references_stepped {
-            return;
-        }
-        for j in self.jacks.iter_mut() {
-            j.reference_m = j.reference_m + j.reference_step_m;
+        let take = |jacks: &mut [JackState], stepped: bool| {
+            if stepped {
+                for j in jacks.iter_mut() {
+                    j.reference_m = j.reference_m + j.reference_step_m;
+                }
+            }
+        };
+        let [sx, sy, sz] = self.references_stepped;
+        if let Some((x, y, z)) = axes(&mut self.jacks) {
+            take(x, sx);
+            take(y, sy);
+            take(z, sz);
         }
     }
+}
+
+/// The jacks as their axes, x; y1, y2; z1, z2, z3 (always `Some`: the split is asserted
+/// above).
+fn axes(
+    jacks: &mut [JackState; JACKS],
+) -> Option<(
+    &mut [JackState; 1],
+    &mut [JackState; 2],
+    &mut [JackState; 3],
+)> {
+    let (x, rest) = jacks.split_first_chunk_mut::<1>()?;
+    let (y, rest) = rest.split_first_chunk_mut::<2>()?;
+    Some((x, y, rest.first_chunk_mut::<3>()?))
 }
 
 /// What one axis's profiled move needs of the settings.
@@ -124,8 +142,10 @@ impl AxisProfile<'_> {
         let p_demand = distance * g.kp_per_s;
         if p_demand <= g.speed_limit_m_per_s && p_demand.stops_within(self.accel, distance) {
             for j in jacks.iter_mut() {
+                // its sign, for the next scan's reversal test (already taken: this axis
+                // did not step, so `end_references` leaves it)
+                j.reference_step_m = j.target_m - j.reference_m;
                 j.reference_m = j.target_m;
-                j.reference_step_m = Metres::ZERO;
             }
             *speed = (distance * g.scans_per_s).min(g.speed_limit_m_per_s);
             return false;
@@ -194,6 +214,105 @@ impl AxisProfile<'_> {
             };
             j.reference_step_m = step_j;
             j.loop_feed_forward_m_per_s = v_j * self.gain;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings::Settings;
+
+    /// A controller whose z axis is on a profiled move downwards at 0.5 mm/s (Table 1's
+    /// speed limit is 1.27): every z reference at 0 and measured there (no lag), last scan's
+    /// step −10 µm, z2 and z3 aimed 5 mm below; z1's target is `z1_target_m` and its last
+    /// step `z1_last_m`.
+    fn z_axis_moving_down(z1_target_m: f64, z1_last_m: f64) -> Controller {
+        let mut c = Controller::new(Settings::default()).unwrap();
+        c.axis_speeds_m_per_s[2] = MetresPerSecond::from_f64(0.5e-3);
+        for (k, j) in c.jacks.iter_mut().enumerate().skip(Z_JACKS.start) {
+            let (target, last) = if k == Z_JACKS.start {
+                (z1_target_m, z1_last_m)
+            } else {
+                (-5e-3, -10e-6)
+            };
+            j.target_m = Metres::from_f64(target);
+            j.reference_step_m = Metres::from_f64(last);
+        }
+        c
+    }
+
+    /// The reversal rule of the module docs, at its edge: a jack whose target is exactly its
+    /// reference has arrived, it does not go back, so its fellows' move goes on one
+    /// acceleration step faster. (Counting `d = 0` as a reversal restarts the whole axis
+    /// from zero whenever one jack of it arrives first.)
+    #[test]
+    fn a_jack_arriving_on_its_target_is_no_reversal_of_its_axis() {
+        let mut c = z_axis_moving_down(0.0, -10e-6);
+        let up = c.axis_speeds_m_per_s[2] + c.gains.speed_step_m_per_s;
+        c.advance_references();
+        assert_eq!(c.axis_speeds_m_per_s[2], up);
+        assert_eq!(c.jacks[Z_JACKS.start].reference_step_m, Metres::ZERO);
+    }
+
+    /// And a jack whose target is now behind its last step, by however little, is one: the
+    /// axis restarts from zero (one acceleration step this scan).
+    #[test]
+    fn a_jack_whose_target_is_behind_its_last_step_restarts_its_axis() {
+        for (target, last) in [(1e-6, -10e-6), (-1e-6, 10e-6)] {
+            let mut c = z_axis_moving_down(target, last);
+            c.advance_references();
+            assert_eq!(
+                c.axis_speeds_m_per_s[2], c.gains.speed_step_m_per_s,
+                "z1 aimed {target} m after a step of {last} m"
+            );
+        }
+    }
+
+    /// A controller whose z axis followed a target `first_m` (±10 µm) away in the last
+    /// scan (taken at once: the P loop's own range, the axis at the speed it took,
+    /// ~0.5 mm/s), every z jack then aimed `then_m` from where that left its reference: one
+    /// more scan. The controller, and the axis's speed after the hand-over.
+    fn z_axis_after_a_hand_over(first_m: f64, then_m: f64) -> (Controller, MetresPerSecond) {
+        let mut c = Controller::new(Settings::default()).unwrap();
+        for j in c.jacks.iter_mut().skip(Z_JACKS.start) {
+            j.target_m = Metres::from_f64(first_m);
+        }
+        c.advance_references();
+        let took = c.axis_speeds_m_per_s[2];
+        assert!((took.to_f64() - 0.5e-3).abs() < 1e-6, "{took:?}");
+        for j in c.jacks.iter_mut().skip(Z_JACKS.start) {
+            j.target_m = j.reference_m + Metres::from_f64(then_m);
+        }
+        c.advance_references();
+        (c, took)
+    }
+
+    /// A target that runs on beyond the P loop's range (a step command while tracking) is
+    /// a profiled move that starts at the speed the axis had: one acceleration step faster,
+    /// not from rest.
+    #[test]
+    fn a_move_on_from_a_hand_over_keeps_the_speed_the_axis_had() {
+        for (first, then) in [(10e-6, 5e-3), (-10e-6, -5e-3)] {
+            let (c, took) = z_axis_after_a_hand_over(first, then);
+            assert_eq!(
+                c.axis_speeds_m_per_s[2],
+                took + c.gains.speed_step_m_per_s,
+                "{first} m, then {then} m"
+            );
+        }
+    }
+
+    /// A target that turns back after a hand-over is a reversal like any other: the axis
+    /// restarts from rest.
+    #[test]
+    fn a_move_back_from_a_hand_over_restarts_from_rest() {
+        for (first, then) in [(10e-6, -5e-3), (-10e-6, 5e-3)] {
+            let (c, _) = z_axis_after_a_hand_over(first, then);
+            assert_eq!(
+                c.axis_speeds_m_per_s[2], c.gains.speed_step_m_per_s,
+                "{first} m, then {then} m"
+            );
         }
     }
 }
