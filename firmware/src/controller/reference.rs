@@ -242,17 +242,22 @@ mod tests {
         c
     }
 
-    /// The reversal rule of the module docs, at its edge: a jack whose target is exactly its
-    /// reference has arrived, it does not go back, so its fellows' move goes on one
-    /// acceleration step faster. (Counting `d = 0` as a reversal restarts the whole axis
-    /// from zero whenever one jack of it arrives first.)
+    /// The reversal rule of the module docs, at its edges: a jack whose target is exactly its
+    /// reference has arrived, it does not go back; one that stood still (a share of 0) and is
+    /// now sent either way had no direction to reverse. Either way its fellows' move goes on
+    /// one acceleration step faster. (Counting either as a reversal restarts the whole axis
+    /// from zero whenever one jack of it arrives first or joins late.)
     #[test]
-    fn a_jack_arriving_on_its_target_is_no_reversal_of_its_axis() {
-        let mut c = z_axis_moving_down(0.0, -10e-6);
-        let up = c.axis_speeds_m_per_s[2] + c.gains.speed_step_m_per_s;
-        c.advance_references();
-        assert_eq!(c.axis_speeds_m_per_s[2], up);
-        assert_eq!(c.jacks[Z_JACKS.start].reference_step_m, Metres::ZERO);
+    fn a_jack_arriving_on_its_target_or_joining_the_move_is_no_reversal_of_its_axis() {
+        for (target, last) in [(0.0, -10e-6), (0.0, 10e-6), (1e-3, 0.0), (-1e-3, 0.0)] {
+            let mut c = z_axis_moving_down(target, last);
+            let up = c.axis_speeds_m_per_s[2] + c.gains.speed_step_m_per_s;
+            c.advance_references();
+            assert_eq!(
+                c.axis_speeds_m_per_s[2], up,
+                "z1 aimed {target} m after a step of {last} m"
+            );
+        }
     }
 
     /// And a jack whose target is now behind its last step, by however little, is one: the
@@ -269,14 +274,16 @@ mod tests {
         }
     }
 
-    /// A controller whose z axis followed a target `first_m` (±10 µm) away in the last
-    /// scan (taken at once: the P loop's own range, the axis at the speed it took,
-    /// ~0.5 mm/s), every z jack then aimed `then_m` from where that left its reference: one
-    /// more scan. The controller, and the axis's speed after the hand-over.
+    /// A controller whose z axis, standing at +20 mm, followed a target `first_m` (±10 µm)
+    /// away in the last scan (taken at once: the P loop's own range, the axis at the speed
+    /// it took, ~0.5 mm/s), every z jack then aimed `then_m` from where that left its
+    /// reference: one more scan. The controller, and the axis's speed after the hand-over.
     fn z_axis_after_a_hand_over(first_m: f64, then_m: f64) -> (Controller, MetresPerSecond) {
         let mut c = Controller::new(Settings::default()).unwrap();
+        let at = Metres::from_f64(20e-3);
         for j in c.jacks.iter_mut().skip(Z_JACKS.start) {
-            j.target_m = Metres::from_f64(first_m);
+            (j.reference_m, j.measured_m) = (at, at);
+            j.target_m = at + Metres::from_f64(first_m);
         }
         c.advance_references();
         let took = c.axis_speeds_m_per_s[2];
