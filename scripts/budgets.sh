@@ -117,6 +117,10 @@ update=0
 # 52,864 B (PIL), 49,028 B (STM32F4: 124 B left of its target, the closest budget). Issue 14
 # item 8's <= 8,000 is met: no scan of the 1,441 is over it. The step maximum target is
 # lowered to 8,192 (8 Ki): 2.8 % of headroom for a change of compiler.
+# Then a behaviour fix: a reversal after a near-target hand-over restarts the axis reference
+# from rest (the hand-over keeps its jump as the step; only axes that stepped take their
+# steps after the loop). Step max 7,966 -> 7,994, mean 6,329 -> 6,357; flash 52,996 B (PIL),
+# 49,136 B (STM32F4: 16 B left of its target). Targets unchanged.
 declare -A target=(
     [flash_bytes]=53248
     [static_ram_bytes]=11264

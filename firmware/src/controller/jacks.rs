@@ -21,7 +21,9 @@ pub struct JackState {
     /// The axis reference \[m]: the point on the way to the target that the loop follows
     /// this scan ([`super::reference`]).
     pub(super) reference_m: Metres,
-    /// The reference's step this scan, taken after the loop ([`super::reference`]).
+    /// The reference's step this scan \[m], taken after the loop in a profiled move; after a
+    /// target taken at once, the jump the reference made (already taken). Either way its sign
+    /// is the direction the next scan's reversal test judges ([`super::reference`]).
     pub(super) reference_step_m: Metres,
     /// Transducer reading valid this scan.
     pub valid: bool,

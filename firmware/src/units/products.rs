@@ -104,7 +104,8 @@ impl Metres {
     /// `self / whole`, a pure number (`I8F24` quotient, truncated toward zero); `None` for a
     /// zero `whole` or a quotient beyond ±128. A share `|self| ≤ |whole|` always fits. Out of
     /// line: a profiled move takes it only for a jack that does not go its axis's whole way,
-    /// and inlined into the move's unrolled jack loop it cost ~600 B of flash.
+    /// and inlined into the move's unrolled jack loop it cost ~1 KB there (`advance` 2,290 →
+    /// 1,272 B out of line; the image −212 B).
     #[inline(never)]
     pub fn ratio_to(self, whole: Metres) -> Option<Ratio> {
         checked_quotient::<{ I8F24::FRAC_NBITS }>(self.to_bits(), whole.to_bits())
@@ -177,9 +178,6 @@ fn checked_quotient<const F: u32>(a: i32, b: i32) -> Option<i32> {
 mod tests {
     use super::*;
 
-    /// The one-multiply product and the quotient on the 32-bit divider are the `fixed`
-    /// crate's, for both formats, at the edges and over a spread of values (signs, saturation
-    /// and overflow both ways, products and quotients that round).
     /// The feed-forward gain's product is `fixed`'s saturating product for every gain, the
     /// unit gain's shortcut included.
     #[test]
@@ -205,6 +203,9 @@ mod tests {
         }
     }
 
+    /// The one-multiply product and the quotient on the 32-bit divider are the `fixed`
+    /// crate's, for both formats, at the edges and over a spread of values (signs, saturation
+    /// and overflow both ways, products and quotients that round).
     #[test]
     fn test_saturating_mul_and_checked_quotient_are_the_fixed_crates() {
         let edges = [
