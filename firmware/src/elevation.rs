@@ -141,15 +141,10 @@ impl Samples {
     }
 
     fn oldest(&self) -> Option<&Sample> {
-        if self.len == 0 {
-            None
-        } else {
-            // len ≤ RING: the slot len − 1 behind the newest.
-            self.ring.get((self.newest + RING + 1 - self.len) % RING)
-        }
+        self.iter().next()
     }
 
-    /// Oldest first.
+    /// Oldest first (`len ≤ RING`: the oldest is the slot `len − 1` behind the newest).
     fn iter(&self) -> impl Iterator<Item = &Sample> {
         (0..self.len).filter_map(move |k| {
             self.ring
